@@ -1,0 +1,1 @@
+"""ninpos: coordinate-frame trees for Python (a port of ninbot.pos)."""
