@@ -1,1 +1,43 @@
-"""ninpos: coordinate-frame trees for Python (a port of ninbot.pos)."""
+"""ninpos: fast, correct coordinate-frame trees for Python (a port of ninbot.pos).
+
+A ``Coordsys`` is a handle onto a backend node storing the pose of a
+coordinate system in its parent; the world coordinate system ``WCS`` has no
+backend.  A transform "from A to B" maps coordinates expressed in A to the
+same point expressed in B: ``p_B = T @ p_A``.
+"""
+
+from ninpos import traits
+from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
+from ninpos._transform import CoordTf, mapCS
+from ninpos.errors import HopLimitExceededError
+from ninpos.traits import Affine3, Offset3, Rigid2, Rigid3, Traits
+from ninpos.values import CoordValue
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Affine3",
+    "CoordTf",
+    "CoordValue",
+    "Coordsys",
+    "HopLimitExceededError",
+    "Offset3",
+    "Rigid2",
+    "Rigid3",
+    "Traits",
+    "WCS",
+    "WCS_t",
+    "get_include",
+    "mapCS",
+    "pos_offset_default_hop_limit",
+    "traits",
+
+]
+
+
+def get_include():
+    """Directory holding the ``ninpos`` package's ``.pxd`` files, for
+    ``cythonize(..., include_path=[ninpos.get_include()])``."""
+    import os
+
+    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -1,0 +1,545 @@
+# cython: language_level=3
+"""The coordinate-system handle: ``Coordsys`` and the world, ``WCS``.
+
+A ``Coordsys`` is a handle onto a backend ``Node`` (see ``_node``); the world
+coordinate system is a handle with no backend.  Handles are cheap; identity,
+moves and locks live in the node, so every linked handle sees them.
+"""
+
+cimport cython
+from libc.stdint cimport uintptr_t
+
+import numpy as np
+
+from ninpos._kernels cimport (
+    POS_ERR_HOP_LIMIT,
+    POS_ERR_NOMEM,
+    POS_ERR_SINGULAR,
+    POS_OK,
+    POS_RIGID3,
+    tf_identity,
+    tf_invert,
+)
+from ninpos._node cimport (
+    Node,
+    node_attach,
+    node_clone,
+    node_depth,
+    node_lock,
+    node_map,
+    node_new,
+    node_set_local,
+    node_set_parent,
+    node_unlock,
+    node_walk,
+    pos_node,
+)
+from ninpos.traits cimport Traits, status_message, traits_of_kind
+
+from ninpos.errors import HopLimitExceededError
+from ninpos.traits import Rigid3
+
+__all__ = ["Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
+
+cdef extern from *:
+    """
+    #ifndef POS_OFFSET_DEFAULT_HOP_LIMIT
+    #define POS_OFFSET_DEFAULT_HOP_LIMIT 1024
+    #endif
+    """
+    const long POS_OFFSET_DEFAULT_HOP_LIMIT
+
+#: Default ``hop_limit`` of every walk; set at build time from the environment
+#: variable (and C macro) ``POS_OFFSET_DEFAULT_HOP_LIMIT``.
+pos_offset_default_hop_limit = POS_OFFSET_DEFAULT_HOP_LIMIT
+
+cdef Py_hash_t _WCS_HASH = 0x5EED_0C5  # any constant: all WCS handles are equal
+cdef unsigned int _WITH_EMPTY = 1      # sentinel bit at the bottom of the with-stack
+
+
+class WCS_t:
+    """Type of ``WCS``, the world coordinate system.
+
+    ``WCS`` has no backend and no traits: wherever a coordinate system is
+    expected it stands for the world of the other operand's traits (Rigid3
+    when there is none).  It equals every WCS handle.
+    """
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self):
+        return "WCS"
+
+    def __reduce__(self):
+        return "WCS"
+
+    def __eq__(self, other):
+        if isinstance(other, WCS_t):
+            return True
+        if isinstance(other, Coordsys):
+            return (<Coordsys>other).node is None
+        return NotImplemented
+
+    def __hash__(self):
+        return _WCS_HASH
+
+
+WCS = WCS_t()
+
+
+cdef inline Traits coordsys_traits(Coordsys cs):
+    # Invariant: cs._kind == cs.node.c.kind whenever there is a node.
+    return traits_of_kind(cs._kind)
+
+
+cdef Coordsys coordsys_from_node(Node node, int kind):
+    cdef Coordsys cs = Coordsys.__new__(Coordsys)
+    cs.node = node
+    cs._kind = node.c.kind if node is not None else kind
+    return cs
+
+
+cdef Coordsys as_coordsys(object x, str what, int kind):
+    """``x`` as a handle: a Coordsys as is; ``WCS`` or None as the world of ``kind``."""
+    if isinstance(x, Coordsys):
+        return <Coordsys>x
+    if x is None or isinstance(x, WCS_t):
+        return coordsys_from_node(None, kind)
+    raise TypeError(f"{what} must be a Coordsys or WCS, got {type(x).__name__}")
+
+
+cdef int check_hop_limit(long hop_limit) except -1:
+    if hop_limit < 0:
+        raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
+    return 0
+
+
+cdef int raise_status(int rc, long hop_limit, str what) except -1:
+    """Turn a kernel status into the exception the Python API documents."""
+    if rc == POS_ERR_HOP_LIMIT:
+        raise HopLimitExceededError(hop_limit, what)
+    if rc == POS_ERR_SINGULAR:
+        raise ValueError(f"{what}: transform is singular (not invertible)")
+    if rc == POS_ERR_NOMEM:
+        raise MemoryError(what)
+    raise RuntimeError(f"{what}: {status_message(rc)}")
+
+
+cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
+    """``out`` = transform from ``cs`` to the world."""
+    check_hop_limit(hop_limit)
+    if cs.node is None:
+        tf_identity(out)
+        return 0
+    cdef int rc = node_walk(&cs.node.c, hop_limit, out)
+    if rc != POS_OK:
+        raise_status(rc, hop_limit, "tf_to_WCS")
+    return 0
+
+
+cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
+    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor)."""
+    check_hop_limit(hop_limit)
+    if src._kind != dst._kind:
+        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
+                        f"{coordsys_traits(dst).name}")
+    cdef pos_node* a = &src.node.c if src.node is not None else NULL
+    cdef pos_node* b = &dst.node.c if dst.node is not None else NULL
+    cdef int rc = node_map(a, b, src._kind, hop_limit, out)
+    if rc != POS_OK:
+        raise_status(rc, hop_limit, "mapCS")
+    return 0
+
+
+@cython.no_gc
+cdef class Coordsys:
+    """A coordinate system: a handle onto a backend node, or the world (WCS).
+
+    Parameters
+    ----------
+    parent : Coordsys, WCS or None
+        With ``tf``: the parent of the new coordinate system (None or ``WCS``:
+        the world).  Without ``tf``: the coordinate system to copy (None or
+        ``WCS``: a WCS handle).
+    tf : array_like, optional
+        Local transform, from the new coordinate system to ``parent`` (the
+        pose of the child in the parent), in the traits' ``tf_data_type``;
+        validated by the traits.
+    name : str, optional
+        Stored in the backend (seen through every linked handle).
+    traits : Traits, optional
+        Backend of a coordinate system made under the world (default
+        ``Rigid3``); with a node or WCS-handle parent it must match the
+        parent's.
+
+    Notes
+    -----
+    ``Coordsys(other)`` and ``copy.copy(other)`` clone the backend: same
+    parent, local transform and name, unlocked, and *not* equal to ``other``.
+    ``other.linked_copy()`` makes a second handle on the same backend, equal
+    to ``other``.  ``copy.deepcopy`` clones the backends of the whole chain up
+    to the world.
+
+    The convention: a transform from A to B maps coordinates expressed in A to
+    the same point expressed in B, ``p_B = T @ p_A``;
+    ``tf_to_WCS(child) == tf_to_WCS(parent) @ child.tf``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ninpos import Coordsys, WCS, transforms
+    >>> base = Coordsys(WCS, transforms.translation([1.0, 0.0, 0.0]), name="base")
+    >>> tool = Coordsys(base, transforms.translation([0.0, 2.0, 0.0]), name="tool")
+    >>> tool.tf_to_WCS()[:3, 3]
+    array([1., 2., 0.])
+    >>> tool.origin_to(base)
+    array([0., 2., 0.])
+    >>> tool.linked_copy() == tool, Coordsys(tool) == tool
+    (True, False)
+    """
+
+    def __cinit__(self):
+        self.node = None
+        self._kind = POS_RIGID3
+        self._with_stack = _WITH_EMPTY
+
+    def __init__(self, parent=None, tf=None, *, name=None, traits=None):
+        cdef Traits tr
+        cdef Coordsys p
+        cdef double m[16]
+        if traits is not None and not isinstance(traits, Traits):
+            raise TypeError(f"traits must be a ninpos.traits.Traits, got {type(traits).__name__}")
+        if name is not None and not isinstance(name, str):
+            raise TypeError(f"name must be a str or None, got {type(name).__name__}")
+        if parent is not None and not isinstance(parent, (Coordsys, WCS_t)):
+            raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")
+
+        if isinstance(parent, Coordsys):
+            p = <Coordsys>parent
+            if traits is not None and traits is not coordsys_traits(p):
+                raise TypeError(f"traits={traits!r} does not match the parent's traits "
+                                f"{coordsys_traits(p)!r}")
+            tr = coordsys_traits(p)
+        else:
+            p = None
+            tr = <Traits>(traits if traits is not None else Rigid3)
+
+        if tf is None:
+            # A copy of ``parent`` (or a WCS handle).
+            if p is None or p.node is None:
+                if name is not None:
+                    raise ValueError("a WCS handle has no backend to hold a name")
+                self._kind = tr.kind
+                return
+            self.node = node_clone(p.node)
+            if name is not None:
+                self.node.name = name
+            self._kind = tr.kind
+            return
+
+        tr.tf_to_c(tf, m, "tf")
+        self.node = node_new(p.node if p is not None else None, tr.kind, m, name)
+        self._kind = tr.kind
+
+    # -- identity and copies -----------------------------------------------------------
+
+    def __eq__(self, other):
+        if isinstance(other, Coordsys):
+            return self.node is (<Coordsys>other).node
+        if isinstance(other, WCS_t):
+            return self.node is None
+        return NotImplemented
+
+    def __hash__(self):
+        if self.node is None:
+            return _WCS_HASH
+        return hash(<uintptr_t><void*>self.node)
+
+    def linked_copy(self):
+        """A new handle on the same backend: equal to ``self``; moves, renames and
+        locks through either are seen through both."""
+        cdef Coordsys cs = type(self).__new__(type(self))
+        cs.node = self.node
+        cs._kind = self._kind
+        return cs
+
+    def __copy__(self):
+        return type(self)(self)
+
+    def __deepcopy__(self, memo):
+        """Clone the backends of ``self`` and all its ancestors (memo-aware).
+
+        Iterative, so chains of any depth copy; copies start unlocked.
+        """
+        if id(self) in memo:
+            return memo[id(self)]
+        cdef list chain = []
+        cdef Node n = self.node
+        while n is not None and id(n) not in memo:
+            chain.append(n)
+            n = n.parent
+        cdef Node parent = memo[id(n)] if n is not None else None
+        cdef Node clone
+        for n in reversed(chain):
+            clone = node_new(parent, n.c.kind, n.c.local, n.name)
+            memo[id(n)] = clone
+            parent = clone
+        cdef Coordsys cs = type(self).__new__(type(self))
+        cs.node = memo[id(self.node)] if self.node is not None else None
+        cs._kind = self._kind
+        memo[id(self)] = cs
+        return cs
+
+    def __reduce__(self):
+        # The whole chain as a flat list of nodes (root first): no recursion
+        # in pickle for deep chains, and the pickle memo keeps nodes shared by
+        # several handles shared, so linked handles come back linked.
+        cdef list chain = []
+        cdef Node n = self.node
+        while n is not None:
+            chain.append(n)
+            n = n.parent
+        chain.reverse()
+        return (_restore_handle, (type(self), self._kind, chain))
+
+    # -- traversal ---------------------------------------------------------------------
+
+    def tf_to_WCS(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+        """Transform from this coordinate system to the world.
+
+        Walks the tree up to the world, or to the first locked node (whose
+        cached world transform ends the walk).
+
+        Parameters
+        ----------
+        hop_limit : int, optional
+            Most hops allowed (one per node multiplied in); default
+            ``pos_offset_default_hop_limit``.
+        out : ndarray, optional
+            C-contiguous float64 array of ``tf_shape`` to write into.
+
+        Returns
+        -------
+        ndarray
+            The traits' ``tf_data_type`` (``out`` if given).
+
+        Raises
+        ------
+        HopLimitExceededError
+            The walk needed more than ``hop_limit`` hops.
+        """
+        cdef double m[16]
+        coordsys_walk(self, hop_limit, m)
+        return coordsys_traits(self).tf_from_c(m, out)
+
+    def tf_from_WCS(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+        """Transform from the world to this coordinate system:
+        ``traits.invert_tf(self.tf_to_WCS(hop_limit))``."""
+        cdef double m[16]
+        coordsys_walk(self, hop_limit, m)
+        if tf_invert(m, m, self._kind) != POS_OK:
+            raise ValueError("tf_from_WCS: the world pose is singular (not invertible)")
+        return coordsys_traits(self).tf_from_c(m, out)
+
+    def origin(self):
+        """The origin of this coordinate system, as a ``CoordValue`` in it."""
+        from ninpos.values import CoordValue
+        return CoordValue(self)
+
+    def origin_to(self, in_cs, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+        """The origin of this coordinate system expressed in ``in_cs``, as a raw
+        quantity: ``mapCS(self, in_cs)(traits.zero())``."""
+        cdef double m[16]
+        cdef double p[3]
+        coordsys_map(self, as_coordsys(in_cs, "in_cs", self._kind), hop_limit, m)
+        p[0] = m[3]
+        p[1] = m[7]
+        p[2] = m[11]
+        return coordsys_traits(self).q_from_c(p)
+
+    # -- locking -----------------------------------------------------------------------
+
+    def lock(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+        """Cache ``tf_to_WCS()`` in the backend.
+
+        While locked, every walk that reaches this node (its own, its
+        descendants', ``mapCS``, bridges) uses the cached value, even if it or
+        its ancestors move.  Locking a locked node keeps its cache.  A WCS
+        handle has nothing to cache: locking it does nothing.
+        """
+        check_hop_limit(hop_limit)
+        if self.node is None:
+            return
+        cdef int rc = node_lock(&self.node.c, hop_limit)
+        if rc != POS_OK:
+            raise_status(rc, hop_limit, "lock")
+
+    def try_lock(self):
+        """``lock()``, returning True (the Lockable requirement)."""
+        self.lock()
+        return True
+
+    def unlock(self):
+        """Clear the cache set by ``lock()``; does nothing if not locked."""
+        if self.node is not None:
+            node_unlock(&self.node.c)
+
+    @property
+    def locked(self):
+        """True while the backend holds a cached world transform."""
+        return self.node is not None and self.node.c.locked != 0
+
+    def __enter__(self):
+        # Push the state found, so that __exit__ restores it: a block entered
+        # on a locked node leaves it locked.
+        if self._with_stack >> 31:
+            raise RuntimeError("with-blocks on one Coordsys handle nest at most 31 deep")
+        cdef bint was_locked = self.locked
+        self.lock()
+        self._with_stack = (self._with_stack << 1) | was_locked
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if self._with_stack == _WITH_EMPTY:
+            return False
+        cdef bint was_locked = self._with_stack & 1
+        self._with_stack >>= 1
+        if not was_locked:
+            self.unlock()
+        return False
+
+    # -- the backend's state -----------------------------------------------------------
+
+    @property
+    def tf(self):
+        """Local transform (this coordinate system -> its parent), a new array.
+
+        Setting it moves the coordinate system, as seen through every linked
+        handle; the value is validated by the traits, and a rejected value
+        changes nothing.  A WCS handle's ``tf`` is the identity and cannot be
+        set.
+        """
+        cdef double m[16]
+        if self.node is None:
+            tf_identity(m)
+            return coordsys_traits(self).tf_from_c(m, None)
+        return coordsys_traits(self).tf_from_c(self.node.c.local, None)
+
+    @tf.setter
+    def tf(self, value):
+        cdef double m[16]
+        if self.node is None:
+            raise ValueError("cannot set tf of a WCS handle: the world does not move")
+        coordsys_traits(self).tf_to_c(value, m, "tf")
+        node_set_local(self.node, m)
+
+    @property
+    def parent(self):
+        """A handle on the parent (equal to it), a WCS handle at the root, or
+        None for a WCS handle."""
+        if self.node is None:
+            return None
+        return coordsys_from_node(self.node.parent, self._kind)
+
+    def set_parent(self, parent, *, keep_world=False):
+        """Move this coordinate system under ``parent`` (a Coordsys or WCS).
+
+        Parameters
+        ----------
+        parent : Coordsys or WCS
+        keep_world : bool, optional
+            Keep the world pose (``tf_to_WCS()``) by recomputing the local
+            transform; by default the local transform is kept.
+
+        Raises
+        ------
+        ValueError
+            ``self`` is a WCS handle, or the change would make a cycle.
+        TypeError
+            ``parent`` has other traits or is not a coordinate system.
+        """
+        cdef Coordsys p = as_coordsys(parent, "parent", self._kind)
+        if self.node is None:
+            raise ValueError("a WCS handle has no parent to set")
+        if p._kind != self._kind:
+            raise TypeError(f"cannot re-parent a {coordsys_traits(self).name} coordinate "
+                            f"system under {coordsys_traits(p).name}")
+        node_set_parent(self.node, p.node, keep_world)
+
+    @property
+    def name(self):
+        """Optional name stored in the backend (None for a WCS handle)."""
+        return self.node.name if self.node is not None else None
+
+    @name.setter
+    def name(self, value):
+        if self.node is None:
+            raise ValueError("a WCS handle has no backend to hold a name")
+        if value is not None and not isinstance(value, str):
+            raise TypeError(f"name must be a str or None, got {type(value).__name__}")
+        self.node.name = value
+
+    @property
+    def traits(self):
+        """The backend's traits (``Rigid3``, ``Affine3``, ``Offset3``, ``Rigid2``)."""
+        return coordsys_traits(self)
+
+    @property
+    def is_wcs(self):
+        """True for a WCS handle (no backend)."""
+        return self.node is None
+
+    @property
+    def depth(self):
+        """Number of nodes from this coordinate system up to the world (0 for WCS)."""
+        return node_depth(&self.node.c) if self.node is not None else 0
+
+    # -- values ------------------------------------------------------------------------
+
+    def point(self, q=None):
+        """A point in this coordinate system (``CoordValue``)."""
+        from ninpos.values import CoordValue
+        return CoordValue(self, q)
+
+    def vector(self, v=None):
+        """A free vector in this coordinate system (``CoordValue``, rotated but
+        never translated when mapped)."""
+        from ninpos.values import CoordValue
+        return CoordValue(self, v, vector=True)
+
+    def __repr__(self):
+        cdef str tname = coordsys_traits(self).name
+        if self.node is None:
+            return f"<Coordsys WCS {tname}>"
+        n = self.node
+        parent = n.parent
+        if parent is None:
+            pname = "WCS"
+        elif parent.name is not None:
+            pname = repr(parent.name)
+        else:
+            pname = "<unnamed>"
+        label = repr(n.name) if n.name is not None else "<unnamed>"
+        state = "locked" if n.c.locked else "unlocked"
+        return f"<Coordsys {label} parent={pname} {tname} {state}>"
+
+
+def _restore_handle(cls, int kind, list chain):
+    """Unpickle a handle: link the chain's nodes (root first) and wrap the leaf."""
+    cdef Node parent = None
+    cdef Node n
+    for n in chain:
+        if n.c.parent == NULL and n.parent is None:
+            node_attach(n, parent)   # nodes are new: no cycle possible
+        elif n.parent is not parent:
+            raise ValueError("corrupt pickled ninpos chain")
+        parent = n
+    cdef Coordsys cs = Coordsys.__new__(cls)
+    cs.node = parent
+    cs._kind = kind
+    return cs

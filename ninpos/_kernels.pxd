@@ -1,0 +1,208 @@
+# cython: language_level=3
+"""Kernels on homogeneous transforms stored as row-major ``double[16]``.
+
+Layout (row-major, ``m[4*i + j]`` is row i, column j)::
+
+    [ R00 R01 R02 | t0 ]      p_dst = R @ p_src + t
+    [ R10 R11 R12 | t1 ]
+    [ R20 R21 R22 | t2 ]
+    [  0   0   0  |  1 ]
+
+Every transform that reaches a node has been validated to have the last row
+exactly ``0 0 0 1`` (planar and translation-only transforms are embedded in
+this form too), so the kernels never read or compute that row: composition
+costs 36 multiplies instead of 64.
+
+All functions here are ``inline`` and pure arithmetic, ``noexcept nogil``;
+those that can fail return a status code (``POS_OK`` = 0) and never touch
+Python.  The Python boundary turns the codes into exceptions.
+"""
+
+from libc.math cimport fabs, isfinite, sqrt
+from libc.string cimport memcpy
+
+# Status codes shared by every kernel (C enums, so consumers can switch on them).
+cdef enum:
+    POS_OK = 0
+    POS_ERR_HOP_LIMIT = 1      # a walk needed more hops than allowed
+    POS_ERR_SINGULAR = 2       # an affine transform could not be inverted
+    POS_ERR_NONFINITE = 3      # NaN or inf in a transform
+    POS_ERR_LAST_ROW = 4       # last row is not exactly 0 0 0 1
+    POS_ERR_NOT_ORTHONORMAL = 5
+    POS_ERR_REFLECTION = 6     # orthonormal but det -1
+    POS_ERR_NOT_PLANAR = 7     # planar (Rigid2) embedding violated
+    POS_ERR_NOMEM = 8          # out of memory
+
+# Kinds of transform (the traits ids stored in each node).
+cdef enum:
+    POS_RIGID3 = 0
+    POS_AFFINE3 = 1
+    POS_OFFSET3 = 2
+    POS_RIGID2 = 3
+
+cdef extern from *:
+    """
+    /* Tolerance of the rigid check: |R^T R - I| <= 1e-6 entry-wise. */
+    #define POS_ORTHO_TOL 1e-6
+    /* An affine map is singular when |det| <= POS_SINGULAR_RTOL * (product of
+       the row norms of its linear part): Hadamard's bound makes it scale-free. */
+    #define POS_SINGULAR_RTOL 1e-12
+    """
+    const double POS_ORTHO_TOL
+    const double POS_SINGULAR_RTOL
+
+
+cdef inline void tf_identity(double* m) noexcept nogil:
+    cdef int i
+    for i in range(16):
+        m[i] = 0.0
+    m[0] = 1.0
+    m[5] = 1.0
+    m[10] = 1.0
+    m[15] = 1.0
+
+
+cdef inline void tf_copy(double* dst, const double* src) noexcept nogil:
+    memcpy(dst, src, 16 * sizeof(double))
+
+
+cdef inline void tf_compose(double* out, const double* a, const double* b) noexcept nogil:
+    """``out = a @ b`` (``a`` after ``b``); ``out`` may alias ``a`` or ``b``."""
+    cdef double r[12]
+    cdef int i
+    cdef double x, y, z
+    for i in range(3):
+        x = a[4 * i]
+        y = a[4 * i + 1]
+        z = a[4 * i + 2]
+        r[4 * i] = x * b[0] + y * b[4] + z * b[8]
+        r[4 * i + 1] = x * b[1] + y * b[5] + z * b[9]
+        r[4 * i + 2] = x * b[2] + y * b[6] + z * b[10]
+        r[4 * i + 3] = x * b[3] + y * b[7] + z * b[11] + a[4 * i + 3]
+    memcpy(out, r, 12 * sizeof(double))
+    out[12] = 0.0
+    out[13] = 0.0
+    out[14] = 0.0
+    out[15] = 1.0
+
+
+cdef inline void tf_invert_rigid(double* out, const double* m) noexcept nogil:
+    """Inverse of ``[R | t]`` with R orthonormal: ``[R^T | -R^T t]``; may alias."""
+    cdef double r[12]
+    cdef int i
+    for i in range(3):
+        r[4 * i] = m[i]
+        r[4 * i + 1] = m[4 + i]
+        r[4 * i + 2] = m[8 + i]
+        r[4 * i + 3] = 0.0 - (m[i] * m[3] + m[4 + i] * m[7] + m[8 + i] * m[11])
+    memcpy(out, r, 12 * sizeof(double))
+    out[12] = 0.0
+    out[13] = 0.0
+    out[14] = 0.0
+    out[15] = 1.0
+
+
+cdef inline double tf_det3(const double* m) noexcept nogil:
+    """Determinant of the linear (upper-left 3x3) part."""
+    return (m[0] * (m[5] * m[10] - m[6] * m[9])
+            - m[1] * (m[4] * m[10] - m[6] * m[8])
+            + m[2] * (m[4] * m[9] - m[5] * m[8]))
+
+
+cdef inline double tf_row_norm_product(const double* m) noexcept nogil:
+    cdef double p = 1.0
+    cdef int i
+    for i in range(3):
+        p *= sqrt(m[4 * i] * m[4 * i] + m[4 * i + 1] * m[4 * i + 1]
+                  + m[4 * i + 2] * m[4 * i + 2])
+    return p
+
+
+cdef inline int tf_invert_affine(double* out, const double* m) noexcept nogil:
+    """General inverse of ``[A | t]``: ``[A^-1 | -A^-1 t]``; may alias.
+
+    Returns ``POS_ERR_SINGULAR`` (and leaves ``out`` untouched) when A is
+    singular to working precision, never a silent NaN.
+    """
+    cdef double det = tf_det3(m)
+    if not isfinite(det) or fabs(det) <= POS_SINGULAR_RTOL * tf_row_norm_product(m):
+        return POS_ERR_SINGULAR
+    cdef double r[12]
+    cdef double inv = 1.0 / det
+    # adjugate / det
+    r[0] = (m[5] * m[10] - m[6] * m[9]) * inv
+    r[1] = (m[2] * m[9] - m[1] * m[10]) * inv
+    r[2] = (m[1] * m[6] - m[2] * m[5]) * inv
+    r[4] = (m[6] * m[8] - m[4] * m[10]) * inv
+    r[5] = (m[0] * m[10] - m[2] * m[8]) * inv
+    r[6] = (m[2] * m[4] - m[0] * m[6]) * inv
+    r[8] = (m[4] * m[9] - m[5] * m[8]) * inv
+    r[9] = (m[1] * m[8] - m[0] * m[9]) * inv
+    r[10] = (m[0] * m[5] - m[1] * m[4]) * inv
+    cdef int i
+    for i in range(3):
+        r[4 * i + 3] = 0.0 - (r[4 * i] * m[3] + r[4 * i + 1] * m[7] + r[4 * i + 2] * m[11])
+    for i in range(12):
+        if not isfinite(r[i]):
+            return POS_ERR_SINGULAR
+    memcpy(out, r, 12 * sizeof(double))
+    out[12] = 0.0
+    out[13] = 0.0
+    out[14] = 0.0
+    out[15] = 1.0
+    return POS_OK
+
+
+cdef inline int tf_invert(double* out, const double* m, int kind) noexcept nogil:
+    """Inverse for a transform of the given kind (rigid kinds transpose)."""
+    if kind == POS_AFFINE3:
+        return tf_invert_affine(out, m)
+    tf_invert_rigid(out, m)
+    return POS_OK
+
+
+cdef inline void tf_apply_point(double* out, const double* m, const double* p) noexcept nogil:
+    """``out = R p + t``; ``out`` may alias ``p``."""
+    cdef double x = p[0], y = p[1], z = p[2]
+    out[0] = m[0] * x + m[1] * y + m[2] * z + m[3]
+    out[1] = m[4] * x + m[5] * y + m[6] * z + m[7]
+    out[2] = m[8] * x + m[9] * y + m[10] * z + m[11]
+
+
+cdef inline void tf_apply_vector(double* out, const double* m, const double* v) noexcept nogil:
+    """``out = R v`` (free vectors are rotated, never translated); may alias."""
+    cdef double x = v[0], y = v[1], z = v[2]
+    out[0] = m[0] * x + m[1] * y + m[2] * z
+    out[1] = m[4] * x + m[5] * y + m[6] * z
+    out[2] = m[8] * x + m[9] * y + m[10] * z
+
+
+cdef inline int tf_check(const double* m, int kind) noexcept nogil:
+    """Status of ``m`` as a transform of ``kind`` (``POS_OK`` if acceptable)."""
+    cdef int i, j, k
+    cdef double s
+    for i in range(16):
+        if not isfinite(m[i]):
+            return POS_ERR_NONFINITE
+    if m[12] != 0.0 or m[13] != 0.0 or m[14] != 0.0 or m[15] != 1.0:
+        return POS_ERR_LAST_ROW
+    if kind == POS_AFFINE3:
+        s = tf_det3(m)
+        if fabs(s) <= POS_SINGULAR_RTOL * tf_row_norm_product(m):
+            return POS_ERR_SINGULAR
+        return POS_OK
+    if kind == POS_RIGID2:
+        if (m[2] != 0.0 or m[6] != 0.0 or m[8] != 0.0 or m[9] != 0.0
+                or m[10] != 1.0 or m[11] != 0.0):
+            return POS_ERR_NOT_PLANAR
+    # R^T R = I within the tolerance: columns orthonormal.
+    for i in range(3):
+        for j in range(i, 3):
+            s = 0.0
+            for k in range(3):
+                s += m[4 * k + i] * m[4 * k + j]
+            if fabs(s - (1.0 if i == j else 0.0)) > POS_ORTHO_TOL:
+                return POS_ERR_NOT_ORTHONORMAL
+    if tf_det3(m) < 0.0:
+        return POS_ERR_REFLECTION
+    return POS_OK

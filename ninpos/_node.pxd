@@ -1,0 +1,53 @@
+# cython: language_level=3
+"""The backend node of a coordinate system and the walks over its tree.
+
+A node stores its local transform (node -> parent, the pose of the node in its
+parent) as a row-major ``double[16]``, a C pointer to its parent node (NULL when
+its parent is the world), the lock flag with the cached node -> world
+transform, a version stamp and the id of its traits.  The walks below touch no
+Python object per hop.
+"""
+
+from libc.stdint cimport uint64_t
+
+
+cdef struct pos_node:
+    double local[16]      # node -> parent
+    double* cache         # node -> world, valid while ``locked`` (double[16],
+                          # allocated by the first lock, freed with the node)
+    pos_node* parent      # NULL: the parent is the world
+    uint64_t version      # epoch stamp of the last mutation of this node
+    uint64_t depth_stamp  # topology epoch at which ``depth`` was cached
+    Py_ssize_t depth      # nodes from here up to the world, see node_depth
+    int locked            # the cached flag: walks stop here while set
+    int kind              # traits id (POS_RIGID3, ...)
+
+
+cdef class Node:
+    """Owner of one ``pos_node``; keeps its parent node alive."""
+    cdef pos_node c
+    cdef Node parent      # invariant: c.parent == &parent.c (or NULL and None)
+    cdef object name      # str or None
+
+
+# The epoch counts mutations of every node: a node's ``version`` is the epoch
+# value at its last mutation, so "nothing on this path changed since stamp s"
+# is "every node's version <= s", and "nothing anywhere changed" is
+# "pos_epoch() == s".
+cdef uint64_t pos_epoch() noexcept nogil
+cdef void node_touch(pos_node* n) noexcept nogil
+
+cdef Py_ssize_t node_depth(pos_node* n) noexcept nogil
+cdef int node_walk_to(const pos_node* n, const pos_node* stop, long hop_limit,
+                      double* out, bint* in_world) noexcept nogil
+cdef int node_walk(const pos_node* n, long hop_limit, double* out) noexcept nogil
+cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
+                  double* out) noexcept nogil
+
+cdef Node node_new(Node parent, int kind, const double* local, object name)
+cdef Node node_clone(Node src)
+cdef void node_attach(Node n, Node parent) noexcept
+cdef int node_set_local(Node n, const double* local) except -1
+cdef int node_set_parent(Node n, Node parent, bint keep_world) except -1
+cdef int node_lock(pos_node* n, long hop_limit) noexcept nogil  # or POS_ERR_NOMEM
+cdef void node_unlock(pos_node* n) noexcept nogil

@@ -1,0 +1,13 @@
+# cython: language_level=3
+
+from ninpos._coordsys cimport Coordsys
+
+
+cdef class CoordTf:
+    cdef double m[16]        # src -> dst, row-major homogeneous
+    cdef Coordsys _src       # linked copies of the two ends
+    cdef Coordsys _dst
+
+
+cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m)
+cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x, bint vector)

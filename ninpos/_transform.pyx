@@ -1,0 +1,211 @@
+# cython: language_level=3
+"""Transforms between two coordinate systems: ``mapCS`` and ``CoordTf``."""
+
+from libc.string cimport memcpy
+
+import numpy as np
+
+from ninpos._coordsys cimport (
+    Coordsys,
+    as_coordsys,
+    coordsys_map,
+    coordsys_traits,
+)
+from ninpos._kernels cimport (
+    POS_OK,
+    POS_RIGID3,
+    tf_apply_point,
+    tf_apply_vector,
+    tf_compose,
+    tf_invert,
+)
+from ninpos.traits cimport Traits
+
+from ninpos._coordsys import WCS_t
+
+__all__ = ["mapCS", "CoordTf"]
+
+cdef extern from *:
+    const long POS_OFFSET_DEFAULT_HOP_LIMIT
+
+
+cdef tuple _ends(object a, object b):
+    """Both ends as handles; ``WCS`` takes the traits of the other end."""
+    cdef int kind = POS_RIGID3
+    if isinstance(a, Coordsys):
+        kind = (<Coordsys>a)._kind
+    elif isinstance(b, Coordsys):
+        kind = (<Coordsys>b)._kind
+    return as_coordsys(a, "a", kind), as_coordsys(b, "b", kind)
+
+
+def mapCS(a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    """The transform from ``a`` to ``b``, computed now (a snapshot).
+
+    Walks both coordinate systems up only to their lowest common ancestor
+    (as tf2 does: fewer operations, and no precision lost to a far-away
+    world origin).  Each side counts its own hops up to the ancestor, or to a
+    locked node below it, which ends that side's walk at its cached world
+    transform.
+
+    Parameters
+    ----------
+    a, b : Coordsys or WCS
+        Source and destination; they must share traits.
+    hop_limit : int, optional
+        Most hops allowed on each side.
+
+    Returns
+    -------
+    CoordTf
+        Maps coordinates in ``a`` to coordinates in ``b``.
+
+    Raises
+    ------
+    TypeError
+        ``a`` and ``b`` have different traits, or are not coordinate systems.
+    HopLimitExceededError
+        A side needed more than ``hop_limit`` hops.
+
+    Examples
+    --------
+    >>> from ninpos import Coordsys, WCS, mapCS, transforms
+    >>> base = Coordsys(WCS, transforms.translation([5.0, 0.0, 0.0]))
+    >>> left = Coordsys(base, transforms.translation([0.0, 1.0, 0.0]))
+    >>> right = Coordsys(base, transforms.translation([0.0, -1.0, 0.0]))
+    >>> mapCS(left, right)([0.0, 0.0, 0.0])
+    array([0., 2., 0.])
+    """
+    cdef Coordsys src, dst
+    src, dst = _ends(a, b)
+    cdef CoordTf t = CoordTf.__new__(CoordTf)
+    coordsys_map(src, dst, hop_limit, t.m)
+    t._src = src.linked_copy()
+    t._dst = dst.linked_copy()
+    return t
+
+
+cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):
+    cdef CoordTf t = CoordTf.__new__(CoordTf)
+    memcpy(t.m, m, 16 * sizeof(double))
+    t._src = src
+    t._dst = dst
+    return t
+
+
+cdef class CoordTf:
+    """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``).
+
+    ``t(x)`` maps a raw quantity, or a ``CoordValue`` in ``src``, to ``dst``;
+    ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
+    """
+
+    def __init__(self, *args, **kwargs):
+        raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
+
+    @property
+    def tf(self):
+        """The transform, as the traits' ``tf_data_type`` (a new array)."""
+        return coordsys_traits(self._src).tf_from_c(self.m, None)
+
+    @property
+    def src(self):
+        """The source coordinate system (a linked copy)."""
+        return self._src
+
+    @property
+    def dst(self):
+        """The destination coordinate system (a linked copy)."""
+        return self._dst
+
+    @property
+    def traits(self):
+        return coordsys_traits(self._src)
+
+    def __array__(self, dtype=None, copy=None):
+        a = self.tf
+        return a if dtype is None else a.astype(dtype, copy=False)
+
+    def __call__(self, x, *, vector=False):
+        """Map ``x`` from ``src`` to ``dst``.
+
+        Parameters
+        ----------
+        x : array_like or CoordValue
+            A raw quantity of the traits' ``quantity_shape`` (a point, or a
+            free vector with ``vector=True``), or a ``CoordValue`` in ``src``
+            (which carries its own kind).
+
+        Returns
+        -------
+        ndarray or CoordValue
+            Same kind as ``x``, expressed in ``dst``.
+
+        Raises
+        ------
+        ValueError
+            ``x`` is a value in another coordinate system than ``src``, or has
+            the wrong shape.
+        """
+        return map_through(self.m, self._src, self._dst, x, vector)
+
+    def inverse(self):
+        """The transform from ``dst`` to ``src``."""
+        cdef double m[16]
+        if tf_invert(m, self.m, self._src._kind) != POS_OK:
+            raise ValueError("CoordTf.inverse: the transform is singular")
+        return coordtf_new(self._dst, self._src, m)
+
+    def __matmul__(self, other):
+        """``t_bc @ t_ab`` is the transform from a to c."""
+        if not isinstance(other, CoordTf):
+            return NotImplemented
+        cdef CoordTf ab = <CoordTf>other
+        if not (ab._dst == self._src):
+            raise ValueError(f"cannot compose: the right operand maps to {ab._dst!r}, "
+                             f"the left one maps from {self._src!r}")
+        if ab._src._kind != self._src._kind:
+            raise TypeError("cannot compose transforms of different traits")
+        cdef double m[16]
+        tf_compose(m, self.m, ab.m)
+        return coordtf_new(ab._src, self._dst, m)
+
+    def __reduce__(self):
+        return (_restore_coordtf, (self._src, self._dst, self.tf))
+
+    def __repr__(self):
+        return f"<CoordTf {self._src!r} -> {self._dst!r}>"
+
+
+def _restore_coordtf(Coordsys src, Coordsys dst, tf):
+    cdef double m[16]
+    coordsys_traits(src).tf_to_c(tf, m, "tf")
+    return coordtf_new(src, dst, m)
+
+
+cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
+                        bint vector):
+    """Map a raw quantity or a CoordValue in ``src`` through ``m`` into ``dst``."""
+    from ninpos.values import CoordValue
+    cdef Traits tr = coordsys_traits(src)
+    cdef double p[3]
+    if isinstance(x, CoordValue):
+        if vector:
+            raise TypeError("vector= applies to raw quantities; a CoordValue carries its "
+                            "own kind")
+        if not (x.cs == src):
+            raise ValueError(f"the value is in {x.cs!r}, not in the source {src!r}")
+        tr.q_to_c(x._q, p, "q")
+        if x.is_vector:
+            tf_apply_vector(p, m, p)
+        else:
+            tf_apply_point(p, m, p)
+        return CoordValue._make(dst, tr.q_from_c(p), x.is_vector)
+    if isinstance(x, (Coordsys, WCS_t)):
+        raise TypeError("a transform maps quantities and values, not coordinate systems")
+    tr.q_to_c(x, p, "x")
+    if vector:
+        tf_apply_vector(p, m, p)
+    else:
+        tf_apply_point(p, m, p)
+    return tr.q_from_c(p)

@@ -1,0 +1,24 @@
+"""Exceptions raised by ninpos."""
+
+__all__ = ["HopLimitExceededError"]
+
+
+class HopLimitExceededError(RuntimeError):
+    """A tree walk needed more hops than its ``hop_limit``.
+
+    Each step from a node to its parent is one hop; a locked node ends a walk.
+    Exceeding the limit usually means the tree is deeper than expected (cycles
+    are refused when they would be made).
+
+    Attributes
+    ----------
+    hop_limit : int
+        The limit that was exceeded.
+    """
+
+    def __init__(self, hop_limit, what="tree walk"):
+        self.hop_limit = hop_limit
+        super().__init__(f"{what} exceeded hop_limit={hop_limit}")
+
+    def __reduce__(self):
+        return (type(self), (self.hop_limit,))

@@ -1,0 +1,312 @@
+# cython: language_level=3
+"""Backends of a coordinate system: how quantities and transform data embed
+into 4x4 homogeneous space.
+
+Every traits shares the same C node, which stores a row-major ``double[16]``
+with last row ``0 0 0 1``:
+
+========  ==============  ===================  ==============================
+traits    quantity_type   tf_data_type         accepts
+========  ==============  ===================  ==============================
+Rigid3    float64 (3,)    float64 (4, 4)       rotation + translation
+Affine3   float64 (3,)    float64 (4, 4)       any invertible affine map
+Offset3   float64 (3,)    float64 (3,)         translations only
+Rigid2    float64 (2,)    float64 (3, 3)       planar rotation + translation
+========  ==============  ===================  ==============================
+
+A planar transform ``[[c, -s, x], [s, c, y], [0, 0, 1]]`` embeds as a rotation
+about z with translation ``(x, y, 0)``; a planar quantity ``(x, y)`` as
+``(x, y, 0)``.  An offset ``t`` embeds as ``[I | t]``.
+
+Rigid transforms must be orthonormal with determinant +1 within 1e-6
+(entry-wise on ``R^T R - I``); affine ones must be invertible
+(``|det A| > 1e-12 * prod(row norms of A)``).  Values are kept as given: no
+silent re-orthonormalisation.  The last row must be exactly ``0 0 0 1``
+(``0 0 1`` for Rigid2).
+"""
+
+cimport numpy as cnp
+from libc.string cimport memcpy
+
+import numpy as np
+
+from ninpos._kernels cimport (
+    POS_AFFINE3,
+    POS_ERR_HOP_LIMIT,
+    POS_ERR_LAST_ROW,
+    POS_ERR_NONFINITE,
+    POS_ERR_NOT_ORTHONORMAL,
+    POS_ERR_NOT_PLANAR,
+    POS_ERR_REFLECTION,
+    POS_ERR_SINGULAR,
+    POS_OFFSET3,
+    POS_OK,
+    POS_RIGID2,
+    POS_RIGID3,
+    tf_apply_point,
+    tf_check,
+    tf_compose,
+    tf_identity,
+    tf_invert,
+)
+
+cnp.import_array()
+
+__all__ = ["Traits", "Rigid3", "Affine3", "Offset3", "Rigid2"]
+
+
+cdef str status_message(int rc):
+    if rc == POS_ERR_NONFINITE:
+        return "contains NaN or inf"
+    if rc == POS_ERR_LAST_ROW:
+        return "last row must be exactly 0 0 0 1 (0 0 1 for a planar transform)"
+    if rc == POS_ERR_NOT_ORTHONORMAL:
+        return "rotation part is not orthonormal (|R^T R - I| > 1e-6)"
+    if rc == POS_ERR_REFLECTION:
+        return "rotation part has determinant -1 (a reflection, not a rotation)"
+    if rc == POS_ERR_SINGULAR:
+        return "is singular (not invertible)"
+    if rc == POS_ERR_NOT_PLANAR:
+        return "is not planar"
+    if rc == POS_ERR_HOP_LIMIT:
+        return "hop limit exceeded"
+    return f"failed with status {rc}"
+
+
+cdef cnp.ndarray _real_array(object x, str what):
+    """``x`` as a float64 ndarray, refusing non-real dtypes (complex, object...)."""
+    cdef cnp.ndarray a
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{what} must be a real numeric array: {exc}") from None
+    if a.dtype.kind not in "iuf" or a.dtype.itemsize > 8:
+        raise TypeError(f"{what} must be a real numeric array of at most 64 bits, "
+                        f"got dtype {a.dtype}")
+    return a.astype(np.float64, order="C", copy=False)
+
+
+cdef inline cnp.ndarray _new_array(int nd, cnp.npy_intp* dims):
+    return cnp.PyArray_EMPTY(nd, dims, cnp.NPY_DOUBLE, 0)
+
+
+cdef inline double* _check_out(object out, tuple shape, str what) except NULL:
+    """Data pointer of a writeable C-contiguous float64 ``out`` of ``shape``."""
+    if not isinstance(out, np.ndarray):
+        raise TypeError(f"{what} must be a numpy.ndarray, got {type(out).__name__}")
+    cdef cnp.ndarray a = <cnp.ndarray>out
+    if a.dtype != np.float64 or (<object>a).shape != shape:
+        raise ValueError(f"{what} must be a float64 array of shape {shape}, "
+                         f"got {a.dtype} {(<object>a).shape}")
+    if not cnp.PyArray_ISWRITEABLE(a):
+        raise ValueError(f"{what} is read-only")
+    if not cnp.PyArray_IS_C_CONTIGUOUS(a):
+        raise ValueError(f"{what} must be C-contiguous")
+    return <double*>cnp.PyArray_DATA(a)
+
+
+cdef class Traits:
+    """A backend: quantity and transform-data types over the shared 4x4 node.
+
+    Use the module's instances (``Rigid3``, ``Affine3``, ``Offset3``,
+    ``Rigid2``); a tree holds one traits.
+
+    Attributes
+    ----------
+    name : str
+    quantity_shape : tuple
+        Shape of ``quantity_type`` (a point or vector).
+    tf_shape : tuple
+        Shape of ``tf_data_type``.
+    """
+
+    def __init__(self, *args, **kwargs):
+        raise TypeError("Traits cannot be created; use ninpos.traits.Rigid3, Affine3, "
+                        "Offset3 or Rigid2")
+
+    def __repr__(self):
+        return f"ninpos.traits.{self.name}"
+
+    def __reduce__(self):
+        # The instances are singletons: pickle them by name.
+        return self.name
+
+    # -- conversion to and from the node's double[16] -------------------------------
+
+    cdef int tf_to_c(self, object tf, double* out, str what) except -1:
+        """Validate ``tf`` and write its 4x4 embedding into ``out``."""
+        cdef cnp.ndarray a = _real_array(tf, what)
+        cdef tuple shape = (<object>a).shape
+        if shape != self.tf_shape:
+            raise ValueError(f"{what} of {self.name} must have shape {self.tf_shape}, "
+                             f"got {shape}")
+        cdef const double* d = <const double*>cnp.PyArray_DATA(a)
+        cdef double m[16]
+        if self.kind == POS_RIGID3 or self.kind == POS_AFFINE3:
+            memcpy(m, d, 16 * sizeof(double))
+        elif self.kind == POS_OFFSET3:
+            tf_identity(m)
+            m[3] = d[0]
+            m[7] = d[1]
+            m[11] = d[2]
+        else:  # Rigid2: [[a b x] [c d y] [0 0 1]] -> rotation about z
+            tf_identity(m)
+            m[0] = d[0]
+            m[1] = d[1]
+            m[3] = d[2]
+            m[4] = d[3]
+            m[5] = d[4]
+            m[7] = d[5]
+            m[12] = d[6]
+            m[13] = d[7]
+            m[15] = d[8]
+        cdef int rc = tf_check(m, self.kind)
+        if rc != POS_OK:
+            raise ValueError(f"{what} of {self.name} {status_message(rc)}")
+        memcpy(out, m, 16 * sizeof(double))
+        return 0
+
+    cdef object tf_from_c(self, const double* m, object out):
+        """``m`` as this traits' tf_data_type: a new array, or written into ``out``."""
+        cdef cnp.npy_intp dims[2]
+        cdef double* d
+        if self.kind == POS_RIGID3 or self.kind == POS_AFFINE3:
+            if out is None:
+                dims[0] = 4
+                dims[1] = 4
+                out = _new_array(2, dims)
+                d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
+            else:
+                d = _check_out(out, (4, 4), "out")
+            memcpy(d, m, 16 * sizeof(double))
+        elif self.kind == POS_OFFSET3:
+            if out is None:
+                dims[0] = 3
+                out = _new_array(1, dims)
+                d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
+            else:
+                d = _check_out(out, (3,), "out")
+            d[0] = m[3]
+            d[1] = m[7]
+            d[2] = m[11]
+        else:
+            if out is None:
+                dims[0] = 3
+                dims[1] = 3
+                out = _new_array(2, dims)
+                d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
+            else:
+                d = _check_out(out, (3, 3), "out")
+            d[0] = m[0]
+            d[1] = m[1]
+            d[2] = m[3]
+            d[3] = m[4]
+            d[4] = m[5]
+            d[5] = m[7]
+            d[6] = 0.0
+            d[7] = 0.0
+            d[8] = 1.0
+        return out
+
+    cdef int q_to_c(self, object q, double* out, str what) except -1:
+        """A quantity (any real array-like of quantity_shape) into ``out[3]``.
+
+        NaN is allowed in quantities (sensors produce it); it propagates.
+        """
+        cdef cnp.ndarray a = _real_array(q, what)
+        if (<object>a).shape != self.quantity_shape:
+            raise ValueError(f"{what} of {self.name} must have shape {self.quantity_shape}, "
+                             f"got {(<object>a).shape}")
+        cdef const double* d = <const double*>cnp.PyArray_DATA(a)
+        out[0] = d[0]
+        out[1] = d[1]
+        out[2] = d[2] if self.qdim == 3 else 0.0
+        return 0
+
+    cdef object q_from_c(self, const double* p):
+        cdef cnp.npy_intp dims[1]
+        dims[0] = self.qdim
+        cdef cnp.ndarray a = _new_array(1, dims)
+        memcpy(cnp.PyArray_DATA(a), p, self.qdim * sizeof(double))
+        return a
+
+    # -- the Python interface ------------------------------------------------------
+
+    def identity(self):
+        """The identity transform, as tf_data_type."""
+        cdef double m[16]
+        tf_identity(m)
+        return self.tf_from_c(m, None)
+
+    def zero(self):
+        """The default-constructed quantity: zeros of quantity_shape."""
+        return np.zeros(self.quantity_shape)
+
+    def validate(self, tf):
+        """Checked float64 copy of ``tf``.
+
+        Raises
+        ------
+        TypeError
+            ``tf`` is not a real numeric array.
+        ValueError
+            Wrong shape, non-finite entry, bad last row, not a rotation
+            (rigid traits) or singular (Affine3).
+        """
+        cdef double m[16]
+        self.tf_to_c(tf, m, "tf")
+        return self.tf_from_c(m, None)
+
+    def invert_tf(self, tf):
+        """Inverse of a valid transform (``ValueError`` if singular)."""
+        cdef double m[16]
+        self.tf_to_c(tf, m, "tf")
+        if tf_invert(m, m, self.kind) != POS_OK:
+            raise ValueError(f"tf of {self.name} is singular (not invertible)")
+        return self.tf_from_c(m, None)
+
+    def compose(self, a, b):
+        """``a`` after ``b``: the transform ``a @ b`` (apply ``b`` first)."""
+        cdef double ma[16]
+        cdef double mb[16]
+        self.tf_to_c(a, ma, "a")
+        self.tf_to_c(b, mb, "b")
+        tf_compose(ma, ma, mb)
+        return self.tf_from_c(ma, None)
+
+    def validate_quantity(self, q):
+        """Checked float64 copy of a quantity of ``quantity_shape`` (NaN allowed)."""
+        cdef double p[3]
+        self.q_to_c(q, p, "q")
+        return self.q_from_c(p)
+
+    def apply(self, tf, q):
+        """Map the point ``q`` through ``tf``: ``R q + t``."""
+        cdef double m[16]
+        cdef double p[3]
+        self.tf_to_c(tf, m, "tf")
+        self.q_to_c(q, p, "q")
+        tf_apply_point(p, m, p)
+        return self.q_from_c(p)
+
+
+cdef Traits _make(str name, int kind, tuple qshape, tuple tfshape):
+    cdef Traits t = Traits.__new__(Traits)
+    t.name = name
+    t.kind = kind
+    t.quantity_shape = qshape
+    t.tf_shape = tfshape
+    t.qdim = qshape[0]
+    return t
+
+
+Rigid3 = _make("Rigid3", POS_RIGID3, (3,), (4, 4))
+Affine3 = _make("Affine3", POS_AFFINE3, (3,), (4, 4))
+Offset3 = _make("Offset3", POS_OFFSET3, (3,), (3,))
+Rigid2 = _make("Rigid2", POS_RIGID2, (2,), (3, 3))
+
+cdef tuple _BY_KIND = (Rigid3, Affine3, Offset3, Rigid2)
+
+
+cdef Traits traits_of_kind(int kind):
+    return <Traits>_BY_KIND[kind]

@@ -1,0 +1,170 @@
+"""Values in a coordinate system: points and free vectors (``CoordValue``).
+
+A value holds a linked copy of its coordinate system, so it moves with it:
+its raw quantity ``q`` stays the same while its world position follows the
+coordinate system.  Arithmetic is frame-safe: operands in other coordinate
+systems are mapped into the left operand's first.
+"""
+
+from numbers import Real
+
+import numpy as np
+
+from ninpos._coordsys import WCS_t, Coordsys
+from ninpos._transform import mapCS
+
+__all__ = ["CoordValue"]
+
+
+def _as_cs(cs, what="cs"):
+    if isinstance(cs, Coordsys):
+        return cs
+    if isinstance(cs, WCS_t):
+        return Coordsys()
+    raise TypeError(f"{what} must be a Coordsys or WCS, got {type(cs).__name__}")
+
+
+class CoordValue:
+    """A point or, with ``vector=True``, a free vector in a coordinate system.
+
+    Parameters
+    ----------
+    cs : Coordsys or WCS
+        The coordinate system the quantity is expressed in.
+    q : array_like, optional
+        The raw quantity (the traits' ``quantity_shape``); default zero.
+        NaN is allowed (it propagates).
+    vector : bool, optional
+        A free vector: mapped by rotation (the linear part) only.
+
+    Notes
+    -----
+    ``p1 - p2`` is a vector in ``p1.cs`` (``p2`` mapped there first);
+    ``p + v``, ``v + p``, ``v + w``, ``p - v``, ``-v``, ``v * s``, ``s * v``
+    and ``v / s`` likewise.  ``p1 + p2`` (adding points), ``-p`` and ``p * s``
+    raise ``TypeError``, as does mixing traits.
+
+    Examples
+    --------
+    >>> from ninpos import Coordsys, WCS, transforms
+    >>> cam = Coordsys(WCS, transforms.translation([0.0, 0.0, 1.0]))
+    >>> p = cam.point([1.0, 0.0, 0.0])
+    >>> p.q_in(WCS)
+    array([1., 0., 1.])
+    >>> (p - cam.origin()).q
+    array([1., 0., 0.])
+    """
+
+    __slots__ = ("_cs", "_q", "_vector")
+
+    def __init__(self, cs, q=None, *, vector=False):
+        cs = _as_cs(cs)
+        traits = cs.traits
+        self._q = traits.zero() if q is None else traits.validate_quantity(q)
+        self._cs = cs.linked_copy()
+        self._vector = bool(vector)
+
+    @classmethod
+    def _make(cls, cs, q, vector):
+        # Internal: ``q`` already a checked float64 array owned by the value.
+        v = cls.__new__(cls)
+        v._cs = cs.linked_copy()
+        v._q = q
+        v._vector = vector
+        return v
+
+    @property
+    def cs(self):
+        """The coordinate system (a linked copy, equal to the one given)."""
+        return self._cs
+
+    @property
+    def q(self):
+        """A copy of the raw quantity (float64)."""
+        return self._q.copy()
+
+    @property
+    def is_vector(self):
+        """True for a free vector, False for a point."""
+        return self._vector
+
+    @property
+    def traits(self):
+        return self._cs.traits
+
+    def to(self, other):
+        """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed)."""
+        return mapCS(self._cs, other)(self)
+
+    def q_in(self, other):
+        """The raw quantity expressed in ``other``."""
+        return self.to(other)._q
+
+    # -- frame-safe algebra ------------------------------------------------------------
+
+    def _in_my_cs(self, other):
+        if other._cs.traits is not self._cs.traits:
+            raise TypeError(f"cannot combine values of traits {self._cs.traits.name} and "
+                            f"{other._cs.traits.name}")
+        return other.q_in(self._cs)
+
+    def __sub__(self, other):
+        if not isinstance(other, CoordValue):
+            return NotImplemented
+        if self._vector and not other._vector:
+            raise TypeError("vector - point is not defined")
+        q = self._q - self._in_my_cs(other)
+        # point - point = vector; point - vector = point; vector - vector = vector
+        return CoordValue._make(self._cs, q, self._vector or not other._vector)
+
+    def __add__(self, other):
+        if not isinstance(other, CoordValue):
+            return NotImplemented
+        if not self._vector and not other._vector:
+            raise TypeError("point + point is not defined (subtract points, or add a vector)")
+        q = self._q + self._in_my_cs(other)
+        return CoordValue._make(self._cs, q, self._vector and other._vector)
+
+    def __neg__(self):
+        if not self._vector:
+            raise TypeError("-point is not defined (negate a vector)")
+        return CoordValue._make(self._cs, -self._q, True)
+
+    def _scalar(self, s, op):
+        if not self._vector:
+            raise TypeError(f"point {op} scalar is not defined (scale a vector)")
+        if isinstance(s, bool) or not isinstance(s, Real):
+            return None
+        return float(s)
+
+    def __mul__(self, s):
+        f = self._scalar(s, "*")
+        if f is None:
+            return NotImplemented
+        return CoordValue._make(self._cs, self._q * f, True)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, s):
+        f = self._scalar(s, "/")
+        if f is None:
+            return NotImplemented
+        return CoordValue._make(self._cs, self._q / f, True)
+
+    def __eq__(self, other):
+        if not isinstance(other, CoordValue):
+            return NotImplemented
+        return (self._cs == other._cs and self._vector == other._vector
+                and np.array_equal(self._q, other._q, equal_nan=True))
+
+    __hash__ = None
+
+    def __array__(self, dtype=None, copy=None):
+        return self._q.copy() if dtype is None else self._q.astype(dtype)
+
+    def __reduce__(self):
+        return (CoordValue._make, (self._cs, self._q, self._vector))
+
+    def __repr__(self):
+        kind = "vector" if self._vector else "point"
+        return f"CoordValue({kind} {np.array2string(self._q, separator=', ')} in {self._cs!r})"
