@@ -9,6 +9,8 @@ moves and locks live in the node, so every linked handle sees them.
 cimport cython
 from libc.stdint cimport uintptr_t
 
+import operator
+
 import numpy as np
 
 from ninpos._kernels cimport (
@@ -113,10 +115,19 @@ cdef Coordsys as_coordsys(object x, str what, int kind):
     raise TypeError(f"{what} must be a Coordsys or WCS, got {type(x).__name__}")
 
 
-cdef int check_hop_limit(long hop_limit) except -1:
+cdef long as_hop_limit(object hop_limit) except? -1:
+    """``hop_limit`` as a C long: an integer >= 0 (not a bool, not a float)."""
+    if type(hop_limit) is not int:
+        if isinstance(hop_limit, bool):
+            raise TypeError("hop_limit must be an integer, got bool")
+        try:
+            hop_limit = operator.index(hop_limit)
+        except TypeError:
+            raise TypeError(f"hop_limit must be an integer, got "
+                            f"{type(hop_limit).__name__}") from None
     if hop_limit < 0:
         raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
-    return 0
+    return hop_limit  # OverflowError past a C long
 
 
 cdef int raise_status(int rc, long hop_limit, str what) except -1:
@@ -131,8 +142,7 @@ cdef int raise_status(int rc, long hop_limit, str what) except -1:
 
 
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
-    """``out`` = transform from ``cs`` to the world."""
-    check_hop_limit(hop_limit)
+    """``out`` = transform from ``cs`` to the world (``hop_limit`` checked >= 0)."""
     if cs.node is None:
         tf_identity(out)
         return 0
@@ -143,8 +153,8 @@ cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
 
 
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
-    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor)."""
-    check_hop_limit(hop_limit)
+    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor;
+    ``hop_limit`` checked >= 0)."""
     if src._kind != dst._kind:
         raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
                         f"{coordsys_traits(dst).name}")
@@ -309,7 +319,7 @@ cdef class Coordsys:
 
     # -- traversal ---------------------------------------------------------------------
 
-    def tf_to_WCS(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_to_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
         """Transform from this coordinate system to the world.
 
         Walks the tree up to the world, or to the first locked node (whose
@@ -334,14 +344,14 @@ cdef class Coordsys:
             The walk needed more than ``hop_limit`` hops.
         """
         cdef double m[16]
-        coordsys_walk(self, hop_limit, m)
+        coordsys_walk(self, as_hop_limit(hop_limit), m)
         return coordsys_traits(self).tf_from_c(m, out)
 
-    def tf_from_WCS(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_from_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
         """Transform from the world to this coordinate system:
         ``traits.invert_tf(self.tf_to_WCS(hop_limit))``."""
         cdef double m[16]
-        coordsys_walk(self, hop_limit, m)
+        coordsys_walk(self, as_hop_limit(hop_limit), m)
         if tf_invert(m, m, self._kind) != POS_OK:
             raise ValueError("tf_from_WCS: the world pose is singular (not invertible)")
         return coordsys_traits(self).tf_from_c(m, out)
@@ -351,12 +361,12 @@ cdef class Coordsys:
         from ninpos.values import CoordValue
         return CoordValue(self)
 
-    def origin_to(self, in_cs, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def origin_to(self, in_cs, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """The origin of this coordinate system expressed in ``in_cs``, as a raw
         quantity: ``mapCS(self, in_cs)(traits.zero())``."""
         cdef double m[16]
         cdef double p[3]
-        coordsys_map(self, as_coordsys(in_cs, "in_cs", self._kind), hop_limit, m)
+        coordsys_map(self, as_coordsys(in_cs, "in_cs", self._kind), as_hop_limit(hop_limit), m)
         p[0] = m[3]
         p[1] = m[7]
         p[2] = m[11]
@@ -364,7 +374,7 @@ cdef class Coordsys:
 
     # -- locking -----------------------------------------------------------------------
 
-    def lock(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def lock(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """Cache ``tf_to_WCS()`` in the backend.
 
         While locked, every walk that reaches this node (its own, its
@@ -372,12 +382,12 @@ cdef class Coordsys:
         its ancestors move.  Locking a locked node keeps its cache.  A WCS
         handle has nothing to cache: locking it does nothing.
         """
-        check_hop_limit(hop_limit)
+        cdef long limit = as_hop_limit(hop_limit)
         if self.node is None:
             return
-        cdef int rc = node_lock(&self.node.c, hop_limit)
+        cdef int rc = node_lock(&self.node.c, limit)
         if rc != POS_OK:
-            raise_status(rc, hop_limit, "lock")
+            raise_status(rc, limit, "lock")
 
     def try_lock(self):
         """``lock()``, returning True (the Lockable requirement)."""

@@ -80,9 +80,11 @@ cdef cnp.ndarray _real_array(object x, str what):
         a = np.asarray(x)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{what} must be a real numeric array: {exc}") from None
-    if a.dtype.kind not in "iuf" or a.dtype.itemsize > 8:
-        raise TypeError(f"{what} must be a real numeric array of at most 64 bits, "
-                        f"got dtype {a.dtype}")
+    # Integers convert exactly; float16 (too coarse for a 1e-6 rotation check)
+    # and longdouble (would be rounded silently) are refused, like complex.
+    if not (a.dtype.kind in "iu" or (a.dtype.kind == "f" and a.dtype.itemsize in (4, 8))):
+        raise TypeError(f"{what} must be a real numeric array (integer, float32 or "
+                        f"float64), got dtype {a.dtype}")
     return a.astype(np.float64, order="C", copy=False)
 
 
