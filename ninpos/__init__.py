@@ -6,7 +6,7 @@ backend.  A transform "from A to B" maps coordinates expressed in A to the
 same point expressed in B: ``p_B = T @ p_A``.
 """
 
-from ninpos import traits
+from ninpos import traits, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import HopLimitExceededError
@@ -31,7 +31,7 @@ __all__ = [
     "mapCS",
     "pos_offset_default_hop_limit",
     "traits",
-
+    "transforms",
 ]
 
 
