@@ -101,6 +101,9 @@ cdef class CoordTf:
     ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
     """
 
+    # ``t @ ndarray`` raises rather than letting NumPy multiply raw matrices.
+    __array_ufunc__ = None
+
     def __init__(self, *args, **kwargs):
         raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
 

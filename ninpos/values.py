@@ -56,6 +56,9 @@ class CoordValue:
     """
 
     __slots__ = ("_cs", "_q", "_vector")
+    # Keep NumPy out of the algebra: ``p + ndarray`` raises instead of adding
+    # raw numbers to a value in some unknown frame.
+    __array_ufunc__ = None
 
     def __init__(self, cs, q=None, *, vector=False):
         cs = _as_cs(cs)
