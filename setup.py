@@ -21,7 +21,9 @@ DEBUG = os.environ.get("NINPOS_CYTHON_DEBUG", "") not in ("", "0")
 
 hop_limit = os.environ.get("POS_OFFSET_DEFAULT_HOP_LIMIT", "1024")
 if not hop_limit.isdigit():
-    raise SystemExit(f"POS_OFFSET_DEFAULT_HOP_LIMIT must be a non-negative integer, got {hop_limit!r}")
+    raise SystemExit(
+        f"POS_OFFSET_DEFAULT_HOP_LIMIT must be a non-negative integer, got {hop_limit!r}"
+    )
 
 directives = {
     "language_level": 3,

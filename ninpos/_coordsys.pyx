@@ -11,8 +11,6 @@ from libc.stdint cimport uintptr_t
 
 import operator
 
-import numpy as np
-
 from ninpos._kernels cimport (
     POS_ERR_HOP_LIMIT,
     POS_ERR_NOMEM,
@@ -94,7 +92,7 @@ class WCS_t:
 WCS = WCS_t()
 
 
-cdef inline Traits coordsys_traits(Coordsys cs):
+cdef Traits coordsys_traits(Coordsys cs):
     # Invariant: cs._kind == cs.node.c.kind whenever there is a node.
     return traits_of_kind(cs._kind)
 

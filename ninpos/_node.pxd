@@ -13,8 +13,9 @@ from libc.stdint cimport uint64_t
 
 cdef struct pos_node:
     double local[16]      # node -> parent
-    double* cache         # node -> world, valid while ``locked`` (double[16],
-                          # allocated by the first lock, freed with the node)
+    # node -> world, valid while ``locked`` (a double[16] allocated by the
+    # first lock and freed with the node)
+    double* cache
     pos_node* parent      # NULL: the parent is the world
     uint64_t version      # epoch stamp of the last mutation of this node
     uint64_t depth_stamp  # topology epoch at which ``depth`` was cached

@@ -3,8 +3,6 @@
 
 from libc.string cimport memcpy
 
-import numpy as np
-
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,

@@ -10,7 +10,7 @@ from numbers import Real
 
 import numpy as np
 
-from ninpos._coordsys import WCS_t, Coordsys
+from ninpos._coordsys import Coordsys, WCS_t
 from ninpos._transform import mapCS
 
 __all__ = ["CoordValue"]

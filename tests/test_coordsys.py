@@ -11,8 +11,8 @@ from helpers import chain, planar, rigid, world_of
 from ninpos import (
     WCS,
     Affine3,
-    CoordValue,
     Coordsys,
+    CoordValue,
     HopLimitExceededError,
     Offset3,
     Rigid2,

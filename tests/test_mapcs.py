@@ -8,9 +8,9 @@ from helpers import chain, planar, rigid, world_of
 
 from ninpos import (
     WCS,
+    Coordsys,
     CoordTf,
     CoordValue,
-    Coordsys,
     HopLimitExceededError,
     Offset3,
     Rigid2,

@@ -14,7 +14,7 @@ import pytest
 from helpers import chain, rigid, world_of
 
 import ninpos
-from ninpos import WCS, CoordValue, Coordsys, HopLimitExceededError, mapCS
+from ninpos import WCS, Coordsys, CoordValue, HopLimitExceededError, mapCS
 
 
 @pytest.fixture

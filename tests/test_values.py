@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from helpers import planar, rigid, world_of
 
-from ninpos import WCS, CoordValue, Coordsys, Rigid2, mapCS
+from ninpos import WCS, Coordsys, CoordValue, Rigid2, mapCS
 
 
 @pytest.fixture
@@ -105,7 +105,7 @@ def test_algebra_errors(frames, rng):
     with pytest.raises(TypeError, match="vector - point"):
         v - p
     with pytest.raises(TypeError, match="-point"):
-        -p
+        _ = -p
     with pytest.raises(TypeError, match="point \\* scalar"):
         p * 2.0
     with pytest.raises(TypeError):

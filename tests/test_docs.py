@@ -1,0 +1,34 @@
+"""The docstring examples run, and the demo of the README runs."""
+
+import doctest
+import subprocess
+import sys
+
+import ninpos._coordsys
+import ninpos._transform
+import pytest
+
+import ninpos
+import ninpos.transforms
+import ninpos.values
+
+
+@pytest.mark.parametrize(
+    "module",
+    [ninpos._coordsys, ninpos._transform, ninpos.values, ninpos.transforms],
+    ids=lambda m: m.__name__,
+)
+def test_docstring_examples(module):
+    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0
+    assert result.failed == 0
+
+
+def test_demo_runs():
+    out = subprocess.run(
+        [sys.executable, "-m", "ninpos"], capture_output=True, text=True, check=True, timeout=60
+    ).stdout
+    assert "tool origin in WCS:" in out
+    assert "Lock the elbow" in out
+    # The shoulder turned 90 degrees: the tool moved from (2.5, 0, 0.5) to (1, 1.5, 0.5).
+    assert "[2.5 0.  0.5]" in out and "[1.  1.5 0.5]" in out
