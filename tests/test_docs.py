@@ -32,3 +32,15 @@ def test_demo_runs():
     assert "Lock the elbow" in out
     # The shoulder turned 90 degrees: the tool moved from (2.5, 0, 0.5) to (1, 1.5, 0.5).
     assert "[2.5 0.  0.5]" in out and "[1.  1.5 0.5]" in out
+
+
+def test_readme_python_blocks_run():
+    """Every ```python block of the README runs as written."""
+    import pathlib
+    import re
+
+    readme = pathlib.Path(__file__).resolve().parent.parent / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), re.S)
+    assert blocks
+    for block in blocks:
+        exec(compile(block, str(readme), "exec"), {})
