@@ -7,16 +7,19 @@ same point expressed in B: ``p_B = T @ p_A``.
 """
 
 from ninpos import traits
+from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import HopLimitExceededError
 from ninpos.traits import Affine3, Offset3, Rigid2, Rigid3, Traits
-from ninpos.values import CoordValue
+from ninpos.values import CoordCloud, CoordValue
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Affine3",
+    "Bridge",
+    "CoordCloud",
     "CoordTf",
     "CoordValue",
     "Coordsys",

@@ -512,6 +512,12 @@ cdef class Coordsys:
         from ninpos.values import CoordValue
         return CoordValue(self, v, vector=True)
 
+    def cloud(self, array, *, vector=False):
+        """N points (or free vectors) in this coordinate system (``CoordCloud``);
+        the ``(N, d)`` float32/float64 array is kept without a copy."""
+        from ninpos.values import CoordCloud
+        return CoordCloud(self, array, vector=vector)
+
     def __repr__(self):
         cdef str tname = coordsys_traits(self).name
         if self.node is None:

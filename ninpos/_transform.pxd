@@ -10,4 +10,5 @@ cdef class CoordTf:
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m)
-cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x, bint vector)
+cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x, bint vector,
+                        object out=*)

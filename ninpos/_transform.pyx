@@ -19,6 +19,7 @@ from ninpos._kernels cimport (
     tf_compose,
     tf_invert,
 )
+from ninpos._cloud cimport cloud_input, cloud_map
 from ninpos.traits cimport Traits
 
 from ninpos._coordsys import WCS_t
@@ -96,7 +97,8 @@ cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):
 cdef class CoordTf:
     """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``).
 
-    ``t(x)`` maps a raw quantity, or a ``CoordValue`` in ``src``, to ``dst``;
+    ``t(x)`` maps a raw quantity, a raw ``(N, d)`` array, or a ``CoordValue``
+    or ``CoordCloud`` in ``src``, to ``dst``;
     ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
     """
 
@@ -126,28 +128,40 @@ cdef class CoordTf:
         a = self.tf
         return a if dtype is None else a.astype(dtype, copy=False)
 
-    def __call__(self, x, *, vector=False):
+    def __call__(self, x, *, vector=False, out=None):
         """Map ``x`` from ``src`` to ``dst``.
 
         Parameters
         ----------
-        x : array_like or CoordValue
-            A raw quantity of the traits' ``quantity_shape`` (a point, or a
-            free vector with ``vector=True``), or a ``CoordValue`` in ``src``
-            (which carries its own kind).
+        x : array_like, CoordValue or CoordCloud
+            A raw quantity of the traits' ``quantity_shape``, a raw ``(N, d)``
+            array of them (float32 or float64, any strides; integers are
+            converted to float64), or a ``CoordValue`` or ``CoordCloud`` in
+            ``src`` (which carries its own kind).
+        vector : bool, optional
+            For raw input: map free vectors (rotation only, no translation).
+        out : ndarray, optional
+            For arrays and clouds: an ``(N, d)`` writeable array of the input's
+            dtype to write into (any strides); it may be the input array itself
+            (in place).
 
         Returns
         -------
-        ndarray or CoordValue
-            Same kind as ``x``, expressed in ``dst``.
+        ndarray, CoordValue or CoordCloud
+            Same kind as ``x``, expressed in ``dst``; an array result has the
+            input's dtype.
 
         Raises
         ------
         ValueError
-            ``x`` is a value in another coordinate system than ``src``, or has
-            the wrong shape.
+            ``x`` is a value or cloud in another coordinate system than
+            ``src``, has the wrong shape, or ``out`` is unsuitable (read-only,
+            wrong dtype or shape, overlapping the input without being it).
+        TypeError
+            ``x`` has an unsupported dtype, or ``vector=`` was given with a
+            value or cloud.
         """
-        return map_through(self.m, self._src, self._dst, x, vector)
+        return map_through(self.m, self._src, self._dst, x, vector, out)
 
     def inverse(self):
         """The transform from ``dst`` to ``src``."""
@@ -184,15 +198,18 @@ def _restore_coordtf(Coordsys src, Coordsys dst, tf):
 
 
 cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
-                        bint vector):
-    """Map a raw quantity or a CoordValue in ``src`` through ``m`` into ``dst``."""
-    from ninpos.values import CoordValue
+                        bint vector, object out=None):
+    """Map a raw quantity, a raw (N, d) array, a CoordValue or a CoordCloud in
+    ``src`` through ``m`` into ``dst``."""
+    from ninpos.values import CoordCloud, CoordValue
     cdef Traits tr = coordsys_traits(src)
     cdef double p[3]
     if isinstance(x, CoordValue):
         if vector:
             raise TypeError("vector= applies to raw quantities; a CoordValue carries its "
                             "own kind")
+        if out is not None:
+            raise TypeError("out= applies to arrays and clouds, not to a CoordValue")
         if not (x.cs == src):
             raise ValueError(f"the value is in {x.cs!r}, not in the source {src!r}")
         tr.q_to_c(x._q, p, "q")
@@ -201,8 +218,24 @@ cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
         else:
             tf_apply_point(p, m, p)
         return CoordValue._make(dst, tr.q_from_c(p), x.is_vector)
+    if isinstance(x, CoordCloud):
+        if vector:
+            raise TypeError("vector= applies to raw arrays; a CoordCloud carries its own kind")
+        if not (x.cs == src):
+            raise ValueError(f"the cloud is in {x.cs!r}, not in the source {src!r}")
+        return CoordCloud._make(dst, cloud_map(m, src._kind, x._array, x._vector, out),
+                                x._vector)
     if isinstance(x, (Coordsys, WCS_t)):
         raise TypeError("a transform maps quantities and values, not coordinate systems")
+    if not isinstance(x, np.ndarray):
+        try:
+            x = np.asarray(x)
+        except (TypeError, ValueError):
+            pass    # q_to_c below reports it
+    if isinstance(x, np.ndarray) and (<object>x).ndim == 2:
+        return cloud_map(m, src._kind, cloud_input(x, tr.qdim, "x"), vector, out)
+    if out is not None:
+        raise TypeError("out= applies to (N, d) arrays and clouds, not to a single quantity")
     tr.q_to_c(x, p, "x")
     if vector:
         tf_apply_vector(p, m, p)

@@ -1,4 +1,5 @@
-"""Values in a coordinate system: points and free vectors (``CoordValue``).
+"""Values in a coordinate system: points and free vectors (``CoordValue``),
+and clouds of them (``CoordCloud``).
 
 A value holds a linked copy of its coordinate system, so it moves with it:
 its raw quantity ``q`` stays the same while its world position follows the
@@ -10,10 +11,11 @@ from numbers import Real
 
 import numpy as np
 
+from ninpos._cloud import check_cloud_array
 from ninpos._coordsys import WCS_t, Coordsys
 from ninpos._transform import mapCS
 
-__all__ = ["CoordValue"]
+__all__ = ["CoordCloud", "CoordValue"]
 
 
 def _as_cs(cs, what="cs"):
@@ -168,3 +170,129 @@ class CoordValue:
     def __repr__(self):
         kind = "vector" if self._vector else "point"
         return f"CoordValue({kind} {np.array2string(self._q, separator=', ')} in {self._cs!r})"
+
+
+class CoordCloud:
+    """N points (or, with ``vector=True``, N free vectors) in one coordinate system.
+
+    Parameters
+    ----------
+    cs : Coordsys or WCS
+        The coordinate system the quantities are expressed in; the cloud holds
+        a linked copy, so it moves with ``cs``.
+    array : array_like, shape (N, d)
+        ``d`` is the traits' quantity size (3, or 2 for Rigid2).  A float32 or
+        float64 array in native byte order is kept as it is, *without a copy*,
+        in any memory layout (C or Fortran order, sliced, negative strides):
+        writing into it changes the cloud.  Integer arrays and nested
+        sequences are converted to a new float64 array.  Other dtypes
+        (float16, long double, complex, bool, object, non-native byte order)
+        raise ``TypeError``; a wrong shape raises ``ValueError``.  NaN is
+        allowed (it is mapped like any number).
+    vector : bool, optional
+        Free vectors: mapped by the linear part only, never translated.
+
+    Notes
+    -----
+    ``c.to(other)`` and ``c.array_in(other)`` map every quantity in C without
+    the GIL and keep the dtype: a float32 cloud maps to float32 (computed in
+    double, rounded once).  ``c[i]`` is a ``CoordValue`` (float64 quantity),
+    ``c[a:b]`` a cloud viewing the same memory.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ninpos import Coordsys, WCS, transforms
+    >>> lidar = Coordsys(WCS, transforms.translation([0.0, 0.0, 2.0]))
+    >>> c = lidar.cloud(np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+    >>> c.array_in(WCS)
+    array([[1., 0., 2.],
+           [0., 1., 2.]])
+    >>> len(c), c[1].q
+    (2, array([0., 1., 0.]))
+    """
+
+    __slots__ = ("_cs", "_array", "_vector")
+
+    def __init__(self, cs, array, *, vector=False):
+        cs = _as_cs(cs)
+        self._array = check_cloud_array(array, cs.traits.quantity_shape[0], "array")
+        self._cs = cs.linked_copy()
+        self._vector = bool(vector)
+
+    @classmethod
+    def _make(cls, cs, array, vector):
+        # Internal: ``array`` already a checked (N, d) float32/float64 array.
+        c = cls.__new__(cls)
+        c._cs = cs.linked_copy()
+        c._array = array
+        c._vector = vector
+        return c
+
+    @property
+    def cs(self):
+        """The coordinate system (a linked copy, equal to the one given)."""
+        return self._cs
+
+    @property
+    def array(self):
+        """The raw ``(N, d)`` array (the array held, not a copy)."""
+        return self._array
+
+    @property
+    def dtype(self):
+        """float32 or float64."""
+        return self._array.dtype
+
+    @property
+    def is_vector(self):
+        """True for free vectors, False for points."""
+        return self._vector
+
+    @property
+    def traits(self):
+        return self._cs.traits
+
+    def __len__(self):
+        return self._array.shape[0]
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return CoordCloud._make(self._cs, self._array[index], self._vector)
+        if isinstance(index, bool) or not hasattr(index, "__index__"):
+            raise TypeError(f"cloud indices must be integers or slices, got "
+                            f"{type(index).__name__}")
+        q = np.array(self._array[index], dtype=np.float64)   # IndexError when out of range
+        return CoordValue._make(self._cs, q, self._vector)
+
+    def to(self, other, *, out=None):
+        """The same quantities as a ``CoordCloud`` in ``other`` (``WCS`` allowed).
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+        out : ndarray, optional
+            Writeable ``(N, d)`` array of this cloud's dtype to fill (any
+            strides; it may be ``self.array`` itself, for an in-place map).
+        """
+        return mapCS(self._cs, other)(self, out=out)
+
+    def array_in(self, other, *, out=None):
+        """The raw ``(N, d)`` array expressed in ``other`` (same dtype); see ``to``."""
+        return mapCS(self._cs, other)(self, out=out)._array
+
+    def __array__(self, dtype=None, copy=None):
+        a = self._array
+        if dtype is not None and np.dtype(dtype) != a.dtype:
+            return a.astype(dtype)
+        return a.copy() if copy else a
+
+    def __reduce__(self):
+        # The handle pickles its node chain through the pickle memo: a cloud
+        # pickled with its coordinate system comes back linked to it.
+        return (CoordCloud._make, (self._cs, self._array, self._vector))
+
+    def __repr__(self):
+        kind = "vectors" if self._vector else "points"
+        return (f"CoordCloud({len(self)} {kind} {self._array.dtype} "
+                f"in {self._cs!r})")

@@ -1,0 +1,215 @@
+# cython: language_level=3
+"""Mapping point clouds: one transform applied to N quantities in C, without the GIL.
+
+A cloud is an ``(N, d)`` array of float32 or float64, ``d`` = 3 (Rigid3,
+Affine3, Offset3) or 2 (Rigid2), in any memory layout (C or Fortran order,
+sliced with a step, negative strides).  ``cloud_kernel`` maps it through the
+row-major homogeneous ``double[16]`` ``m``::
+
+    point:   p' = R p + t        vector:  v' = R v      (R the linear part)
+
+The last row of ``m`` (always ``0 0 0 1``) is never read, and a Rigid2
+cloud uses only the top-left 2x2 block and ``(tx, ty)`` of its planar
+embedding.  The arithmetic is done in double for both dtypes (float32 results
+are the float64 results rounded once).
+
+``cloud_kernel`` copies ``m`` into C locals, so that the compiler keeps the
+twelve coefficients in registers (writes through ``out`` could otherwise alias
+them), reads each point fully before writing it (``out`` may be ``src``
+itself: in place), and allocates nothing: no temporary of size N.
+
+``cloud_input`` and ``cloud_map`` are the Python boundary: they check dtype,
+shape and ``out`` once, then run the kernel inside ``with nogil:``, so other
+Python threads keep running while a large cloud is mapped.
+
+Input dtypes: float32 and float64 in native byte order are used as they are
+(no copy).  Integer arrays (and nested sequences) are converted to float64
+(a copy).  float16, long double, complex, bool, object and non-native byte
+order raise ``TypeError``: silently widening them would hide a conversion
+the caller should choose.
+"""
+
+cimport cython
+cimport numpy as cnp
+
+import numpy as np
+
+from ninpos._kernels cimport POS_RIGID2
+
+cnp.import_array()
+
+__all__ = ["check_cloud_array", "map_array"]
+
+
+@cython.boundscheck(False)
+@cython.wraparound(False)
+cdef int cloud_kernel(const floating[:, :] src, floating[:, :] out, const double* m,
+                      int d, bint vector) noexcept nogil:
+    """Map every row of ``src`` into ``out`` (same shape; may be the same memory).
+
+    Shapes are the caller's to check: ``src`` and ``out`` are ``(n, d)``.
+    Returns 0.
+    """
+    cdef Py_ssize_t n = src.shape[0], i
+    if n == 0:
+        return 0
+    # The transform in locals (see the module docstring).
+    cdef double r00 = m[0], r01 = m[1], r02 = m[2], t0 = m[3]
+    cdef double r10 = m[4], r11 = m[5], r12 = m[6], t1 = m[7]
+    cdef double r20 = m[8], r21 = m[9], r22 = m[10], t2 = m[11]
+    cdef double x, y, z
+    if vector:
+        t0 = t1 = t2 = 0.0
+    cdef Py_ssize_t isz = sizeof(floating)
+    cdef Py_ssize_t ss0 = src.strides[0], ss1 = src.strides[1]
+    cdef Py_ssize_t os0 = out.strides[0], os1 = out.strides[1]
+    cdef const floating* s = &src[0, 0]
+    cdef floating* o = &out[0, 0]
+    cdef const char* sb = <const char*>s
+    cdef char* ob = <char*>o
+
+    if d == 3:
+        if ss1 == isz and os1 == isz and ss0 == 3 * isz and os0 == 3 * isz:
+            # Contiguous rows: a plain indexed loop the compiler vectorises.
+            for i in range(n):
+                x = s[3 * i]
+                y = s[3 * i + 1]
+                z = s[3 * i + 2]
+                o[3 * i] = <floating>(r00 * x + r01 * y + r02 * z + t0)
+                o[3 * i + 1] = <floating>(r10 * x + r11 * y + r12 * z + t1)
+                o[3 * i + 2] = <floating>(r20 * x + r21 * y + r22 * z + t2)
+        else:
+            # Any strides, in bytes (negative strides and non-multiples of
+            # the item size included).
+            for i in range(n):
+                x = (<const floating*>(sb + i * ss0))[0]
+                y = (<const floating*>(sb + i * ss0 + ss1))[0]
+                z = (<const floating*>(sb + i * ss0 + 2 * ss1))[0]
+                (<floating*>(ob + i * os0))[0] = <floating>(r00 * x + r01 * y + r02 * z + t0)
+                (<floating*>(ob + i * os0 + os1))[0] = <floating>(
+                    r10 * x + r11 * y + r12 * z + t1)
+                (<floating*>(ob + i * os0 + 2 * os1))[0] = <floating>(
+                    r20 * x + r21 * y + r22 * z + t2)
+    else:
+        # Planar: the rotation about z and (tx, ty) of the embedding.
+        if ss1 == isz and os1 == isz and ss0 == 2 * isz and os0 == 2 * isz:
+            for i in range(n):
+                x = s[2 * i]
+                y = s[2 * i + 1]
+                o[2 * i] = <floating>(r00 * x + r01 * y + t0)
+                o[2 * i + 1] = <floating>(r10 * x + r11 * y + t1)
+        else:
+            for i in range(n):
+                x = (<const floating*>(sb + i * ss0))[0]
+                y = (<const floating*>(sb + i * ss0 + ss1))[0]
+                (<floating*>(ob + i * os0))[0] = <floating>(r00 * x + r01 * y + t0)
+                (<floating*>(ob + i * os0 + os1))[0] = <floating>(r10 * x + r11 * y + t1)
+    return 0
+
+
+cdef cnp.ndarray cloud_input(object x, int qdim, str what):
+    """``x`` as an ``(N, qdim)`` float32/float64 array, without a copy when it is one.
+
+    Raises ``TypeError`` for a dtype that is not accepted (see the module
+    docstring) and ``ValueError`` for a wrong shape.
+    """
+    cdef cnp.ndarray a
+    if isinstance(x, np.ndarray):
+        a = <cnp.ndarray>x
+    else:
+        try:
+            a = np.asarray(x)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"{what} must be a real numeric (N, {qdim}) array: {exc}") from None
+    dt = a.dtype
+    if dt.kind == "f":
+        if dt.itemsize != 4 and dt.itemsize != 8:
+            raise TypeError(f"{what} must be float32 or float64, got dtype {dt} "
+                            f"(convert it with .astype(np.float64))")
+        if not dt.isnative:
+            raise TypeError(f"{what} has non-native byte order (dtype {dt.str}); convert it "
+                            f"with .astype({dt.newbyteorder('=').name})")
+    elif dt.kind in "iu":
+        a = a.astype(np.float64)    # documented: integers become float64 (a copy)
+    else:
+        raise TypeError(f"{what} must be a real float32 or float64 array, got dtype {dt}")
+    if a.ndim != 2 or a.shape[1] != qdim:
+        raise ValueError(f"{what} must have shape (N, {qdim}), got {(<object>a).shape}")
+    return a
+
+
+cdef int _check_out(cnp.ndarray src, object out) except -1:
+    if not isinstance(out, np.ndarray):
+        raise TypeError(f"out must be a numpy.ndarray, got {type(out).__name__}")
+    cdef cnp.ndarray o = <cnp.ndarray>out
+    if o.dtype != src.dtype:
+        raise ValueError(f"out must have the dtype of the input ({src.dtype}), got {o.dtype}")
+    if not o.dtype.isnative:
+        raise ValueError(f"out has non-native byte order (dtype {o.dtype.str})")
+    if (<object>o).shape != (<object>src).shape:
+        raise ValueError(f"out must have the shape of the input {(<object>src).shape}, "
+                         f"got {(<object>o).shape}")
+    if not cnp.PyArray_ISWRITEABLE(o):
+        raise ValueError("out is read-only")
+    if o is src or src.shape[0] == 0:
+        return 0
+    # In place (the very same elements) is fine: each point is read before it
+    # is written.  Any other overlap would read points already overwritten.
+    if (cnp.PyArray_DATA(o) == cnp.PyArray_DATA(src)
+            and o.strides[0] == src.strides[0] and o.strides[1] == src.strides[1]):
+        return 0
+    if np.may_share_memory(o, src):
+        try:
+            overlap = np.shares_memory(o, src, max_work=100_000)
+        except np.exceptions.TooHardError:
+            overlap = True
+        if overlap:
+            raise ValueError("out overlaps the input without being the input itself; "
+                             "pass the input array for an in-place map, or a separate array")
+    return 0
+
+
+cdef cnp.ndarray cloud_map(const double* m, int kind, cnp.ndarray src, bint vector,
+                           object out):
+    """Map the checked cloud array ``src`` (see ``cloud_input``) into ``out`` (None:
+    a new C-ordered array of its shape and dtype) and return ``out``."""
+    cdef int d = 2 if kind == POS_RIGID2 else 3
+    cdef cnp.ndarray o
+    if out is None:
+        o = np.empty_like(src, order="C")
+    else:
+        _check_out(src, out)
+        o = <cnp.ndarray>out
+    cdef const double[:, :] s64
+    cdef double[:, :] o64
+    cdef const float[:, :] s32
+    cdef float[:, :] o32
+    if src.dtype.itemsize == 8:
+        s64 = src
+        o64 = o
+        with nogil:
+            cloud_kernel(s64, o64, m, d, vector)
+    else:
+        s32 = src
+        o32 = o
+        with nogil:
+            cloud_kernel(s32, o32, m, d, vector)
+    return o
+
+
+def check_cloud_array(x, int qdim, str what="array"):
+    """``x`` as an ``(N, qdim)`` float32 or float64 array (no copy when it already
+    is one; integers are converted to float64)."""
+    return cloud_input(x, qdim, what)
+
+
+def map_array(tf16, array, *, int kind=0, bint vector=False, out=None):
+    """Map an ``(N, d)`` array through a row-major 4x4 ``tf16`` (testing aid; the
+    public way is ``mapCS(a, b)(array)``).  No validation of ``tf16``."""
+    cdef double m[16]
+    cdef cnp.ndarray t = np.ascontiguousarray(tf16, dtype=np.float64).reshape(16)
+    cdef int i
+    for i in range(16):
+        m[i] = t[i]
+    cdef int d = 2 if kind == POS_RIGID2 else 3
+    return cloud_map(m, kind, cloud_input(array, d, "array"), vector, out)
