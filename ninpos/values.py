@@ -12,7 +12,7 @@ from numbers import Real
 import numpy as np
 
 from ninpos._cloud import check_cloud_array
-from ninpos._coordsys import WCS_t, Coordsys
+from ninpos._coordsys import Coordsys, WCS_t
 from ninpos._transform import mapCS
 
 __all__ = ["CoordCloud", "CoordValue"]
