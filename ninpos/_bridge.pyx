@@ -39,7 +39,7 @@ from libc.stdint cimport uint64_t
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
-    check_hop_limit,
+    as_hop_limit,
     coordsys_map,
     coordsys_traits,
 )
@@ -122,7 +122,7 @@ cdef class Bridge:
         PyMem_Free(self._path)
         self._path = NULL
 
-    def __init__(self, a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def __init__(self, a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         cdef int kind = POS_RIGID3
         if isinstance(a, Coordsys):
             kind = (<Coordsys>a)._kind
@@ -130,13 +130,13 @@ cdef class Bridge:
             kind = (<Coordsys>b)._kind
         cdef Coordsys src = as_coordsys(a, "a", kind)
         cdef Coordsys dst = as_coordsys(b, "b", kind)
-        check_hop_limit(hop_limit)
+        cdef long limit = as_hop_limit(hop_limit)
         if src._kind != dst._kind:
             raise TypeError(f"cannot bridge traits {coordsys_traits(src).name} and "
                             f"{coordsys_traits(dst).name}")
         self._src = src.linked_copy()
         self._dst = dst.linked_copy()
-        self._hop_limit = hop_limit
+        self._hop_limit = limit
         self._valid = False
 
     # -- keeping the transform current ---------------------------------------------

@@ -8,6 +8,7 @@ import numpy as np
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
+    as_hop_limit,
     coordsys_map,
     coordsys_traits,
 )
@@ -40,7 +41,7 @@ cdef tuple _ends(object a, object b):
     return as_coordsys(a, "a", kind), as_coordsys(b, "b", kind)
 
 
-def mapCS(a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
     Walks both coordinate systems up only to their lowest common ancestor
@@ -80,7 +81,7 @@ def mapCS(a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     cdef Coordsys src, dst
     src, dst = _ends(a, b)
     cdef CoordTf t = CoordTf.__new__(CoordTf)
-    coordsys_map(src, dst, hop_limit, t.m)
+    coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
     t._src = src.linked_copy()
     t._dst = dst.linked_copy()
     return t
@@ -101,6 +102,9 @@ cdef class CoordTf:
     or ``CoordCloud`` in ``src``, to ``dst``;
     ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
     """
+
+    # ``t @ ndarray`` raises rather than letting NumPy multiply raw matrices.
+    __array_ufunc__ = None
 
     def __init__(self, *args, **kwargs):
         raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
@@ -227,12 +231,11 @@ cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
                                 x._vector)
     if isinstance(x, (Coordsys, WCS_t)):
         raise TypeError("a transform maps quantities and values, not coordinate systems")
-    if not isinstance(x, np.ndarray):
-        try:
-            x = np.asarray(x)
-        except (TypeError, ValueError):
-            pass    # q_to_c below reports it
-    if isinstance(x, np.ndarray) and (<object>x).ndim == 2:
+    # A 2-D array (or a sequence of sequences) is a cloud; anything else is
+    # checked as one quantity (without converting it twice).
+    if ((isinstance(x, np.ndarray) and (<object>x).ndim == 2)
+            or (isinstance(x, (list, tuple)) and len(x) > 0
+                and isinstance(x[0], (list, tuple, np.ndarray)))):
         return cloud_map(m, src._kind, cloud_input(x, tr.qdim, "x"), vector, out)
     if out is not None:
         raise TypeError("out= applies to (N, d) arrays and clouds, not to a single quantity")
