@@ -4,6 +4,7 @@ import doctest
 import subprocess
 import sys
 
+import ninpos._bridge
 import ninpos._coordsys
 import ninpos._transform
 import pytest
@@ -15,7 +16,7 @@ import ninpos.values
 
 @pytest.mark.parametrize(
     "module",
-    [ninpos._coordsys, ninpos._transform, ninpos.values, ninpos.transforms],
+    [ninpos._coordsys, ninpos._transform, ninpos._bridge, ninpos.values, ninpos.transforms],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module):
