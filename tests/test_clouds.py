@@ -342,37 +342,71 @@ def test_coordcloud_pickle_and_deepcopy_keep_links():
 
 
 def test_gil_released_while_mapping():
-    """A second thread keeps a meaningful share of its pace while big clouds map."""
+    """A second Python thread keeps running *during* one large mapping call.
+
+    The spinner stamps the time as fast as it can; only stamps well inside a
+    call (from its start plus 10% to 90% of its duration measured alone) are
+    counted, and compared with the same count during a C call known to hold
+    the GIL (``sum(range(n))``) of about the same duration.
+    """
     cs, _ = tree(Rigid3, np.random.default_rng(0))
     t = mapCS(cs, WCS)
-    pts = np.random.default_rng(1).normal(size=(2_000_000, 3))
+    pts = np.random.default_rng(1).normal(size=(6_000_000, 3)).astype(np.float32)
     out = np.empty_like(pts)
-    t(pts, out=out)                                     # warm up
 
-    def count_for(seconds, busy):
-        counter = [0]
+    def mapping():
+        t(pts, out=out)
+
+    def duration(f):
+        best = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            f()
+            best = min(best, time.perf_counter() - t0)
+        return best
+
+    d = duration(mapping)
+    k = 1_000_000
+    k = int(1.5 * k * d / duration(lambda: sum(range(k)))) + 1    # outlasts the window
+
+    def holding():
+        sum(range(k))
+
+    def stamps_inside(f, calls=10):
+        stamps = []
         stop = threading.Event()
 
         def spin():
+            clock = time.perf_counter
             while not stop.is_set():
-                counter[0] += 1
+                stamps.append(clock())
 
         th = threading.Thread(target=spin)
         th.start()
-        end = time.perf_counter() + seconds
-        while time.perf_counter() < end:
-            if busy:
-                t(pts, out=out)
-            else:
-                time.sleep(0.005)
-        stop.set()
-        th.join()
-        return counter[0]
+        windows = []
+        try:
+            time.sleep(0.02)
+            for _ in range(calls):
+                t0 = time.perf_counter()
+                f()
+                windows.append((t0 + 0.1 * d, t0 + 0.9 * d))
+                time.sleep(0.002)
+        finally:
+            stop.set()
+            th.join()
+        return sum(1 for s in stamps for lo, hi in windows if lo <= s <= hi)
 
-    alone = count_for(0.3, busy=False)
-    mapping = count_for(0.3, busy=True)
-    # With the GIL held the spinner would only run between calls (a few %).
-    assert mapping > 0.2 * alone, (mapping, alone)
+    # A loaded 2-core machine may not schedule the spinner at all for a
+    # while: up to three tries; a kernel holding the GIL fails all of them.
+    seen = []
+    for _ in range(3):
+        held = stamps_inside(holding)
+        released = stamps_inside(mapping)
+        seen.append((released, held))
+        if released >= 50 and released > 5 * held + 10:
+            break
+    else:
+        pytest.fail(f"no progress of another thread during mapping: {seen}")
 
 
 def test_no_temporary_of_size_n():
