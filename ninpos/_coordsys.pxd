@@ -14,6 +14,7 @@ cdef Traits coordsys_traits(Coordsys cs)
 cdef Coordsys coordsys_from_node(Node node, int kind)
 cdef Coordsys as_coordsys(object x, str what, int kind)
 cdef int check_hop_limit(long hop_limit) except -1
+cdef long as_hop_limit(object hop_limit) except -1
 cdef int raise_status(int rc, long hop_limit, str what) except -1
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1

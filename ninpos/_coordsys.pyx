@@ -7,6 +7,7 @@ moves and locks live in the node, so every linked handle sees them.
 """
 
 cimport cython
+from cpython.number cimport PyNumber_Index
 from libc.stdint cimport uintptr_t
 
 import numpy as np
@@ -117,6 +118,31 @@ cdef int check_hop_limit(long hop_limit) except -1:
     if hop_limit < 0:
         raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
     return 0
+
+
+cdef long as_hop_limit(object hop_limit) except -1:
+    """A ``hop_limit`` argument as a C long >= 0.
+
+    Only integers are accepted (anything with ``__index__``, e.g. numpy
+    integers): a typed ``long`` argument would silently truncate a float
+    (1.5 -> 1).  Bools are refused too: ``tf_to_WCS(True)`` is a mistake, not
+    a limit of one hop.
+    """
+    if type(hop_limit) is not int:
+        if isinstance(hop_limit, bool) or isinstance(hop_limit, float):
+            raise TypeError(f"hop_limit must be an integer, got {type(hop_limit).__name__}")
+        try:
+            hop_limit = PyNumber_Index(hop_limit)
+        except TypeError:
+            raise TypeError(f"hop_limit must be an integer, "
+                            f"got {type(hop_limit).__name__}") from None
+    cdef long h
+    try:
+        h = hop_limit
+    except OverflowError:
+        raise OverflowError(f"hop_limit={hop_limit} does not fit in a C long") from None
+    check_hop_limit(h)
+    return h
 
 
 cdef int raise_status(int rc, long hop_limit, str what) except -1:
@@ -309,7 +335,7 @@ cdef class Coordsys:
 
     # -- traversal ---------------------------------------------------------------------
 
-    def tf_to_WCS(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_to_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
         """Transform from this coordinate system to the world.
 
         Walks the tree up to the world, or to the first locked node (whose
@@ -334,14 +360,14 @@ cdef class Coordsys:
             The walk needed more than ``hop_limit`` hops.
         """
         cdef double m[16]
-        coordsys_walk(self, hop_limit, m)
+        coordsys_walk(self, as_hop_limit(hop_limit), m)
         return coordsys_traits(self).tf_from_c(m, out)
 
-    def tf_from_WCS(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_from_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
         """Transform from the world to this coordinate system:
         ``traits.invert_tf(self.tf_to_WCS(hop_limit))``."""
         cdef double m[16]
-        coordsys_walk(self, hop_limit, m)
+        coordsys_walk(self, as_hop_limit(hop_limit), m)
         if tf_invert(m, m, self._kind) != POS_OK:
             raise ValueError("tf_from_WCS: the world pose is singular (not invertible)")
         return coordsys_traits(self).tf_from_c(m, out)
@@ -351,12 +377,12 @@ cdef class Coordsys:
         from ninpos.values import CoordValue
         return CoordValue(self)
 
-    def origin_to(self, in_cs, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def origin_to(self, in_cs, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """The origin of this coordinate system expressed in ``in_cs``, as a raw
         quantity: ``mapCS(self, in_cs)(traits.zero())``."""
         cdef double m[16]
         cdef double p[3]
-        coordsys_map(self, as_coordsys(in_cs, "in_cs", self._kind), hop_limit, m)
+        coordsys_map(self, as_coordsys(in_cs, "in_cs", self._kind), as_hop_limit(hop_limit), m)
         p[0] = m[3]
         p[1] = m[7]
         p[2] = m[11]
@@ -364,7 +390,7 @@ cdef class Coordsys:
 
     # -- locking -----------------------------------------------------------------------
 
-    def lock(self, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def lock(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """Cache ``tf_to_WCS()`` in the backend.
 
         While locked, every walk that reaches this node (its own, its
@@ -372,12 +398,12 @@ cdef class Coordsys:
         its ancestors move.  Locking a locked node keeps its cache.  A WCS
         handle has nothing to cache: locking it does nothing.
         """
-        check_hop_limit(hop_limit)
+        cdef long h = as_hop_limit(hop_limit)
         if self.node is None:
             return
-        cdef int rc = node_lock(&self.node.c, hop_limit)
+        cdef int rc = node_lock(&self.node.c, h)
         if rc != POS_OK:
-            raise_status(rc, hop_limit, "lock")
+            raise_status(rc, h, "lock")
 
     def try_lock(self):
         """``lock()``, returning True (the Lockable requirement)."""

@@ -7,6 +7,7 @@ import numpy as np
 
 from ninpos._coordsys cimport (
     Coordsys,
+    as_hop_limit,
     as_coordsys,
     coordsys_map,
     coordsys_traits,
@@ -39,7 +40,7 @@ cdef tuple _ends(object a, object b):
     return as_coordsys(a, "a", kind), as_coordsys(b, "b", kind)
 
 
-def mapCS(a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
     Walks both coordinate systems up only to their lowest common ancestor
@@ -79,7 +80,7 @@ def mapCS(a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     cdef Coordsys src, dst
     src, dst = _ends(a, b)
     cdef CoordTf t = CoordTf.__new__(CoordTf)
-    coordsys_map(src, dst, hop_limit, t.m)
+    coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
     t._src = src.linked_copy()
     t._dst = dst.linked_copy()
     return t
