@@ -17,6 +17,7 @@ from ninpos._kernels cimport (
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,
     POS_OK,
+    POS_RIGID2,
     POS_RIGID3,
     tf_identity,
     tf_invert,
@@ -559,7 +560,14 @@ def _restore_handle(cls, int kind, list chain):
     """Unpickle a handle: link the chain's nodes (root first) and wrap the leaf."""
     cdef Node parent = None
     cdef Node n
+    # ``kind`` indexes the traits table unchecked later: refuse a corrupt one
+    # here rather than read out of bounds.
+    if kind < POS_RIGID3 or kind > POS_RIGID2 or not isinstance(cls, type) \
+            or not issubclass(cls, Coordsys):
+        raise ValueError("corrupt pickled ninpos handle")
     for n in chain:
+        if n.c.kind != kind:
+            raise ValueError("corrupt pickled ninpos chain: mixed traits")
         if n.c.parent == NULL and n.parent is None:
             node_attach(n, parent)   # nodes are new: no cycle possible
         elif n.parent is not parent:
