@@ -18,6 +18,7 @@ from ninpos._kernels cimport (
     tf_apply_point,
     tf_apply_vector,
     tf_compose,
+    tf_identity,
     tf_invert,
 )
 from ninpos.traits cimport Traits
@@ -28,6 +29,8 @@ __all__ = ["mapCS", "CoordTf"]
 
 cdef extern from *:
     const long POS_OFFSET_DEFAULT_HOP_LIMIT
+
+cdef Coordsys _WCS_RIGID3 = Coordsys()
 
 
 cdef tuple _ends(object a, object b):
@@ -100,6 +103,14 @@ cdef class CoordTf:
     ``t(x)`` maps a raw quantity, or a ``CoordValue`` in ``src``, to ``dst``;
     ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
     """
+
+    def __cinit__(self):
+        # ``CoordTf.__new__(CoordTf)`` skips every constructor: make that
+        # object a valid identity from the world to the world of Rigid3, never
+        # a NULL end dereferenced by the methods.  (Cheap: no allocation.)
+        self._src = _WCS_RIGID3
+        self._dst = _WCS_RIGID3
+        tf_identity(self.m)
 
     def __init__(self, *args, **kwargs):
         raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
