@@ -305,6 +305,8 @@ cdef int node_set_parent(Node n, Node parent, bint keep_world) except -1:
                 tf_compose(w_self, w_parent, w_self)
         if rc == POS_ERR_SINGULAR:
             raise ValueError("keep_world=True needs an invertible world pose of the new parent")
+        if rc != POS_OK:    # never leave ``w_self`` unset in the node
+            raise RuntimeError(f"set_parent(keep_world=True): walk failed with status {rc}")
         tf_copy(n.c.local, w_self)
     node_attach(n, parent)
     return 0
