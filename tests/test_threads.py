@@ -1,0 +1,213 @@
+"""Concurrent use from several threads (the contract is docs/threading.md).
+
+Workers start together on a ``threading.Barrier`` (SciPy's
+``_run_concurrent_barrier`` pattern).  A writer alternates the tree between
+two known states; every concurrent read must equal the answer of one of them
+(never a torn or stale mixture), and nothing may crash or raise.  Each test
+runs for a bounded wall time (well under a second).
+"""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from frame_model import embed, random_tf
+
+import ninpos
+from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
+
+DURATION = 0.4   # seconds each test runs its workers
+N_READERS = 3
+
+
+def run_concurrent(workers, duration=DURATION):
+    """Start ``workers`` (callables taking a stop Event) together; re-raise the
+    first exception any of them met."""
+    barrier = threading.Barrier(len(workers))
+    stop = threading.Event()
+    errors = []
+
+    def wrap(fn):
+        def run():
+            barrier.wait()
+            try:
+                fn(stop)
+            except BaseException as exc:   # noqa: BLE001 - reported below
+                errors.append(exc)
+                stop.set()
+        return run
+
+    threads = [threading.Thread(target=wrap(w)) for w in workers]
+    for t in threads:
+        t.start()
+    time.sleep(duration)
+    stop.set()
+    for t in threads:
+        t.join(timeout=30)
+        assert not t.is_alive(), "a worker hung"
+    if errors:
+        raise errors[0]
+
+
+def matches_one(got, answers):
+    return any(np.allclose(got, a, rtol=0, atol=1e-9) for a in answers)
+
+
+@pytest.mark.parametrize("tr", [traits.Rigid3, traits.Affine3, traits.Offset3,
+                                traits.Rigid2], ids=lambda t: t.name)
+def test_readers_see_one_of_two_moves(tr):
+    rng = np.random.default_rng(0)
+    root = Coordsys(WCS, random_tf(tr.name, rng), traits=tr)
+    mid = Coordsys(root, random_tf(tr.name, rng))
+    leaf = Coordsys(mid, random_tf(tr.name, rng))
+    other = Coordsys(root, random_tf(tr.name, rng))
+    states = [random_tf(tr.name, rng), random_tf(tr.name, rng)]
+    answers_world, answers_map = [], []
+    for s in states:
+        mid.tf = s
+        answers_world.append(leaf.tf_to_WCS())
+        answers_map.append(mapCS(leaf, other).tf)
+    reads = [0] * N_READERS
+
+    def writer(stop):
+        i = 0
+        while not stop.is_set():
+            mid.tf = states[i & 1]
+            i += 1
+
+    def reader(k):
+        def read(stop):
+            out = np.empty(tr.tf_shape)
+            while not stop.is_set():
+                assert matches_one(leaf.tf_to_WCS(), answers_world)
+                leaf.tf_to_WCS(out=out)
+                assert matches_one(out, answers_world)
+                assert matches_one(mapCS(leaf, other).tf, answers_map)
+                assert matches_one(np.linalg.inv(embed(tr.name, leaf.tf_from_WCS())),
+                                   [embed(tr.name, a) for a in answers_world])
+                reads[k] += 1
+        return read
+
+    run_concurrent([writer] + [reader(k) for k in range(N_READERS)])
+    assert all(r > 0 for r in reads)
+
+
+def test_reparent_lock_unlock_under_readers():
+    """A writer re-parents a subtree between two parents, locks and unlocks;
+    readers see one of the possible answers."""
+    rng = np.random.default_rng(1)
+    a = Coordsys(WCS, random_tf("Rigid3", rng))
+    b = Coordsys(WCS, random_tf("Rigid3", rng))
+    node = Coordsys(a, random_tf("Rigid3", rng))
+    leaf = Coordsys(node, random_tf("Rigid3", rng))
+    value = CoordValue(leaf, [1.0, 2.0, 3.0])
+    # The answers: under a, under b; locks do not change them because nothing
+    # moves while a lock is held (a lock caches the current value).
+    answers, value_answers = [], []
+    for p in (a, b):
+        node.set_parent(p)
+        answers.append(leaf.tf_to_WCS())
+        value_answers.append(value.q_in(WCS))
+    node.set_parent(a)
+
+    def writer(stop):
+        i = 0
+        while not stop.is_set():
+            node.set_parent(b if i & 1 else a)
+            if i % 3 == 0:
+                node.lock()
+                node.unlock()
+            if i % 5 == 0:
+                leaf.lock()
+                leaf.unlock()
+            i += 1
+
+    def reader(stop):
+        while not stop.is_set():
+            assert matches_one(leaf.tf_to_WCS(), answers)
+            assert matches_one(mapCS(leaf, WCS).tf, answers)
+            assert matches_one(value.q_in(WCS), value_answers)
+            assert leaf.depth == 3
+            # A copy made concurrently is one of the two states too.
+            assert matches_one(Coordsys(leaf).tf_to_WCS(), answers)
+
+    run_concurrent([writer] + [reader] * N_READERS)
+
+
+def test_each_thread_with_its_own_handle_may_lock():
+    """``with`` on separate linked handles of one node from several threads:
+    the node ends unlocked, and reads inside each block are the locked value."""
+    rng = np.random.default_rng(2)
+    root = Coordsys(WCS, random_tf("Rigid3", rng))
+    leaf = Coordsys(root, random_tf("Rigid3", rng))
+    want = leaf.tf_to_WCS()
+
+    def worker(stop):
+        h = leaf.linked_copy()     # one handle per thread: its own with-stack
+        while not stop.is_set():
+            with h:
+                assert np.array_equal(h.tf_to_WCS(), want)
+
+    run_concurrent([worker] * 4)
+    # Several handles share the node's one lock flag: a block exiting unlocks
+    # it even if another thread's block is open (documented); at the end all
+    # blocks are closed.
+    assert not leaf.locked
+
+
+@pytest.mark.skipif(not hasattr(ninpos, "CoordCloud"), reason="clouds not merged yet")
+def test_cloud_readers_see_one_of_two_moves():
+    rng = np.random.default_rng(3)
+    root = Coordsys(WCS, random_tf("Rigid3", rng))
+    leaf = Coordsys(root, random_tf("Rigid3", rng))
+    pts = rng.uniform(-1, 1, (2000, 3))
+    cloud = ninpos.CoordCloud(leaf, pts)
+    states = [random_tf("Rigid3", rng), random_tf("Rigid3", rng)]
+    answers = []
+    for s in states:
+        root.tf = s
+        answers.append(cloud.array_in(WCS).copy())
+
+    def writer(stop):
+        i = 0
+        while not stop.is_set():
+            root.tf = states[i & 1]
+            i += 1
+
+    def reader(stop):
+        out = np.empty_like(pts)
+        while not stop.is_set():
+            cloud.array_in(WCS, out=out)
+            assert matches_one(out, answers)
+
+    run_concurrent([writer] + [reader] * N_READERS)
+
+
+@pytest.mark.skipif(not hasattr(ninpos, "Bridge"), reason="bridges not merged yet")
+def test_bridge_readers_see_one_of_two_moves():
+    rng = np.random.default_rng(4)
+    root = Coordsys(WCS, random_tf("Rigid3", rng))
+    a = Coordsys(root, random_tf("Rigid3", rng))
+    b = Coordsys(WCS, random_tf("Rigid3", rng))
+    br = ninpos.Bridge(a, b)
+    states = [random_tf("Rigid3", rng), random_tf("Rigid3", rng)]
+    answers = []
+    for s in states:
+        root.tf = s
+        answers.append(mapCS(a, b).tf)
+
+    def writer(stop):
+        i = 0
+        while not stop.is_set():
+            root.tf = states[i & 1]
+            if i % 4 == 0:
+                a.lock()
+                a.unlock()
+            i += 1
+
+    def reader(stop):
+        while not stop.is_set():
+            assert matches_one(br.tf, answers)
+
+    run_concurrent([writer] + [reader] * N_READERS)
