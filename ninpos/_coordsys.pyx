@@ -7,10 +7,9 @@ moves and locks live in the node, so every linked handle sees them.
 """
 
 cimport cython
-from cpython.number cimport PyNumber_Index
 from libc.stdint cimport uintptr_t
 
-import numpy as np
+import operator
 
 from ninpos._kernels cimport (
     POS_ERR_HOP_LIMIT,
@@ -94,7 +93,7 @@ class WCS_t:
 WCS = WCS_t()
 
 
-cdef inline Traits coordsys_traits(Coordsys cs):
+cdef Traits coordsys_traits(Coordsys cs):
     # Invariant: cs._kind == cs.node.c.kind whenever there is a node.
     return traits_of_kind(cs._kind)
 
@@ -115,35 +114,22 @@ cdef Coordsys as_coordsys(object x, str what, int kind):
     raise TypeError(f"{what} must be a Coordsys or WCS, got {type(x).__name__}")
 
 
-cdef int check_hop_limit(long hop_limit) except -1:
+cdef long as_hop_limit(object hop_limit) except? -1:
+    """``hop_limit`` as a C long: an integer >= 0 (not a bool, not a float)."""
+    if type(hop_limit) is not int:
+        if isinstance(hop_limit, bool):
+            raise TypeError("hop_limit must be an integer, got bool")
+        try:
+            hop_limit = operator.index(hop_limit)
+        except TypeError:
+            raise TypeError(f"hop_limit must be an integer, got "
+                            f"{type(hop_limit).__name__}") from None
     if hop_limit < 0:
         raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
-    return 0
-
-
-cdef long as_hop_limit(object hop_limit) except -1:
-    """A ``hop_limit`` argument as a C long >= 0.
-
-    Only integers are accepted (anything with ``__index__``, e.g. numpy
-    integers): a typed ``long`` argument would silently truncate a float
-    (1.5 -> 1).  Bools are refused too: ``tf_to_WCS(True)`` is a mistake, not
-    a limit of one hop.
-    """
-    if type(hop_limit) is not int:
-        if isinstance(hop_limit, bool) or isinstance(hop_limit, float):
-            raise TypeError(f"hop_limit must be an integer, got {type(hop_limit).__name__}")
-        try:
-            hop_limit = PyNumber_Index(hop_limit)
-        except TypeError:
-            raise TypeError(f"hop_limit must be an integer, "
-                            f"got {type(hop_limit).__name__}") from None
-    cdef long h
     try:
-        h = hop_limit
-    except OverflowError:
-        raise OverflowError(f"hop_limit={hop_limit} does not fit in a C long") from None
-    check_hop_limit(h)
-    return h
+        return hop_limit
+    except OverflowError:   # name the argument, not just "C long"
+        raise OverflowError(f"hop_limit={hop_limit} is too large for a C long") from None
 
 
 cdef int raise_status(int rc, long hop_limit, str what) except -1:
@@ -158,8 +144,7 @@ cdef int raise_status(int rc, long hop_limit, str what) except -1:
 
 
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
-    """``out`` = transform from ``cs`` to the world."""
-    check_hop_limit(hop_limit)
+    """``out`` = transform from ``cs`` to the world (``hop_limit`` checked >= 0)."""
     if cs.node is None:
         tf_identity(out)
         return 0
@@ -170,8 +155,8 @@ cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
 
 
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
-    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor)."""
-    check_hop_limit(hop_limit)
+    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor;
+    ``hop_limit`` checked >= 0)."""
     if src._kind != dst._kind:
         raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
                         f"{coordsys_traits(dst).name}")
@@ -399,12 +384,12 @@ cdef class Coordsys:
         its ancestors move.  Locking a locked node keeps its cache.  A WCS
         handle has nothing to cache: locking it does nothing.
         """
-        cdef long h = as_hop_limit(hop_limit)
+        cdef long limit = as_hop_limit(hop_limit)
         if self.node is None:
             return
-        cdef int rc = node_lock(&self.node.c, h)
+        cdef int rc = node_lock(&self.node.c, limit)
         if rc != POS_OK:
-            raise_status(rc, h, "lock")
+            raise_status(rc, limit, "lock")
 
     def try_lock(self):
         """``lock()``, returning True (the Lockable requirement)."""
@@ -538,6 +523,12 @@ cdef class Coordsys:
         never translated when mapped)."""
         from ninpos.values import CoordValue
         return CoordValue(self, v, vector=True)
+
+    def cloud(self, array, *, vector=False):
+        """N points (or free vectors) in this coordinate system (``CoordCloud``);
+        the ``(N, d)`` float32/float64 array is kept without a copy."""
+        from ninpos.values import CoordCloud
+        return CoordCloud(self, array, vector=vector)
 
     def __repr__(self):
         cdef str tname = coordsys_traits(self).name

@@ -6,10 +6,10 @@ state of every coordinate system of the tree.
 
 Decisions recorded here (and in docs/hardening.md):
 
-* real dtypes of at most 64 bits are accepted and converted to float64
-  exactly (float16, float32, integers, big-endian float64); complex, object,
-  bool, str and longdouble (more than 64 bits: silently rounding) are refused
-  with ``TypeError``;
+* integer, float32 and float64 arrays (either byte order) are accepted and
+  converted to native float64 exactly; complex, object, bool, str, float16
+  (too coarse for the 1e-6 rotation check) and longdouble (would round
+  silently) are refused with ``TypeError``;
 * ``out=`` buffers must be native float64, C-contiguous, writeable and of the
   tf shape (a big-endian ``out`` is refused rather than written in the wrong
   byte order);
@@ -94,8 +94,9 @@ def bad_tfs(tr):
         (5.0, ValueError, r"must have shape"),
         (ok.astype(complex), TypeError, r"real numeric array.*complex"),
         (ok.astype(object), TypeError, r"real numeric array.*object"),
-        (ok.astype(np.longdouble), TypeError, r"at most 64 bits"),
+        (ok.astype(np.longdouble), TypeError, r"integer, float32 or float64.*float128"),
         (ok.astype(bool), TypeError, r"real numeric array.*bool"),
+        (ok.astype(np.float16), TypeError, r"integer, float32 or float64.*float16"),
         (None, TypeError, r"real numeric array"),
         ("abc", TypeError, r"real numeric array"),
         (np.full(shape, "x").tolist(), TypeError, r"real numeric array"),
@@ -168,7 +169,7 @@ def test_bad_tf_everywhere(tr, value, exc, match):
 
 
 REAL_DTYPES = [(tr, dt) for tr in TRAITS
-               for dt in ["float16", "float32", ">f8", "<f8", "int64", ">i4"]]
+               for dt in ["float32", ">f8", "<f8", "int64", ">i4"]]
 # Unsigned and 8-bit integers for offsets (rotations need negative entries).
 REAL_DTYPES += [(traits.Offset3, dt) for dt in ["int8", "uint16", ">u8"]]
 
@@ -254,8 +255,8 @@ def test_good_out_is_filled_and_returned(tree):
 # -- hop limits -----------------------------------------------------------------------
 
 BAD_HOPS = [
-    (2**70, OverflowError, r"hop_limit=1180591620717411303424 does not fit"),
-    (-(2**70), OverflowError, r"hop_limit=.* does not fit"),
+    (2**70, OverflowError, r"hop_limit=1180591620717411303424 is too large"),
+    (-(2**70), ValueError, r"hop_limit must be >= 0"),
     (-1, ValueError, r"hop_limit must be >= 0, got -1"),
     (-(2**31), ValueError, r"hop_limit must be >= 0"),
     (1.5, TypeError, r"hop_limit must be an integer, got float"),
@@ -393,10 +394,10 @@ def bad_quantities(tr):
     d = tr.quantity_shape[0]
     return [
         (np.zeros(d + 1), ValueError, r"must have shape"),
-        (np.zeros((1, d)), ValueError, r"must have shape"),
+        (np.zeros((2, d, 1)), ValueError, r"shape"),
         (np.zeros(d, complex), TypeError, r"real numeric"),
         (np.zeros(d, object), TypeError, r"real numeric"),
-        (np.zeros(d, np.longdouble), TypeError, r"at most 64 bits"),
+        (np.zeros(d, np.longdouble), TypeError, r"integer, float32 or float64.*float128"),
         (["a"] * d, TypeError, r"real numeric"),
         (None, TypeError, r"real numeric"),
         ("xyz", TypeError, r"real numeric"),
