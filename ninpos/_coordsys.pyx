@@ -16,6 +16,7 @@ from ninpos._kernels cimport (
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,
     POS_OK,
+    POS_RIGID2,
     POS_RIGID3,
     tf_identity,
     tf_invert,
@@ -125,7 +126,10 @@ cdef long as_hop_limit(object hop_limit) except? -1:
                             f"{type(hop_limit).__name__}") from None
     if hop_limit < 0:
         raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
-    return hop_limit  # OverflowError past a C long
+    try:
+        return hop_limit
+    except OverflowError:   # name the argument, not just "C long"
+        raise OverflowError(f"hop_limit={hop_limit} is too large for a C long") from None
 
 
 cdef int raise_status(int rc, long hop_limit, str what) except -1:
@@ -547,7 +551,14 @@ def _restore_handle(cls, int kind, list chain):
     """Unpickle a handle: link the chain's nodes (root first) and wrap the leaf."""
     cdef Node parent = None
     cdef Node n
+    # ``kind`` indexes the traits table unchecked later: refuse a corrupt one
+    # here rather than read out of bounds.
+    if kind < POS_RIGID3 or kind > POS_RIGID2 or not isinstance(cls, type) \
+            or not issubclass(cls, Coordsys):
+        raise ValueError("corrupt pickled ninpos handle")
     for n in chain:
+        if n.c.kind != kind:
+            raise ValueError("corrupt pickled ninpos chain: mixed traits")
         if n.c.parent == NULL and n.parent is None:
             node_attach(n, parent)   # nodes are new: no cycle possible
         elif n.parent is not parent:
