@@ -52,6 +52,95 @@ cdef extern from *:
     const double POS_SINGULAR_RTOL
 
 
+# The composition kernel is written in C (verbatim below, so that a consumer
+# that cimports this file needs no extra include path).  The walks multiply
+# one node's local transform into an accumulator per hop: a chain of
+# dependent 3x4 products, so its cost is the latency of one product.  Rows are
+# held as pairs of doubles, ``(c0, c1)`` and ``(c2, c3)``: on x86-64 each pair
+# is one SSE2 register (SSE2 is part of the x86-64 baseline: no -march flag and
+# no runtime dispatch), elsewhere the same formula runs on scalars.  Both
+# paths evaluate every entry with the same operations in the same order,
+# ``((a_i0 b_0j + a_i1 b_1j) + a_i2 b_2j) + a_i3 [j == 3]``, so results are
+# bit-identical across architectures (adding -0.0 to columns 0..2 is exact).
+cdef extern from *:
+    """
+    #if defined(__SSE2__) || defined(_M_X64) || (defined(_M_IX86_FP) && _M_IX86_FP >= 2)
+    #include <emmintrin.h>
+    #define POS_HAVE_SSE2 1
+    typedef __m128d pos_pair;
+    #define POS_PAIR_LOAD(p) _mm_loadu_pd(p)
+    #define POS_PAIR_STORE(p, v) _mm_storeu_pd((p), (v))
+    #define POS_PAIR_SPLAT(x) _mm_set1_pd(x)
+    #define POS_PAIR_ADD(x, y) _mm_add_pd((x), (y))
+    #define POS_PAIR_MUL(x, y) _mm_mul_pd((x), (y))
+    #define POS_PAIR_SET(lo, hi) _mm_set_pd((hi), (lo))
+    #else
+    #define POS_HAVE_SSE2 0
+    typedef struct { double lo, hi; } pos_pair;
+    static inline pos_pair pos_pair_make(double lo, double hi) {
+        pos_pair r; r.lo = lo; r.hi = hi; return r;
+    }
+    #define POS_PAIR_LOAD(p) pos_pair_make((p)[0], (p)[1])
+    #define POS_PAIR_STORE(p, v) ((p)[0] = (v).lo, (p)[1] = (v).hi)
+    #define POS_PAIR_SPLAT(x) pos_pair_make((x), (x))
+    #define POS_PAIR_ADD(x, y) pos_pair_make((x).lo + (y).lo, (x).hi + (y).hi)
+    #define POS_PAIR_MUL(x, y) pos_pair_make((x).lo * (y).lo, (x).hi * (y).hi)
+    #define POS_PAIR_SET(lo, hi) pos_pair_make((lo), (hi))
+    #endif
+
+    /* A 3x4 accumulator in registers: row i is (r[2i], r[2i+1]). */
+    typedef struct { pos_pair r[6]; } pos_acc;
+
+    static inline void pos_acc_load(pos_acc* s, const double* m) {
+        int k;
+        for (k = 0; k < 6; k++) s->r[k] = POS_PAIR_LOAD(m + 2 * k);
+    }
+
+    static inline void pos_acc_store(double* out, const pos_acc* s) {
+        int k;
+        for (k = 0; k < 6; k++) POS_PAIR_STORE(out + 2 * k, s->r[k]);
+        out[12] = 0.0; out[13] = 0.0; out[14] = 0.0; out[15] = 1.0;
+    }
+
+    /* s = a @ s.  Every row of a is read before s changes, and a is only read:
+       a may point into the memory s was loaded from. */
+    static inline void pos_acc_lmul(pos_acc* s, const double* a) {
+        pos_acc r;
+        int i;
+        for (i = 0; i < 3; i++) {
+            const pos_pair x = POS_PAIR_SPLAT(a[4 * i]);
+            const pos_pair y = POS_PAIR_SPLAT(a[4 * i + 1]);
+            const pos_pair z = POS_PAIR_SPLAT(a[4 * i + 2]);
+            const pos_pair t = POS_PAIR_SET(-0.0, a[4 * i + 3]);
+            r.r[2 * i] = POS_PAIR_ADD(POS_PAIR_ADD(POS_PAIR_MUL(x, s->r[0]),
+                                                   POS_PAIR_MUL(y, s->r[2])),
+                                      POS_PAIR_MUL(z, s->r[4]));
+            r.r[2 * i + 1] = POS_PAIR_ADD(
+                POS_PAIR_ADD(POS_PAIR_ADD(POS_PAIR_MUL(x, s->r[1]), POS_PAIR_MUL(y, s->r[3])),
+                             POS_PAIR_MUL(z, s->r[5])),
+                t);
+        }
+        *s = r;
+    }
+
+    /* out = a @ b; out may alias a or b (b is read whole, a row by row before
+       the row of out it produces is written). */
+    static inline void pos_compose(double* out, const double* a, const double* b) {
+        pos_acc s;
+        pos_acc_load(&s, b);
+        pos_acc_lmul(&s, a);
+        pos_acc_store(out, &s);
+    }
+    """
+    const bint POS_HAVE_SSE2
+    ctypedef struct pos_acc:
+        pass
+    void pos_acc_load(pos_acc* s, const double* m) noexcept nogil
+    void pos_acc_store(double* out, const pos_acc* s) noexcept nogil
+    void pos_acc_lmul(pos_acc* s, const double* a) noexcept nogil
+    void pos_compose(double* out, const double* a, const double* b) noexcept nogil
+
+
 cdef inline void tf_identity(double* m) noexcept nogil:
     cdef int i
     for i in range(16):
@@ -68,22 +157,7 @@ cdef inline void tf_copy(double* dst, const double* src) noexcept nogil:
 
 cdef inline void tf_compose(double* out, const double* a, const double* b) noexcept nogil:
     """``out = a @ b`` (``a`` after ``b``); ``out`` may alias ``a`` or ``b``."""
-    cdef double r[12]
-    cdef int i
-    cdef double x, y, z
-    for i in range(3):
-        x = a[4 * i]
-        y = a[4 * i + 1]
-        z = a[4 * i + 2]
-        r[4 * i] = x * b[0] + y * b[4] + z * b[8]
-        r[4 * i + 1] = x * b[1] + y * b[5] + z * b[9]
-        r[4 * i + 2] = x * b[2] + y * b[6] + z * b[10]
-        r[4 * i + 3] = x * b[3] + y * b[7] + z * b[11] + a[4 * i + 3]
-    memcpy(out, r, 12 * sizeof(double))
-    out[12] = 0.0
-    out[13] = 0.0
-    out[14] = 0.0
-    out[15] = 1.0
+    pos_compose(out, a, b)
 
 
 cdef inline void tf_invert_rigid(double* out, const double* m) noexcept nogil:

@@ -23,6 +23,10 @@ from ninpos._kernels cimport (
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,
     POS_OK,
+    pos_acc,
+    pos_acc_lmul,
+    pos_acc_load,
+    pos_acc_store,
     tf_compose,
     tf_copy,
     tf_identity,
@@ -119,10 +123,10 @@ cdef int node_walk_to(const pos_node* n, const pos_node* stop, long hop_limit,
     says that ``out`` maps to the world rather than to ``stop``.  ``out`` is
     unchanged after an error.
     """
-    cdef long hops = 0
-    # Accumulate in a local array, not through ``out``: writes through a
-    # pointer that may alias the nodes cannot stay in registers (3x slower).
-    cdef double acc[16]
+    cdef long hops
+    # The accumulator lives in registers (``pos_acc``), never in memory that
+    # might alias a node: each hop costs the latency of one 3x4 product.
+    cdef pos_acc acc
     in_world[0] = stop == NULL
     if n == stop:
         tf_identity(out)
@@ -134,20 +138,20 @@ cdef int node_walk_to(const pos_node* n, const pos_node* stop, long hop_limit,
         return POS_OK
     if hop_limit < 1:
         return POS_ERR_HOP_LIMIT
-    tf_copy(acc, n.local)
+    pos_acc_load(&acc, n.local)
     hops = 1
     n = n.parent
     while n != stop:
         if n.locked:
-            tf_compose(acc, n.cache, acc)
+            pos_acc_lmul(&acc, n.cache)
             in_world[0] = True
             break
         if hops >= hop_limit:
             return POS_ERR_HOP_LIMIT
         hops += 1
-        tf_compose(acc, n.local, acc)
+        pos_acc_lmul(&acc, n.local)
         n = n.parent
-    tf_copy(out, acc)
+    pos_acc_store(out, &acc)
     return POS_OK
 
 
@@ -160,7 +164,7 @@ cdef int node_walk(const pos_node* n, long hop_limit, double* out) noexcept nogi
 cdef struct _side:
     # One side of node_map's walk: ``acc`` maps the start node to ``at`` (or,
     # once ``in_world``, to the world: a locked node ended it).
-    double acc[16]
+    pos_acc acc
     long hops
     bint in_world
 
@@ -170,13 +174,13 @@ cdef inline int _climb(_side* s, const pos_node* n, long hop_limit) noexcept nog
     if s.in_world:
         return POS_OK
     if n.locked:
-        tf_compose(s.acc, n.cache, s.acc)
+        pos_acc_lmul(&s.acc, n.cache)
         s.in_world = True
         return POS_OK
     if s.hops >= hop_limit:
         return POS_ERR_HOP_LIMIT
     s.hops += 1
-    tf_compose(s.acc, n.local, s.acc)
+    pos_acc_lmul(&s.acc, n.local)
     return POS_OK
 
 
@@ -187,18 +191,22 @@ cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
 
     One pass: the deeper side climbs to the other's depth, then both climb
     together until they meet at the ancestor, each multiplying in what it
-    passes.  Each side counts its own hops up to the ancestor, or to a locked
-    node below it, which ends that side at its cached world transform; when
-    only one side ended in the world, the ancestor's own walk to the world
-    (with the same limit) joins them.  ``out`` is unchanged after an error.
+    passes (two independent chains of products, which the CPU overlaps).
+    Each side counts its own hops up to the ancestor, or to a locked node
+    below it, which ends that side at its cached world transform; when only
+    one side ended in the world, the ancestor's own walk to the world (with
+    the same limit) joins them.  ``out`` is unchanged after an error.
     """
     cdef _side a, b
     cdef double up[16]
+    cdef double ma[16]
+    cdef double mb[16]
     cdef bint up_world
     cdef int rc = POS_OK
     cdef Py_ssize_t da = node_depth(src), db = node_depth(dst)
-    tf_identity(a.acc)
-    tf_identity(b.acc)
+    tf_identity(up)
+    pos_acc_load(&a.acc, up)
+    pos_acc_load(&b.acc, up)
     a.hops = b.hops = 0
     a.in_world = b.in_world = False
     while da > db:
@@ -228,14 +236,16 @@ cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
         if rc != POS_OK:
             return rc
         if a.in_world:
-            tf_compose(b.acc, up, b.acc)
+            pos_acc_lmul(&b.acc, up)
         else:
-            tf_compose(a.acc, up, a.acc)
+            pos_acc_lmul(&a.acc, up)
+    pos_acc_store(ma, &a.acc)
+    pos_acc_store(mb, &b.acc)
     # src -> dst = (dst -> common)^-1 @ (src -> common)
-    rc = tf_invert(b.acc, b.acc, kind)
+    rc = tf_invert(mb, mb, kind)
     if rc != POS_OK:
         return rc
-    tf_compose(out, b.acc, a.acc)
+    tf_compose(out, mb, ma)
     return POS_OK
 
 
