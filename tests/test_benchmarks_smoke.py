@@ -1,0 +1,104 @@
+"""The benchmark suite runs, and every peer computes what ninpos computes.
+
+This checks the comparison, not the speed: on tiny sizes, each peer's answer
+on the shared data must equal ninpos's (independent implementations: NumPy,
+pytransform3d, Pinocchio, SciPy, a plain C loop).
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope="module")
+def cases():
+    os.environ["NINPOS_BENCH_MODE"] = "tiny"
+    sys.path.insert(0, ROOT)
+    import importlib
+
+    import benchmarks.cases as mod
+
+    mod = importlib.reload(mod)     # sizes are read at import
+    yield mod
+    os.environ.pop("NINPOS_BENCH_MODE", None)
+
+
+def _all_cases(cases):
+    for op, (fn, _label, sizes) in cases.OPERATIONS.items():
+        if op == "capi_walk":
+            continue            # built and checked in test_suite_runs
+        for size in sizes:
+            yield op, size, fn(size)
+
+
+def test_peers_agree_with_ninpos(cases):
+    checked = 0
+    for op, size, impls in _all_cases(cases):
+        ref_name = next((n for n, c in impls.items()
+                         if n.startswith("ninpos") and isinstance(c, cases.Case)), None)
+        if ref_name is None:            # the ninpos side is on another branch
+            ref_name = next((n for n, c in impls.items() if isinstance(c, cases.Case)), None)
+        if ref_name is None:            # nothing of this operation in this build
+            continue
+        ref = np.asarray(impls[ref_name].result(), dtype=float)
+        for name, case in impls.items():
+            if isinstance(case, cases.Skip) or name == ref_name:
+                continue
+            got = case.result()
+            if got is None:             # a floor (memcpy): no answer to compare
+                continue
+            tol = 1e-5 if op.endswith("f32") else 1e-9
+            np.testing.assert_allclose(np.asarray(got, dtype=float), ref, rtol=tol, atol=tol,
+                                       err_msg=f"{op} size {size}: {name} vs {ref_name}")
+            checked += 1
+    assert checked > 20
+
+
+def test_skips_name_the_missing_piece(cases):
+    for _op, _size, impls in _all_cases(cases):
+        for case in impls.values():
+            if isinstance(case, cases.Skip):
+                assert case.reason.strip()
+
+
+def test_suite_runs(tmp_path):
+    """``python -m benchmarks --tiny`` runs every benchmark and writes its report."""
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--tiny", "--out",
+                           str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (js,) = tmp_path.glob("*.json")
+    assert list(tmp_path.glob("*.png"))
+    result = json.loads(js.read_text())
+    assert result["machine"]["cpu"] and result["machine"]["versions"]["numpy"]
+    ops = result["operations"]
+    for op in ("frame_to_world", "leaf_to_leaf", "move_then_query", "build_tree",
+               "frame_to_world_locked", "frame_to_world_out"):
+        rows = next(iter(ops[op]["sizes"].values()))
+        ninpos_rows = [r for name, r in rows.items() if name.startswith("ninpos")]
+        assert any("median_s" in r and r["median_s"] > 0 for r in ninpos_rows), op
+    capi = next(iter(ops["capi_walk"]["sizes"].values()))
+    if "median_s" in capi["ninpos cimport, nogil"]:
+        assert "median_s" in capi["floor: plain C loop"]
+
+
+def test_capi_consumer_agrees(cases):
+    from benchmarks import capi
+
+    try:
+        impls = capi.capi_walk(3)
+    except RuntimeError as exc:   # pragma: no cover - no compiler
+        pytest.fail(str(exc))
+    consumer, floor = impls["ninpos cimport, nogil"], impls["floor: plain C loop"]
+    if isinstance(consumer, cases.Skip):
+        pytest.fail(consumer.reason)
+    chain = cases.Chain(3)
+    ref = np.linalg.multi_dot(chain.tfs)
+    np.testing.assert_allclose(consumer.result(), ref, atol=1e-12)
+    np.testing.assert_allclose(floor.result(), ref, atol=1e-12)
