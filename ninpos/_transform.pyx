@@ -8,6 +8,7 @@ import numpy as np
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
+    coordsys_from_node,
     coordsys_map,
     coordsys_traits,
 )
@@ -76,13 +77,27 @@ def mapCS(a, b, long hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     >>> mapCS(left, right)([0.0, 0.0, 0.0])
     array([0., 2., 0.])
     """
-    cdef Coordsys src, dst
-    src, dst = _ends(a, b)
+    # No tuple and no Python method calls on this path: at small depths the
+    # call overhead, not the walk, is the cost.
+    cdef int kind = POS_RIGID3
+    if isinstance(a, Coordsys):
+        kind = (<Coordsys>a)._kind
+    elif isinstance(b, Coordsys):
+        kind = (<Coordsys>b)._kind
+    cdef Coordsys src = as_coordsys(a, "a", kind)
+    cdef Coordsys dst = as_coordsys(b, "b", kind)
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     coordsys_map(src, dst, hop_limit, t.m)
-    t._src = src.linked_copy()
-    t._dst = dst.linked_copy()
+    t._src = _linked(src)
+    t._dst = _linked(dst)
     return t
+
+
+cdef inline Coordsys _linked(Coordsys cs):
+    """``cs.linked_copy()``, without the method call for a plain Coordsys."""
+    if type(cs) is Coordsys:
+        return coordsys_from_node(cs.node, cs._kind)
+    return cs.linked_copy()
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):

@@ -86,6 +86,19 @@ cdef cnp.ndarray _real_array(object x, str what):
     return a.astype(np.float64, order="C", copy=False)
 
 
+cdef inline bint _is_plain_f64(object x, int ndim, cnp.npy_intp d0, cnp.npy_intp d1):
+    """True for an exact ndarray of float64, aligned and C-contiguous, of shape
+    ``(d0,)`` or ``(d0, d1)``: one that can be read in place as is."""
+    if type(x) is not np.ndarray:
+        return False
+    cdef cnp.ndarray a = <cnp.ndarray>x
+    if (cnp.PyArray_TYPE(a) != cnp.NPY_DOUBLE or cnp.PyArray_NDIM(a) != ndim
+            or not cnp.PyArray_ISCARRAY_RO(a) or not cnp.PyArray_ISNOTSWAPPED(a)):
+        return False
+    cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
+    return dims[0] == d0 and (ndim == 1 or dims[1] == d1)
+
+
 cdef inline cnp.ndarray _new_array(int nd, cnp.npy_intp* dims):
     return cnp.PyArray_EMPTY(nd, dims, cnp.NPY_DOUBLE, 0)
 
@@ -135,11 +148,19 @@ cdef class Traits:
 
     cdef int tf_to_c(self, object tf, double* out, str what) except -1:
         """Validate ``tf`` and write its 4x4 embedding into ``out``."""
-        cdef cnp.ndarray a = _real_array(tf, what)
-        cdef tuple shape = (<object>a).shape
-        if shape != self.tf_shape:
-            raise ValueError(f"{what} of {self.name} must have shape {self.tf_shape}, "
-                             f"got {shape}")
+        cdef cnp.ndarray a
+        cdef tuple shape
+        if _is_plain_f64(tf, self.tf_ndim, self.tf_dim0, self.tf_dim1):
+            # Fast path (building trees, moving frames): an aligned, C-contiguous
+            # float64 ndarray of the right shape is read in place, skipping
+            # asarray/astype and the shape tuple; tf_check below still runs.
+            a = <cnp.ndarray>tf
+        else:
+            a = _real_array(tf, what)
+            shape = (<object>a).shape
+            if shape != self.tf_shape:
+                raise ValueError(f"{what} of {self.name} must have shape {self.tf_shape}, "
+                                 f"got {shape}")
         cdef const double* d = <const double*>cnp.PyArray_DATA(a)
         cdef double m[16]
         if self.kind == POS_RIGID3 or self.kind == POS_AFFINE3:
@@ -297,6 +318,9 @@ cdef Traits _make(str name, int kind, tuple qshape, tuple tfshape):
     t.quantity_shape = qshape
     t.tf_shape = tfshape
     t.qdim = qshape[0]
+    t.tf_ndim = len(tfshape)
+    t.tf_dim0 = tfshape[0]
+    t.tf_dim1 = tfshape[1] if len(tfshape) > 1 else 1
     return t
 
 
