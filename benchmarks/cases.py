@@ -36,6 +36,8 @@ else:
 
 #: Seconds a peer may take to build ``NFRAMES`` frames before it is stopped.
 BUILD_BUDGET = 20.0 if MODE == "full" else 2.0
+#: pytransform3d's graph holds N x N matrices: beyond this it runs out of memory.
+PT3D_MAX_FRAMES = 10_000
 
 
 @dataclass
@@ -512,9 +514,15 @@ def build_tree(n):
         t0 = time.perf_counter()
         pt_build(size)
         elapsed = time.perf_counter() - t0
-        if size >= n or elapsed * 10 * 2 > BUILD_BUDGET:  # O(N^2) peers: x100 per x10
+        if size >= n or size >= PT3D_MAX_FRAMES or elapsed * 10 * 2 > BUILD_BUDGET:
             break
         size *= 10
+    if size < n and size >= PT3D_MAX_FRAMES:
+        cases["pytransform3d"] = Skip(
+            f"pytransform3d stops before N={n}: it keeps dense N x N shortest-path "
+            f"matrices (N={size} took {elapsed:.2f} s; N=1e5 needs over 100 GB, "
+            f"the run was killed out of memory)")
+        return cases
     if size < n:
         cases["pytransform3d"] = Skip(
             f"pytransform3d stops before N={n}: N={size} took {elapsed:.2f} s, "
