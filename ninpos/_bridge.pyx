@@ -40,10 +40,11 @@ from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
     as_hop_limit,
+    coordsys_linked,
     coordsys_map,
     coordsys_traits,
+    ends_kind,
 )
-from ninpos._kernels cimport POS_RIGID3
 from ninpos._node cimport Node, node_depth, pos_epoch, pos_node
 from ninpos._transform cimport coordtf_new, map_through
 
@@ -123,19 +124,15 @@ cdef class Bridge:
         self._path = NULL
 
     def __init__(self, a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
-        cdef int kind = POS_RIGID3
-        if isinstance(a, Coordsys):
-            kind = (<Coordsys>a)._kind
-        elif isinstance(b, Coordsys):
-            kind = (<Coordsys>b)._kind
+        cdef int kind = ends_kind(a, b)
         cdef Coordsys src = as_coordsys(a, "a", kind)
         cdef Coordsys dst = as_coordsys(b, "b", kind)
         cdef long limit = as_hop_limit(hop_limit)
         if src._kind != dst._kind:
             raise TypeError(f"cannot bridge traits {coordsys_traits(src).name} and "
                             f"{coordsys_traits(dst).name}")
-        self._src = src.linked_copy()
-        self._dst = dst.linked_copy()
+        self._src = coordsys_linked(src)
+        self._dst = coordsys_linked(dst)
         self._hop_limit = limit
         self._valid = False
 

@@ -105,6 +105,22 @@ cdef Coordsys coordsys_from_node(Node node, int kind):
     return cs
 
 
+cdef Coordsys coordsys_linked(Coordsys cs):
+    """``cs.linked_copy()``, without the method call for a plain Coordsys."""
+    if type(cs) is Coordsys:
+        return coordsys_from_node(cs.node, cs._kind)
+    return cs.linked_copy()
+
+
+cdef int ends_kind(object a, object b) noexcept:
+    """Traits id of a pair of ends: ``WCS`` takes the other end's (Rigid3 if none)."""
+    if isinstance(a, Coordsys):
+        return (<Coordsys>a)._kind
+    if isinstance(b, Coordsys):
+        return (<Coordsys>b)._kind
+    return POS_RIGID3
+
+
 cdef Coordsys as_coordsys(object x, str what, int kind):
     """``x`` as a handle: a Coordsys as is; ``WCS`` or None as the world of ``kind``."""
     if isinstance(x, Coordsys):

@@ -9,12 +9,13 @@ from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
     as_hop_limit,
+    coordsys_linked,
     coordsys_map,
     coordsys_traits,
+    ends_kind,
 )
 from ninpos._kernels cimport (
     POS_OK,
-    POS_RIGID3,
     tf_apply_point,
     tf_apply_vector,
     tf_compose,
@@ -32,16 +33,6 @@ cdef extern from *:
     const long POS_OFFSET_DEFAULT_HOP_LIMIT
 
 cdef Coordsys _WCS_RIGID3 = Coordsys()
-
-
-cdef tuple _ends(object a, object b):
-    """Both ends as handles; ``WCS`` takes the traits of the other end."""
-    cdef int kind = POS_RIGID3
-    if isinstance(a, Coordsys):
-        kind = (<Coordsys>a)._kind
-    elif isinstance(b, Coordsys):
-        kind = (<Coordsys>b)._kind
-    return as_coordsys(a, "a", kind), as_coordsys(b, "b", kind)
 
 
 def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
@@ -81,12 +72,15 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     >>> mapCS(left, right)([0.0, 0.0, 0.0])
     array([0., 2., 0.])
     """
-    cdef Coordsys src, dst
-    src, dst = _ends(a, b)
+    # No tuple and no Python method calls on this path: at small depths the
+    # call overhead, not the walk, is the cost.
+    cdef int kind = ends_kind(a, b)
+    cdef Coordsys src = as_coordsys(a, "a", kind)
+    cdef Coordsys dst = as_coordsys(b, "b", kind)
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
-    t._src = src.linked_copy()
-    t._dst = dst.linked_copy()
+    t._src = coordsys_linked(src)
+    t._dst = coordsys_linked(dst)
     return t
 
 
