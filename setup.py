@@ -43,7 +43,7 @@ if DEBUG:
 else:
     compile_args = [] if sys.platform == "win32" else ["-O3"]
 
-MODULES = ["traits", "_node", "_coordsys", "_transform"]
+MODULES = ["traits", "_node", "_coordsys", "_transform", "capi"]
 
 extensions = [
     Extension(

@@ -1,0 +1,300 @@
+# cython: language_level=3
+"""The public C-level API of ninpos: module-level ``cdef`` functions over an
+opaque node pointer, for other Cython extensions (declared in ``capi.pxd``).
+
+Use::
+
+    from ninpos cimport capi
+
+    cdef capi.pos_node_t* n = capi.pos_coordsys_node(cs)   # with the GIL
+    cdef double m[16]
+    with nogil:
+        rc = capi.pos_walk(n, capi.pos_default_hop_limit(), m)
+
+and build with ``cythonize(..., include_path=[ninpos.get_include()])``.
+
+Error convention
+----------------
+* The ``noexcept nogil`` functions never touch Python objects nor raise: they
+  return a status code, ``POS_OK`` (0) on success, else one of the
+  ``POS_ERR_*`` codes; their output arguments are unchanged after an error.
+  ``pos_raise_status(status, hop_limit, what)`` turns any code into the
+  exception the Python API raises (``HopLimitExceededError``, ``ValueError``,
+  ``TypeError`` for ``POS_ERR_KIND``, ``MemoryError``).
+* The ``*_checked`` functions (``except -1 nogil``) raise that exception
+  instead (they take the GIL only to raise).
+* ``pos_coordsys_node`` and ``pos_coordsys_kind`` need the GIL: they raise
+  ``TypeError`` for an object that is not a ``Coordsys`` or ``WCS``.
+  ``pos_coordsys_node`` returns NULL without an error for a WCS handle (the
+  world has no node), hence ``except? NULL``: a caller tells the two apart
+  with ``PyErr_Occurred`` (Cython does it).
+* A NULL node is the world wherever a walk takes one (``pos_walk``,
+  ``pos_map``); the state accessors return ``POS_ERR_ARG`` (or 0 / -1) for it.
+
+Threading contract
+------------------
+* The walks (``pos_walk``, ``pos_map``, ``pos_depth``) and the kernels run
+  without the GIL and may run concurrently from any number of threads on the
+  same tree, as long as no thread mutates that tree meanwhile: no move
+  (``tf`` set, ``pos_set_local``), re-parenting, lock or unlock of a node on
+  a walked path, and no dropping of the last handle on a walked node.  Those
+  are data races (torn transforms, or a freed node) that ninpos cannot detect
+  without the GIL; the caller serialises them (e.g. mutate only between
+  parallel sections).
+* A node pointer is valid only while the caller holds a Python reference to
+  a ``Coordsys`` on that node or on one of its descendants (a node keeps its
+  parents alive).  Keep the ``Coordsys`` objects in a list for the duration
+  of a ``nogil`` section.
+* The mutators (``pos_set_local``, ``pos_lock``, ``pos_unlock``) may be called
+  without the GIL; they take it briefly so that the global version counter
+  stays ordered with the mutations made from Python.
+"""
+
+from ninpos cimport _kernels as K
+from ninpos cimport _node as N
+from ninpos._coordsys cimport Coordsys, raise_status
+
+from ninpos._coordsys import WCS_t as _WCS_t
+from ninpos.errors import HopLimitExceededError as _HopLimitExceededError
+
+__all__ = []
+
+cdef extern from *:
+    """
+    #ifndef POS_OFFSET_DEFAULT_HOP_LIMIT
+    #define POS_OFFSET_DEFAULT_HOP_LIMIT 1024
+    #endif
+    """
+    const long POS_OFFSET_DEFAULT_HOP_LIMIT
+
+
+# The interface redeclares the kernels' codes (it may not cimport): refuse to
+# load if they ever drift apart.
+if (K.POS_OK, K.POS_ERR_HOP_LIMIT, K.POS_ERR_SINGULAR, K.POS_ERR_NONFINITE,
+        K.POS_ERR_LAST_ROW, K.POS_ERR_NOT_ORTHONORMAL, K.POS_ERR_REFLECTION,
+        K.POS_ERR_NOT_PLANAR, K.POS_ERR_NOMEM,
+        K.POS_RIGID3, K.POS_AFFINE3, K.POS_OFFSET3, K.POS_RIGID2) != (
+        POS_OK, POS_ERR_HOP_LIMIT, POS_ERR_SINGULAR, POS_ERR_NONFINITE,
+        POS_ERR_LAST_ROW, POS_ERR_NOT_ORTHONORMAL, POS_ERR_REFLECTION,
+        POS_ERR_NOT_PLANAR, POS_ERR_NOMEM,
+        POS_RIGID3, POS_AFFINE3, POS_OFFSET3, POS_RIGID2):
+    raise ImportError("ninpos.capi: status codes or kinds differ from ninpos._kernels")
+
+
+cdef inline N.pos_node* _real(const pos_node_t* n) noexcept nogil:
+    # pos_node_t is the opaque name of _node's pos_node.
+    return <N.pos_node*>n
+
+
+cdef inline bint _bad_kind(int kind) noexcept nogil:
+    return kind < POS_RIGID3 or kind > POS_RIGID2
+
+
+# -- handles ----------------------------------------------------------------------------
+
+cdef pos_node_t* pos_coordsys_node(object cs) except? NULL:
+    if isinstance(cs, Coordsys):
+        if (<Coordsys>cs).node is None:
+            return NULL
+        return <pos_node_t*>&(<Coordsys>cs).node.c
+    if isinstance(cs, _WCS_t):
+        return NULL
+    raise TypeError(f"expected a ninpos Coordsys or WCS, got {type(cs).__name__}")
+
+
+cdef int pos_coordsys_kind(object cs) except -1:
+    if isinstance(cs, Coordsys):
+        return (<Coordsys>cs)._kind
+    if isinstance(cs, _WCS_t):
+        return POS_RIGID3
+    raise TypeError(f"expected a ninpos Coordsys or WCS, got {type(cs).__name__}")
+
+
+cdef int pos_raise_status(int status, long hop_limit, const char* what) except -1 nogil:
+    if status == POS_OK:
+        return 0
+    with gil:
+        name = what.decode("utf-8", "replace") if what != NULL else "ninpos.capi"
+        if status == POS_ERR_KIND:
+            raise TypeError(f"{name}: mismatched traits or unknown kind")
+        if status == POS_ERR_ARG:
+            raise ValueError(f"{name}: bad argument (NULL pointer, negative count or "
+                             f"hop_limit={hop_limit})")
+        if status == POS_ERR_HOP_LIMIT:
+            raise _HopLimitExceededError(hop_limit, name)
+        if POS_ERR_NONFINITE <= status <= POS_ERR_NOT_PLANAR:
+            raise ValueError(f"{name}: transform rejected (status {status})")
+        raise_status(status, hop_limit, name)
+    return -1
+
+
+# -- walks ------------------------------------------------------------------------------
+
+cdef long pos_default_hop_limit() noexcept nogil:
+    return POS_OFFSET_DEFAULT_HOP_LIMIT
+
+
+cdef int pos_walk(const pos_node_t* n, long hop_limit, double* out16) noexcept nogil:
+    if hop_limit < 0 or out16 == NULL:
+        return POS_ERR_ARG
+    return N.node_walk(_real(n), hop_limit, out16)
+
+
+cdef int pos_map(pos_node_t* src, pos_node_t* dst, long hop_limit,
+                 double* out16) noexcept nogil:
+    if hop_limit < 0 or out16 == NULL:
+        return POS_ERR_ARG
+    cdef int kind = POS_RIGID3
+    if src != NULL:
+        kind = _real(src).kind
+        if dst != NULL and _real(dst).kind != kind:
+            return POS_ERR_KIND
+    elif dst != NULL:
+        kind = _real(dst).kind
+    return N.node_map(_real(src), _real(dst), kind, hop_limit, out16)
+
+
+cdef int pos_walk_checked(const pos_node_t* n, long hop_limit, double* out16) except -1 nogil:
+    cdef int rc = pos_walk(n, hop_limit, out16)
+    if rc != POS_OK:
+        return pos_raise_status(rc, hop_limit, "tf_to_WCS")
+    return 0
+
+
+cdef int pos_map_checked(pos_node_t* src, pos_node_t* dst, long hop_limit,
+                         double* out16) except -1 nogil:
+    cdef int rc = pos_map(src, dst, hop_limit, out16)
+    if rc != POS_OK:
+        return pos_raise_status(rc, hop_limit, "mapCS")
+    return 0
+
+
+# -- kernels ----------------------------------------------------------------------------
+
+cdef void pos_compose(double* out16, const double* a16, const double* b16) noexcept nogil:
+    K.tf_compose(out16, a16, b16)
+
+
+cdef int pos_invert(double* out16, const double* m16, int kind) noexcept nogil:
+    if _bad_kind(kind):
+        return POS_ERR_KIND
+    return K.tf_invert(out16, m16, kind)
+
+
+cdef int pos_check(const double* m16, int kind) noexcept nogil:
+    if _bad_kind(kind):
+        return POS_ERR_KIND
+    return K.tf_check(m16, kind)
+
+
+cdef int pos_map_points_d(const double* inp, double* out, Py_ssize_t n,
+                          const double* m16, int vector) noexcept nogil:
+    if n < 0:
+        return POS_ERR_ARG
+    cdef Py_ssize_t i
+    cdef double x, y, z
+    # The matrix in locals: ``out`` may alias anything, so reads through m16
+    # could not stay in registers across the stores.
+    cdef double r0 = m16[0], r1 = m16[1], r2 = m16[2]
+    cdef double r4 = m16[4], r5 = m16[5], r6 = m16[6]
+    cdef double r8 = m16[8], r9 = m16[9], r10 = m16[10]
+    cdef double t0 = 0.0, t1 = 0.0, t2 = 0.0
+    if not vector:
+        t0 = m16[3]
+        t1 = m16[7]
+        t2 = m16[11]
+    for i in range(n):
+        x = inp[3 * i]
+        y = inp[3 * i + 1]
+        z = inp[3 * i + 2]
+        out[3 * i] = r0 * x + r1 * y + r2 * z + t0
+        out[3 * i + 1] = r4 * x + r5 * y + r6 * z + t1
+        out[3 * i + 2] = r8 * x + r9 * y + r10 * z + t2
+    return POS_OK
+
+
+cdef int pos_map_points_f(const float* inp, float* out, Py_ssize_t n,
+                          const double* m16, int vector) noexcept nogil:
+    if n < 0:
+        return POS_ERR_ARG
+    cdef Py_ssize_t i
+    cdef double x, y, z
+    cdef double r0 = m16[0], r1 = m16[1], r2 = m16[2]
+    cdef double r4 = m16[4], r5 = m16[5], r6 = m16[6]
+    cdef double r8 = m16[8], r9 = m16[9], r10 = m16[10]
+    cdef double t0 = 0.0, t1 = 0.0, t2 = 0.0
+    if not vector:
+        t0 = m16[3]
+        t1 = m16[7]
+        t2 = m16[11]
+    for i in range(n):
+        x = inp[3 * i]
+        y = inp[3 * i + 1]
+        z = inp[3 * i + 2]
+        out[3 * i] = <float>(r0 * x + r1 * y + r2 * z + t0)
+        out[3 * i + 1] = <float>(r4 * x + r5 * y + r6 * z + t1)
+        out[3 * i + 2] = <float>(r8 * x + r9 * y + r10 * z + t2)
+    return POS_OK
+
+
+# -- node state -------------------------------------------------------------------------
+
+cdef int pos_get_local(const pos_node_t* n, double* out16) noexcept nogil:
+    if n == NULL or out16 == NULL:
+        return POS_ERR_ARG
+    K.tf_copy(out16, _real(n).local)
+    return POS_OK
+
+
+cdef int pos_set_local(pos_node_t* n, const double* m16) noexcept nogil:
+    if n == NULL or m16 == NULL:
+        return POS_ERR_ARG
+    cdef N.pos_node* c = _real(n)
+    cdef double m[16]
+    K.tf_copy(m, m16)       # check and store the same snapshot of the caller's data
+    cdef int rc = K.tf_check(m, c.kind)
+    if rc != POS_OK:
+        return rc
+    with gil:
+        K.tf_copy(c.local, m)
+        N.node_touch(c)
+    return POS_OK
+
+
+cdef int pos_lock(pos_node_t* n, long hop_limit) noexcept nogil:
+    if n == NULL or hop_limit < 0:
+        return POS_ERR_ARG
+    with gil:
+        return N.node_lock(_real(n), hop_limit)
+
+
+cdef int pos_unlock(pos_node_t* n) noexcept nogil:
+    if n == NULL:
+        return POS_ERR_ARG
+    with gil:
+        N.node_unlock(_real(n))
+    return POS_OK
+
+
+cdef int pos_is_locked(const pos_node_t* n) noexcept nogil:
+    return n != NULL and _real(n).locked != 0
+
+
+cdef unsigned long long pos_version(const pos_node_t* n) noexcept nogil:
+    return _real(n).version if n != NULL else 0
+
+
+cdef unsigned long long pos_epoch() noexcept nogil:
+    return N.pos_epoch()
+
+
+cdef Py_ssize_t pos_depth(pos_node_t* n) noexcept nogil:
+    return N.node_depth(_real(n)) if n != NULL else 0
+
+
+cdef int pos_kind(const pos_node_t* n) noexcept nogil:
+    return _real(n).kind if n != NULL else -1
+
+
+cdef pos_node_t* pos_parent(const pos_node_t* n) noexcept nogil:
+    return <pos_node_t*>_real(n).parent if n != NULL else NULL

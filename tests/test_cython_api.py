@@ -1,0 +1,333 @@
+"""The C API (``ninpos/capi.pxd``) used the way a downstream extension does.
+
+The module fixture copies ``tests/consumer/ninpos_consumer.pyx`` to a
+temporary folder, builds it there with ``sys.executable`` and
+``include_path=[ninpos.get_include()]`` (so it works against an in-place
+build, an editable install and an installed wheel alike), loads it, and the
+tests compare what it computes inside ``with nogil:`` with the Python API and
+with plain NumPy / SciPy.
+"""
+
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import ninpos
+from ninpos import WCS, Affine3, Coordsys, HopLimitExceededError, Rigid2, mapCS
+
+HERE = Path(__file__).parent
+
+SETUP_PY = textwrap.dedent("""
+    import os, sys
+    from Cython.Build import cythonize
+    from setuptools import Extension, setup
+
+    flags = ["-fopenmp"] if os.environ["CONSUMER_OPENMP"] == "1" else []
+    ext = Extension("ninpos_consumer", ["ninpos_consumer.pyx"],
+                    extra_compile_args=["-O2"] + flags, extra_link_args=flags)
+    setup(ext_modules=cythonize([ext], include_path=[os.environ["NINPOS_INCLUDE"]],
+                                quiet=True),
+          script_args=["build_ext", "--inplace"])
+""")
+
+
+def _build(folder, openmp):
+    env = dict(os.environ, NINPOS_INCLUDE=ninpos.get_include(),
+               CONSUMER_OPENMP="1" if openmp else "0")
+    return subprocess.run([sys.executable, "setup.py"], cwd=folder, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def consumer(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ninpos_consumer")
+    shutil.copy(HERE / "consumer" / "ninpos_consumer.pyx", folder)
+    (folder / "setup.py").write_text(SETUP_PY)
+    # OpenMP where the compiler is GCC or Clang on a POSIX system (gcc: yes).
+    cc = sysconfig.get_config_var("CC") or ""
+    openmp = os.name == "posix" and sys.platform != "darwin" and ("gcc" in cc or "cc" in cc)
+    res = _build(folder, openmp)
+    if res.returncode != 0 and openmp:   # no OpenMP runtime: prange runs serially
+        res = _build(folder, False)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    (so,) = [p for p in folder.iterdir() if p.name.startswith("ninpos_consumer.")
+             and p.suffix in (".so", ".pyd")]
+    spec = importlib.util.spec_from_file_location("ninpos_consumer", so)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _rigid(rng):
+    m = np.eye(4)
+    m[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+    m[:3, 3] = rng.normal(size=3)
+    return m
+
+
+def _chain(depth, rng, parent=WCS):
+    """A chain of ``depth`` random rigid nodes under ``parent``: (leaf, locals)."""
+    locs = []
+    cs = parent
+    for _ in range(depth):
+        m = _rigid(rng)
+        cs = Coordsys(cs, m)
+        locs.append(m)
+    return cs, locs
+
+
+def _numpy_world(locs):
+    w = np.eye(4)
+    for m in locs:   # root first
+        w = w @ m
+    return w
+
+
+# -- handles and constants ---------------------------------------------------------------
+
+def test_status_codes_match_documented_values(consumer):
+    codes = consumer.status_codes()
+    assert codes == dict(POS_OK=0, POS_ERR_HOP_LIMIT=1, POS_ERR_SINGULAR=2, POS_ERR_NONFINITE=3,
+                         POS_ERR_LAST_ROW=4, POS_ERR_NOT_ORTHONORMAL=5, POS_ERR_REFLECTION=6,
+                         POS_ERR_NOT_PLANAR=7, POS_ERR_NOMEM=8, POS_ERR_KIND=32,
+                         POS_ERR_ARG=33, POS_RIGID3=0, POS_AFFINE3=1, POS_OFFSET3=2,
+                         POS_RIGID2=3)
+    assert consumer.default_hop_limit() == ninpos.pos_offset_default_hop_limit
+    assert consumer.CAPI_VERSION >= 1
+
+
+def test_node_of_wcs_is_null_and_bad_object_raises(consumer):
+    assert consumer.is_null(WCS)
+    assert consumer.is_null(Coordsys())
+    assert not consumer.is_null(Coordsys(WCS, np.eye(4)))
+    with pytest.raises(TypeError, match="expected a ninpos Coordsys or WCS, got list"):
+        consumer.is_null([1, 2])
+    with pytest.raises(TypeError, match="got NoneType"):
+        consumer.walk(None)
+
+
+# -- walks -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("depth", [0, 1, 5, 40])
+def test_walk_matches_tf_to_wcs_and_numpy(consumer, depth):
+    rng = np.random.default_rng(depth)
+    leaf, locs = _chain(depth, rng)
+    rc, m = consumer.walk(leaf)
+    assert rc == 0
+    np.testing.assert_allclose(m, _numpy_world(locs), atol=1e-12)
+    if depth:
+        np.testing.assert_array_equal(m, leaf.tf_to_WCS())
+    assert consumer.walk_checked(leaf, 1024) == m
+
+
+def test_walk_hop_limit_status_and_checked_raise(consumer):
+    leaf, _ = _chain(5, np.random.default_rng(1))
+    assert consumer.walk(leaf, 5)[0] == 0
+    assert consumer.walk(leaf, 4) == (1, None)
+    assert consumer.walk(leaf, -1 - 1)[0] == 33       # negative limit: POS_ERR_ARG
+    with pytest.raises(HopLimitExceededError, match="hop_limit=4"):
+        consumer.walk_checked(leaf, 4)
+    with pytest.raises(ValueError, match="hop_limit=-3"):
+        consumer.walk_checked(leaf, -3)
+    # Locked: the walk stops at the lock, 0 hops.
+    leaf.lock()
+    assert consumer.walk(leaf, 0)[0] == 0
+    leaf.unlock()
+
+
+def test_walk_stops_at_locked_ancestor(consumer):
+    rng = np.random.default_rng(2)
+    mid, _ = _chain(3, rng)
+    leaf, _ = _chain(2, rng, mid)
+    mid.lock()
+    before = np.asarray(consumer.walk(leaf)[1])
+    mid.parent.tf = _rigid(rng)           # moves above the lock are not seen
+    np.testing.assert_array_equal(consumer.walk(leaf)[1], before)
+    np.testing.assert_array_equal(consumer.walk(leaf)[1], leaf.tf_to_WCS())
+    assert consumer.walk(leaf, 2)[0] == 0  # 2 hops to the locked node
+    mid.unlock()
+
+
+def test_map_matches_mapcs_and_numpy(consumer):
+    rng = np.random.default_rng(3)
+    root, rl = _chain(3, rng)
+    a, al = _chain(4, rng, root)
+    b, bl = _chain(2, rng, root)
+    rc, m = consumer.map_cs(a, b)
+    assert rc == 0
+    ref = np.linalg.inv(_numpy_world(rl + bl)) @ _numpy_world(rl + al)
+    np.testing.assert_allclose(m, ref, atol=1e-12)
+    np.testing.assert_allclose(m, mapCS(a, b).tf, atol=1e-15)
+    np.testing.assert_allclose(consumer.map_cs(a, WCS)[1], a.tf_to_WCS(), atol=1e-15)
+    np.testing.assert_allclose(consumer.map_cs(WCS, a)[1], a.tf_from_WCS(), atol=1e-12)
+    assert consumer.map_cs(WCS, WCS)[1] == np.eye(4).tolist()
+    # Each side counts its own hops to the common ancestor.
+    assert consumer.map_cs(a, b, 4)[0] == 0
+    assert consumer.map_cs(a, b, 3)[0] == 1
+    with pytest.raises(HopLimitExceededError, match="hop_limit=3"):
+        consumer.map_checked(a, b, 3)
+
+
+def test_map_across_traits_is_kind_error(consumer):
+    a = Coordsys(WCS, np.eye(4))
+    b = Coordsys(WCS, np.eye(3), traits=Rigid2)
+    assert consumer.map_cs(a, b) == (32, None)
+    with pytest.raises(TypeError, match="mismatched traits"):
+        consumer.map_checked(a, b, 10)
+
+
+def test_affine_map_inverts_generally(consumer):
+    s = np.diag([2.0, 3.0, 0.5, 1.0])
+    s[:3, 3] = [1.0, -2.0, 0.25]
+    a = Coordsys(WCS, np.eye(4), traits=Affine3)
+    b = Coordsys(WCS, s, traits=Affine3)
+    np.testing.assert_allclose(consumer.map_cs(a, b)[1], np.linalg.inv(s), atol=1e-14)
+
+
+def test_prange_walks_match_serial(consumer):
+    rng = np.random.default_rng(4)
+    root, _ = _chain(10, rng)
+    handles = [_chain(int(d), rng, root)[0] for d in rng.integers(0, 30, size=64)]
+    handles.append(WCS)
+    rcs, out = consumer.walk_prange(handles)
+    assert rcs.tolist() == [0] * len(handles)
+    for cs, m in zip(handles, out, strict=True):
+        np.testing.assert_array_equal(m, Coordsys(cs).tf_to_WCS() if cs != WCS else np.eye(4))
+    rcs, _ = consumer.walk_prange(handles, 10)
+    assert set(rcs.tolist()) == {0, 1}
+
+
+def test_walk_many_returns_the_walk(consumer):
+    leaf, locs = _chain(20, np.random.default_rng(5))
+    np.testing.assert_allclose(consumer.walk_many(leaf, 3), _numpy_world(locs), atol=1e-12)
+    np.testing.assert_allclose(consumer.plain_chain_many(np.array(locs[::-1]).reshape(20, 16), 3),
+                               _numpy_world(locs), atol=1e-12)
+
+
+# -- points ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("vector", [False, True])
+def test_map_points_matches_numpy(consumer, dtype, vector):
+    rng = np.random.default_rng(6)
+    a, _ = _chain(3, rng)
+    b, _ = _chain(2, rng)
+    pts = rng.normal(size=(257, 3)).astype(dtype)
+    pts[5] = np.nan
+    m = mapCS(a, b).tf
+    ref = pts.astype(np.float64) @ m[:3, :3].T + (0.0 if vector else m[:3, 3])
+    out = consumer.map_points(a, b, pts.copy(), vector)
+    assert out.dtype == dtype
+    tol = 1e-12 if dtype == np.float64 else 1e-5
+    np.testing.assert_allclose(out, ref.astype(dtype), rtol=tol, atol=tol)
+    assert np.isnan(out[5]).all()
+    assert consumer.map_points(a, b, np.empty((0, 3), dtype)).shape == (0, 3)
+
+
+def test_map_points_negative_count_is_arg_error(consumer):
+    p = np.zeros((2, 3))
+    out = np.full((2, 3), 7.0)
+    assert consumer.map_points_status(p, out, np.eye(4), -1) == 33
+    np.testing.assert_array_equal(out, 7.0)
+
+
+# -- kernels -----------------------------------------------------------------------------
+
+def test_compose_invert_check_against_numpy(consumer):
+    rng = np.random.default_rng(7)
+    a, b = _rigid(rng), _rigid(rng)
+    np.testing.assert_allclose(consumer.compose(a, b), a @ b, atol=1e-14)
+    rc, inv = consumer.invert(a, 0)
+    assert rc == 0
+    np.testing.assert_allclose(inv, np.linalg.inv(a), atol=1e-12)
+    sing = np.eye(4)
+    sing[2, 2] = 0.0
+    assert consumer.invert(sing, 1) == (2, None)
+    assert consumer.invert(a, 9)[0] == 32
+    assert consumer.check(a, 0) == 0
+    scaled = a.copy()
+    scaled[:3, :3] *= 2.0
+    assert consumer.check(scaled, 0) == 5
+    assert consumer.check(scaled, 1) == 0
+    assert consumer.check(np.diag([1.0, 1.0, -1.0, 1.0]), 0) == 6
+    bad = a.copy()
+    bad[3, 0] = 1e-3
+    assert consumer.check(bad, 0) == 4
+    bad = a.copy()
+    bad[0, 3] = np.inf
+    assert consumer.check(bad, 1) == 3
+
+
+# -- node state --------------------------------------------------------------------------
+
+def test_set_local_validates_moves_and_bumps_version(consumer):
+    rng = np.random.default_rng(8)
+    parent, _ = _chain(2, rng)
+    cs = Coordsys(parent, _rigid(rng))
+    old = cs.tf
+    v0 = consumer.state(cs)["version"]
+    scaled = old.copy()
+    scaled[:3, :3] *= 2.0
+    assert consumer.set_local(cs, scaled) == 5      # not a rotation: rejected
+    np.testing.assert_array_equal(cs.tf, old)
+    assert consumer.state(cs)["version"] == v0
+    new = _rigid(rng)
+    assert consumer.set_local(cs, new) == 0
+    np.testing.assert_array_equal(cs.tf, new)
+    np.testing.assert_allclose(cs.tf_to_WCS(), parent.tf_to_WCS() @ new, atol=1e-12)
+    st = consumer.state(cs)
+    assert st["version"] > v0 and st["version"] == st["epoch"]
+    assert consumer.get_local(cs) == (0, new.tolist())
+    assert consumer.get_local(WCS) == (33, None)
+    assert consumer.set_local(WCS, new) == 33
+
+
+def test_lock_unlock_through_capi(consumer):
+    rng = np.random.default_rng(9)
+    cs, _ = _chain(4, rng)
+    assert consumer.lock(cs, 3) == 1 and not cs.locked     # needs 4 hops
+    assert consumer.lock(cs, 4) == 0 and cs.locked
+    cached = cs.tf_to_WCS()
+    cs.tf = _rigid(rng)
+    np.testing.assert_array_equal(cs.tf_to_WCS(), cached)
+    assert consumer.state(cs)["locked"] == 1
+    v = consumer.state(cs)["version"]
+    assert consumer.unlock(cs) == 0 and not cs.locked
+    assert consumer.state(cs)["version"] > v
+    assert consumer.lock(WCS, 4) == 33 and consumer.unlock(WCS) == 33
+
+
+def test_depth_kind_parent(consumer):
+    rng = np.random.default_rng(10)
+    mid, _ = _chain(3, rng)
+    leaf = Coordsys(mid, np.eye(4))
+    st = consumer.state(leaf)
+    assert (st["depth"], st["kind"], st["coordsys_kind"]) == (4, 0, 0) == (leaf.depth, 0, 0)
+    assert consumer.parent_is(leaf, mid) and not st["parent_is_null"]
+    r2 = Coordsys(WCS, np.eye(3), traits=Rigid2)
+    assert consumer.state(r2)["kind"] == 3 and consumer.state(r2)["parent_is_null"]
+    w = consumer.state(Coordsys(traits=Rigid2))
+    assert (w["depth"], w["kind"], w["coordsys_kind"], w["version"]) == (0, -1, 3, 0)
+
+
+@pytest.mark.parametrize(("status", "exc", "match"), [
+    (1, HopLimitExceededError, "consumer exceeded hop_limit=7"),
+    (2, ValueError, "singular"),
+    (5, ValueError, "transform rejected"),
+    (8, MemoryError, "consumer"),
+    (32, TypeError, "mismatched traits"),
+    (33, ValueError, "bad argument"),
+])
+def test_raise_status(consumer, status, exc, match):
+    with pytest.raises(exc, match=match):
+        consumer.raise_status(status)
+    assert consumer.raise_status(0) is None
