@@ -33,7 +33,7 @@ SETUP_PY = textwrap.dedent("""
 
     flags = ["-fopenmp"] if os.environ["CONSUMER_OPENMP"] == "1" else []
     ext = Extension("ninpos_consumer", ["ninpos_consumer.pyx"],
-                    extra_compile_args=["-O2"] + flags, extra_link_args=flags)
+                    extra_compile_args=["-O3"] + flags, extra_link_args=flags)
     setup(ext_modules=cythonize([ext], include_path=[os.environ["NINPOS_INCLUDE"]],
                                 quiet=True),
           script_args=["build_ext", "--inplace"])

@@ -178,39 +178,40 @@ def walk_many(cs, long n_iter):
 
 
 cdef inline void _plain_compose(double* out, const double* a, const double* b) noexcept nogil:
-    # The same 36-multiply compose as ninpos's kernel, for the C baseline.
+    # out = a @ b with the last row 0 0 0 1 (36 multiplies): a plain C loop.
     cdef double r[12]
+    cdef double x, y, z
     cdef int i
     for i in range(3):
-        r[4 * i] = a[4 * i] * b[0] + a[4 * i + 1] * b[4] + a[4 * i + 2] * b[8]
-        r[4 * i + 1] = a[4 * i] * b[1] + a[4 * i + 1] * b[5] + a[4 * i + 2] * b[9]
-        r[4 * i + 2] = a[4 * i] * b[2] + a[4 * i + 1] * b[6] + a[4 * i + 2] * b[10]
-        r[4 * i + 3] = (a[4 * i] * b[3] + a[4 * i + 1] * b[7] + a[4 * i + 2] * b[11]
-                        + a[4 * i + 3])
+        x = a[4 * i]
+        y = a[4 * i + 1]
+        z = a[4 * i + 2]
+        r[4 * i] = x * b[0] + y * b[4] + z * b[8]
+        r[4 * i + 1] = x * b[1] + y * b[5] + z * b[9]
+        r[4 * i + 2] = x * b[2] + y * b[6] + z * b[10]
+        r[4 * i + 3] = x * b[3] + y * b[7] + z * b[11] + a[4 * i + 3]
     for i in range(12):
         out[i] = r[i]
-    out[12] = 0.0
-    out[13] = 0.0
-    out[14] = 0.0
-    out[15] = 1.0
 
 
 def plain_chain_many(locals_, long n_iter):
-    """Baseline: a plain C loop composing a (depth, 16) array of local
-    transforms (leaf first) up to the root, ``n_iter`` times; the last result."""
+    """Baseline for ``walk_many``: a plain C loop composing a C-contiguous
+    (depth, 16) array of local transforms (leaf first) up to the root,
+    ``n_iter`` times; the last result."""
     cdef const double[:, ::1] L = locals_
     cdef Py_ssize_t d = L.shape[0], h
+    cdef const double* p = &L[0, 0]
     cdef double acc[16]
     cdef long it
     cdef int j
     for j in range(16):
-        acc[j] = L[0, j]
+        acc[j] = p[j]
     with nogil:
         for it in range(n_iter):
             for j in range(16):
-                acc[j] = L[0, j]
+                acc[j] = p[j]
             for h in range(1, d):
-                _plain_compose(acc, &L[h, 0], acc)
+                _plain_compose(acc, p + 16 * h, acc)
     return _rows(acc)
 
 
