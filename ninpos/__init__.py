@@ -35,7 +35,7 @@ __all__ = [
 ]
 
 
-def get_include():
+def get_include() -> str:
     """Directory holding the ``ninpos`` package's ``.pxd`` files, for
     ``cythonize(..., include_path=[ninpos.get_include()])``."""
     import os

@@ -16,9 +16,9 @@ class HopLimitExceededError(RuntimeError):
         The limit that was exceeded.
     """
 
-    def __init__(self, hop_limit, what="tree walk"):
+    def __init__(self, hop_limit: int, what: str = "tree walk") -> None:
         self.hop_limit = hop_limit
         super().__init__(f"{what} exceeded hop_limit={hop_limit}")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type, tuple[int]]:
         return (type(self), (self.hop_limit,))
