@@ -7,7 +7,7 @@ import numpy as np
 import numpy.typing as npt
 
 import ninpos
-from ninpos import WCS, CoordTf, Coordsys, CoordValue, HopLimitExceededError, mapCS
+from ninpos import WCS, Coordsys, CoordTf, CoordValue, HopLimitExceededError, mapCS
 from ninpos.traits import Rigid2, Traits
 
 

@@ -17,8 +17,8 @@ source folder that happens to be the working directory.
 
 import importlib
 import importlib.machinery
-import pkgutil
 import os
+import pkgutil
 import subprocess
 import sys
 import tempfile

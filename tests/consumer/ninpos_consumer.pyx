@@ -164,12 +164,12 @@ def walk_many(cs, long n_iter):
     and return the last result (4x4 rows): the timing hook of the benchmarks."""
     cdef capi.pos_node_t* n = capi.pos_coordsys_node(cs)
     cdef double m[16]
-    cdef long it
+    cdef long _it
     cdef int rc = capi.POS_OK
     cdef long lim = 1 << 62
     capi.pos_walk(n, lim, m)
     with nogil:
-        for it in range(n_iter):
+        for _it in range(n_iter):
             rc = capi.pos_walk(n, lim, m)
             if rc != capi.POS_OK:
                 break
@@ -202,12 +202,12 @@ def plain_chain_many(locals_, long n_iter):
     cdef Py_ssize_t d = L.shape[0], h
     cdef const double* p = &L[0, 0]
     cdef double acc[16]
-    cdef long it
+    cdef long _it
     cdef int j
     for j in range(16):
         acc[j] = p[j]
     with nogil:
-        for it in range(n_iter):
+        for _it in range(n_iter):
             for j in range(16):
                 acc[j] = p[j]
             for h in range(1, d):
