@@ -7,7 +7,7 @@ import numpy.typing as npt
 from typing_extensions import Self, disjoint_base
 
 from ninpos.traits import Traits
-from ninpos.values import CoordValue
+from ninpos.values import CoordCloud, CoordValue
 
 __all__ = ["Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
 
@@ -74,3 +74,4 @@ class Coordsys:
     def depth(self) -> int: ...
     def point(self, q: npt.ArrayLike | None = None) -> CoordValue: ...
     def vector(self, v: npt.ArrayLike | None = None) -> CoordValue: ...
+    def cloud(self, array: npt.ArrayLike, *, vector: bool = False) -> CoordCloud: ...

@@ -227,8 +227,8 @@ def _matrix_to_quat(m: np.ndarray) -> np.ndarray:
         q[j] = m[j, i] + m[i, j]
         q[k] = m[k, i] + m[i, k]
         q[3] = m[k, j] - m[j, k]
-    q = np.array(q)
-    return q / _norm(q)
+    qa = np.array(q)
+    return qa / _norm(qa)
 
 
 def _quat_canonical(q: np.ndarray) -> np.ndarray:
@@ -536,6 +536,7 @@ def from_euler(seq: str, angles: Any, t: Any = None, *, degrees: bool = False) -
             quat = elem
         else:
             quat = _compose_quat(quat, elem) if intrinsic else _compose_quat(elem, quat)
+    assert quat is not None  # for mypy: _check_seq refuses an empty sequence
     tf = np.eye(4)
     tf[:3, :3] = _quat_to_matrix(quat)
     tf[:3, 3] = _translation_arg(t)

@@ -1,6 +1,6 @@
 """Type stubs of ninpos.values."""
 
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -9,7 +9,7 @@ from typing_extensions import Self
 from ninpos._coordsys import Coordsys, WCS_t
 from ninpos.traits import Traits
 
-__all__ = ["CoordValue"]
+__all__ = ["CoordCloud", "CoordValue"]
 
 class CoordValue:
     """A point or, with ``vector=True``, a free vector in a coordinate system."""
@@ -37,6 +37,42 @@ class CoordValue:
     def __truediv__(self, s: float) -> CoordValue: ...
     def __eq__(self, other: object) -> bool: ...
     __hash__: None  # type: ignore[assignment]
+    # None: NumPy defers its binary operators to this class.
+    __array_ufunc__: None
+    def __array__(
+        self, dtype: npt.DTypeLike | None = None, copy: bool | None = None
+    ) -> npt.NDArray[Any]: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
+
+class CoordCloud:
+    """N quantities (points or free vectors) in a coordinate system."""
+
+    def __init__(
+        self, cs: Coordsys | WCS_t, array: npt.ArrayLike, *, vector: bool = False
+    ) -> None: ...
+    @classmethod
+    def _make(cls, cs: Coordsys, array: npt.NDArray[Any], vector: bool) -> Self: ...
+    @property
+    def cs(self) -> Coordsys: ...
+    @property
+    def array(self) -> npt.NDArray[Any]: ...
+    @property
+    def dtype(self) -> np.dtype[Any]: ...
+    @property
+    def is_vector(self) -> bool: ...
+    @property
+    def traits(self) -> Traits: ...
+    def __len__(self) -> int: ...
+    @overload
+    def __getitem__(self, index: int) -> CoordValue: ...
+    @overload
+    def __getitem__(self, index: slice) -> CoordCloud: ...
+    def to(
+        self, other: Coordsys | WCS_t, *, out: npt.NDArray[Any] | None = None
+    ) -> CoordCloud: ...
+    def array_in(
+        self, other: Coordsys | WCS_t, *, out: npt.NDArray[Any] | None = None
+    ) -> npt.NDArray[Any]: ...
     def __array__(
         self, dtype: npt.DTypeLike | None = None, copy: bool | None = None
     ) -> npt.NDArray[Any]: ...
