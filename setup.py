@@ -45,7 +45,7 @@ if DEBUG:
 else:
     compile_args = [] if sys.platform == "win32" else ["-O3"]
 
-MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge"]
+MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
 
 extensions = [
     Extension(

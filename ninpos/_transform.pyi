@@ -1,0 +1,44 @@
+"""Type stubs of ninpos._transform (compiled)."""
+
+from typing import Any, overload
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import disjoint_base
+
+from ninpos._coordsys import Coordsys, WCS_t
+from ninpos.traits import Traits
+from ninpos.values import CoordValue
+
+__all__ = ["mapCS", "CoordTf"]
+
+def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ...) -> CoordTf: ...
+
+@disjoint_base
+class CoordTf:
+    """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None: ...
+    @property
+    def tf(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def src(self) -> Coordsys: ...
+    @property
+    def dst(self) -> Coordsys: ...
+    @property
+    def traits(self) -> Traits: ...
+    # None: NumPy defers its binary operators to this class.
+    __array_ufunc__: None
+    def __array__(
+        self, dtype: npt.DTypeLike | None = None, copy: bool | None = None
+    ) -> npt.NDArray[Any]: ...
+    @overload
+    def __call__(self, x: CoordValue, *, vector: bool = False) -> CoordValue: ...
+    @overload
+    def __call__(
+        self, x: npt.ArrayLike, *, vector: bool = False
+    ) -> npt.NDArray[np.float64]: ...
+    def inverse(self) -> CoordTf: ...
+    def __matmul__(self, other: CoordTf, /) -> CoordTf: ...
+    def __rmatmul__(self, other: CoordTf, /) -> CoordTf: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
