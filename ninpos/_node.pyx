@@ -87,6 +87,7 @@ cdef class Node:
             p.parent = None
             p.c.parent = NULL
             p = up          # frees the old p, which now has no parent
+            up = None       # ``up`` must not hold a second reference to ``p``
 
 
 cdef Py_ssize_t node_depth(pos_node* n) noexcept nogil:

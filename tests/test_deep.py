@@ -164,6 +164,15 @@ FREE_SCRIPT = textwrap.dedent("""
 """)
 
 
+def _small_stack():
+    """A 1 MiB C stack for the child: a free that recursed once per node (even
+    a few dozen bytes a level) would overflow it at this depth."""
+    import resource
+
+    hard = resource.getrlimit(resource.RLIMIT_STACK)[1]
+    resource.setrlimit(resource.RLIMIT_STACK, (1 << 20, hard))
+
+
 @pytest.mark.parametrize("n", [DEPTH])
 def test_freeing_deep_chains_does_not_crash(n):
     # The child imports the same ninpos as this process (in-place or installed).
@@ -171,6 +180,6 @@ def test_freeing_deep_chains_does_not_crash(n):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [here] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
     r = subprocess.run([sys.executable, "-c", FREE_SCRIPT, str(n)], capture_output=True,
-                       text=True, timeout=300, env=env)
+                       text=True, timeout=300, env=env, preexec_fn=_small_stack)
     assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
     assert r.stdout.strip() == "ok"
