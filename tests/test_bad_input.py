@@ -23,7 +23,6 @@ import pickle
 
 import numpy as np
 import pytest
-from frame_model import embed
 from scipy.spatial.transform import Rotation
 
 from ninpos import (
@@ -36,6 +35,8 @@ from ninpos import (
     mapCS,
     traits,
 )
+
+from frame_model import embed
 
 TRAITS = [traits.Rigid3, traits.Affine3, traits.Offset3, traits.Rigid2]
 IDS = [t.name for t in TRAITS]

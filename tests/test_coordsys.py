@@ -6,7 +6,6 @@ import pickle
 
 import numpy as np
 import pytest
-from helpers import chain, planar, rigid, world_of
 
 from ninpos import (
     WCS,
@@ -19,6 +18,8 @@ from ninpos import (
     Rigid3,
     mapCS,
 )
+
+from helpers import chain, planar, rigid, world_of
 
 
 @pytest.fixture

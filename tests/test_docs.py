@@ -4,12 +4,12 @@ import doctest
 import subprocess
 import sys
 
-import ninpos._bridge
-import ninpos._coordsys
-import ninpos._transform
 import pytest
 
 import ninpos
+import ninpos._bridge
+import ninpos._coordsys
+import ninpos._transform
 import ninpos.transforms
 import ninpos.values
 

@@ -14,10 +14,11 @@ import weakref
 
 import numpy as np
 import pytest
-from frame_model import random_tf
 
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
+
+from frame_model import random_tf
 
 TRAITS = [traits.Rigid3, traits.Affine3, traits.Offset3, traits.Rigid2]
 RNG = np.random.default_rng(0)

@@ -4,7 +4,6 @@ import pickle
 
 import numpy as np
 import pytest
-from helpers import chain, planar, rigid, world_of
 
 from ninpos import (
     WCS,
@@ -17,6 +16,8 @@ from ninpos import (
     mapCS,
     transforms,
 )
+
+from helpers import chain, planar, rigid, world_of
 
 
 @pytest.fixture

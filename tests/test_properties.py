@@ -3,12 +3,13 @@ pytransform3d's TransformManager, an independent implementation."""
 
 import numpy as np
 import pytest
-from helpers import rigid, world_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pytransform3d.transform_manager import TransformManager
 
 from ninpos import WCS, Coordsys, mapCS
+
+from helpers import rigid, world_of
 
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
 

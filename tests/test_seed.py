@@ -11,10 +11,11 @@ import os
 
 import numpy as np
 import pytest
-from helpers import chain, rigid, world_of
 
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, HopLimitExceededError, mapCS
+
+from helpers import chain, rigid, world_of
 
 
 @pytest.fixture

@@ -21,7 +21,6 @@ import pickle
 
 import numpy as np
 import pytest
-from frame_model import KINDS, Model, close, embed, embed_q, random_tf
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import (
@@ -33,6 +32,8 @@ from hypothesis.stateful import (
 
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
+
+from frame_model import KINDS, Model, close, embed, embed_q, random_tf
 
 HAS_CLOUD = hasattr(ninpos, "CoordCloud")
 HAS_BRIDGE = hasattr(ninpos, "Bridge")

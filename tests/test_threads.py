@@ -12,10 +12,11 @@ import time
 
 import numpy as np
 import pytest
-from frame_model import embed, random_tf
 
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
+
+from frame_model import embed, random_tf
 
 DURATION = 0.4   # seconds each test runs its workers
 N_READERS = 3

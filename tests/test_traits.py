@@ -5,10 +5,11 @@ import pickle
 
 import numpy as np
 import pytest
-from helpers import affine, planar, rigid
 from scipy.spatial.transform import Rotation
 
 from ninpos import WCS, Affine3, Coordsys, Offset3, Rigid2, Rigid3, mapCS, traits
+
+from helpers import affine, planar, rigid
 
 ALL = [Rigid3, Affine3, Offset3, Rigid2]
 

@@ -5,9 +5,10 @@ import pickle
 
 import numpy as np
 import pytest
-from helpers import planar, rigid, world_of
 
 from ninpos import WCS, Coordsys, CoordValue, Rigid2, mapCS
+
+from helpers import planar, rigid, world_of
 
 
 @pytest.fixture
