@@ -141,6 +141,77 @@ cdef extern from *:
     void pos_compose(double* out, const double* a, const double* b) noexcept nogil
 
 
+# A second accumulator for CPUs with AVX, chosen at run time (x86 with GCC or
+# Clang only): one 256-bit register a row, so the 3x4 product is 9 multiplies
+# and 9 adds instead of 18 and 15, and two accumulators (node_map's two
+# sides) fit in the 16 registers without spilling.  It evaluates every entry
+# with the operations and order of ``pos_acc_lmul`` (no FMA: ``target("avx")``
+# does not enable it, so nothing can be contracted), adding ``-0.0`` to
+# column 2 as the SSE2 path does and to columns 0 and 1 as well, which is
+# exact: results are bit-identical to the portable path.  Functions compiled
+# for AVX are only called after ``pos_cpu_simd()`` reported it, and only from
+# other ``POS_TARGET_AVX`` functions (a whole walk, not one hop, is
+# dispatched: see ``_node.pxd``).  ``pos_cpu_simd()`` is 0 (portable), 1 (AVX)
+# or 2 (AVX2); it is 0 wherever the dispatch is not compiled (MSVC, other
+# architectures), and ``POS_HAVE_AVX_DISPATCH`` says which.
+cdef extern from *:
+    """
+    #if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
+    #include <immintrin.h>
+    #define POS_HAVE_AVX_DISPATCH 1
+    #define POS_TARGET_AVX __attribute__((target("avx")))
+    #define POS_TARGET_AVX2 __attribute__((target("avx2")))
+
+    static inline int pos_cpu_simd(void) {
+        __builtin_cpu_init();
+        if (__builtin_cpu_supports("avx2")) return 2;
+        if (__builtin_cpu_supports("avx")) return 1;
+        return 0;
+    }
+
+    /* A 3x4 accumulator: row i is r[i] = (c0, c1, c2, c3). */
+    typedef struct { __m256d r[3]; } pos_acc4;
+
+    static inline POS_TARGET_AVX void pos_acc4_load(pos_acc4* s, const double* m) {
+        s->r[0] = _mm256_loadu_pd(m);
+        s->r[1] = _mm256_loadu_pd(m + 4);
+        s->r[2] = _mm256_loadu_pd(m + 8);
+    }
+
+    static inline POS_TARGET_AVX void pos_acc4_store(double* out, const pos_acc4* s) {
+        _mm256_storeu_pd(out, s->r[0]);
+        _mm256_storeu_pd(out + 4, s->r[1]);
+        _mm256_storeu_pd(out + 8, s->r[2]);
+        _mm256_storeu_pd(out + 12, _mm256_set_pd(1.0, 0.0, 0.0, 0.0));
+    }
+
+    /* s = a @ s, as pos_acc_lmul (a may point into what s was loaded from). */
+    static inline POS_TARGET_AVX void pos_acc4_lmul(pos_acc4* s, const double* a) {
+        pos_acc4 r;
+        int i;
+        for (i = 0; i < 3; i++) {
+            const __m256d x = _mm256_broadcast_sd(a + 4 * i);
+            const __m256d y = _mm256_broadcast_sd(a + 4 * i + 1);
+            const __m256d z = _mm256_broadcast_sd(a + 4 * i + 2);
+            /* (-0.0, -0.0, -0.0, a_i3): one blend off the chain of hops */
+            const __m256d t = _mm256_blend_pd(_mm256_set1_pd(-0.0),
+                                              _mm256_broadcast_sd(a + 4 * i + 3), 8);
+            r.r[i] = _mm256_add_pd(
+                _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x, s->r[0]), _mm256_mul_pd(y, s->r[1])),
+                              _mm256_mul_pd(z, s->r[2])),
+                t);
+        }
+        *s = r;
+    }
+    #else
+    #define POS_HAVE_AVX_DISPATCH 0
+    static inline int pos_cpu_simd(void) { return 0; }
+    #endif
+    """
+    const bint POS_HAVE_AVX_DISPATCH
+    int pos_cpu_simd() noexcept nogil
+
+
 cdef inline void tf_identity(double* m) noexcept nogil:
     cdef int i
     for i in range(16):

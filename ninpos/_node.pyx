@@ -10,6 +10,17 @@ Two counters order all mutations:
   unlock); a node's ``version`` is the epoch of its last mutation;
 * the *topology epoch* counts re-parentings only; a node's cached ``depth``
   is valid while its ``depth_stamp`` equals it.
+
+SIMD dispatch: the walk loops exist twice, once portable (SSE2 pairs on
+x86-64, scalars elsewhere) and once compiled for AVX (one 256-bit register a
+row); which one runs is chosen once per walk from the level picked at import
+(``pos_cpu_simd()``: the best the CPU supports, with GCC or Clang on x86; else
+portable).  Both give the same bits.  The environment variable
+``NINPOS_SIMD`` (``portable``, ``avx``, ``avx2`` or ``auto``), read when the
+module is imported, caps the level; a level above what the CPU has means the
+best it has.  ``_set_simd(level)`` (private: tests, benchmarks) switches it at
+run time and ``_get_simd()`` reports it.  The cloud kernels (``_cloud``)
+follow the same level (AVX2 for their vector path).
 """
 
 cimport cython
@@ -23,15 +34,67 @@ from ninpos._kernels cimport (
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,
     POS_OK,
-    pos_acc,
-    pos_acc_lmul,
-    pos_acc_load,
-    pos_acc_store,
+    pos_cpu_simd,
     tf_compose,
     tf_copy,
     tf_identity,
     tf_invert,
 )
+
+import os
+import warnings
+
+# The C walks report their status with these values (see _node.pxd).
+assert POS_WALK_OK == POS_OK and POS_WALK_ERR_HOP_LIMIT == POS_ERR_HOP_LIMIT
+
+_SIMD_NAMES = ("portable", "avx", "avx2")
+cdef int _cpu_simd = pos_cpu_simd()
+cdef int _simd = _cpu_simd
+
+
+cdef int pos_simd_level() noexcept nogil:
+    return _simd
+
+
+def _set_simd(level):
+    """Choose the SIMD code path of the walks and clouds; return the previous one.
+
+    ``level`` is ``"portable"`` (SSE2 or scalar: runs anywhere), ``"avx"``
+    (walks), ``"avx2"`` (walks and clouds) or ``"auto"`` (the best this CPU
+    has).  A level above what the CPU (or this build) supports raises
+    ``ValueError``.  For tests and measurements: every level gives the same
+    walk results, bit for bit.
+    """
+    global _simd
+    previous = _SIMD_NAMES[_simd]
+    if level == "auto":
+        _simd = _cpu_simd
+        return previous
+    if level not in _SIMD_NAMES:
+        raise ValueError(f"SIMD level must be one of {_SIMD_NAMES + ('auto',)}, got {level!r}")
+    cdef int want = _SIMD_NAMES.index(level)
+    if want > _cpu_simd:
+        raise ValueError(f"SIMD level {level!r} is not available: this CPU or build supports "
+                         f"up to {_SIMD_NAMES[_cpu_simd]!r}")
+    _simd = want
+    return previous
+
+
+def _get_simd():
+    """The SIMD code path in use and the best one available, as names."""
+    return _SIMD_NAMES[_simd], _SIMD_NAMES[_cpu_simd]
+
+
+_env_simd = os.environ.get("NINPOS_SIMD", "")
+if _env_simd:
+    if _env_simd in _SIMD_NAMES and _SIMD_NAMES.index(_env_simd) > _cpu_simd:
+        # An environment set for another machine: the best this one has.
+        _simd = _cpu_simd
+    else:
+        try:
+            _set_simd(_env_simd)
+        except ValueError as exc:
+            warnings.warn(f"NINPOS_SIMD ignored: {exc}", RuntimeWarning, stacklevel=1)
 
 cdef uint64_t _epoch = 0
 cdef uint64_t _topology = 1     # node depth_stamps start at 0: never valid
@@ -122,67 +185,18 @@ cdef int node_walk_to(const pos_node* n, const pos_node* stop, long hop_limit,
     would need more than ``hop_limit`` hops returns ``POS_ERR_HOP_LIMIT``.  A
     locked node ends the walk at its cached world transform; ``in_world`` then
     says that ``out`` maps to the world rather than to ``stop``.  ``out`` is
-    unchanged after an error.
+    unchanged after an error.  (The loop is C in ``_node.pxd``, one copy per
+    SIMD level; each hop costs the latency of one 3x4 product.)
     """
-    cdef long hops
-    # The accumulator lives in registers (``pos_acc``), never in memory that
-    # might alias a node: each hop costs the latency of one 3x4 product.
-    cdef pos_acc acc
-    in_world[0] = stop == NULL
-    if n == stop:
-        tf_identity(out)
-        return POS_OK
-    # The first step copies instead of composing with the identity.
-    if n.locked:
-        tf_copy(out, n.cache)
-        in_world[0] = True
-        return POS_OK
-    if hop_limit < 1:
-        return POS_ERR_HOP_LIMIT
-    pos_acc_load(&acc, n.local)
-    hops = 1
-    n = n.parent
-    while n != stop:
-        if n.locked:
-            pos_acc_lmul(&acc, n.cache)
-            in_world[0] = True
-            break
-        if hops >= hop_limit:
-            return POS_ERR_HOP_LIMIT
-        hops += 1
-        pos_acc_lmul(&acc, n.local)
-        n = n.parent
-    pos_acc_store(out, &acc)
-    return POS_OK
+    if _simd >= 1:
+        return pos_walk_to_avx(n, stop, hop_limit, out, in_world)
+    return pos_walk_to_base(n, stop, hop_limit, out, in_world)
 
 
 cdef int node_walk(const pos_node* n, long hop_limit, double* out) noexcept nogil:
     """``out`` = transform from ``n`` to the world (NULL ``n``: identity)."""
     cdef bint in_world
     return node_walk_to(n, NULL, hop_limit, out, &in_world)
-
-
-cdef struct _side:
-    # One side of node_map's walk: ``acc`` maps the start node to ``at`` (or,
-    # once ``in_world``, to the world: a locked node ended it).
-    pos_acc acc
-    long hops
-    bint in_world
-
-
-cdef inline int _climb(_side* s, const pos_node* n, long hop_limit) noexcept nogil:
-    """Multiply ``n``'s local transform (or its cache, if locked) into ``s``."""
-    if s.in_world:
-        return POS_OK
-    if n.locked:
-        pos_acc_lmul(&s.acc, n.cache)
-        s.in_world = True
-        return POS_OK
-    if s.hops >= hop_limit:
-        return POS_ERR_HOP_LIMIT
-    s.hops += 1
-    pos_acc_lmul(&s.acc, n.local)
-    return POS_OK
 
 
 cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
@@ -198,50 +212,16 @@ cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
     one side ended in the world, the ancestor's own walk to the world (with
     the same limit) joins them.  ``out`` is unchanged after an error.
     """
-    cdef _side a, b
-    cdef double up[16]
     cdef double ma[16]
     cdef double mb[16]
-    cdef bint up_world
-    cdef int rc = POS_OK
+    cdef int rc
     cdef Py_ssize_t da = node_depth(src), db = node_depth(dst)
-    tf_identity(up)
-    pos_acc_load(&a.acc, up)
-    pos_acc_load(&b.acc, up)
-    a.hops = b.hops = 0
-    a.in_world = b.in_world = False
-    while da > db:
-        rc = _climb(&a, src, hop_limit)
-        if rc != POS_OK:
-            return rc
-        src = src.parent
-        da -= 1
-    while db > da:
-        rc = _climb(&b, dst, hop_limit)
-        if rc != POS_OK:
-            return rc
-        dst = dst.parent
-        db -= 1
-    while src != dst:
-        rc = _climb(&a, src, hop_limit)
-        if rc == POS_OK:
-            rc = _climb(&b, dst, hop_limit)
-        if rc != POS_OK:
-            return rc
-        src = src.parent
-        dst = dst.parent
-    if src == NULL:  # the common ancestor is the world
-        a.in_world = b.in_world = True
-    if a.in_world != b.in_world:
-        rc = node_walk_to(src, NULL, hop_limit, up, &up_world)
-        if rc != POS_OK:
-            return rc
-        if a.in_world:
-            pos_acc_lmul(&b.acc, up)
-        else:
-            pos_acc_lmul(&a.acc, up)
-    pos_acc_store(ma, &a.acc)
-    pos_acc_store(mb, &b.acc)
+    if _simd >= 1:
+        rc = pos_map_climb_avx(src, dst, da, db, hop_limit, ma, mb)
+    else:
+        rc = pos_map_climb_base(src, dst, da, db, hop_limit, ma, mb)
+    if rc != POS_OK:
+        return rc
     # src -> dst = (dst -> common)^-1 @ (src -> common)
     rc = tf_invert(mb, mb, kind)
     if rc != POS_OK:

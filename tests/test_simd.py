@@ -1,0 +1,133 @@
+"""SIMD dispatch: every code path gives the results of the portable one.
+
+The walks promise the same bits on every path (same operations in the same
+order, no FMA); the float64 cloud kernel too; the float32 one computes in
+float32 on every path, within float32 rounding of the float64 result.  The
+path is switched with the private ``ninpos._node._set_simd`` (also read from
+``NINPOS_SIMD`` at import).
+"""
+
+import contextlib
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import ninpos._node as N
+from ninpos import WCS, Affine3, Coordsys, HopLimitExceededError, mapCS
+
+from helpers import affine, rigid, world_of
+
+BEST = N._get_simd()[1]
+#: The non-portable paths this CPU has (empty: only the portable one exists).
+FAST = [lvl for lvl in ("avx", "avx2") if ("portable", "avx", "avx2").index(lvl)
+        <= ("portable", "avx", "avx2").index(BEST)]
+
+
+@contextlib.contextmanager
+def simd(level):
+    previous = N._set_simd(level)
+    try:
+        yield
+    finally:
+        N._set_simd(previous)
+
+
+def _needs_fast():
+    if not FAST:
+        pytest.skip("this CPU (or build) has only the portable path: nothing to compare")
+
+
+def random_tree(rng, n, kind):
+    """``n`` frames, random parents, transforms spanning several magnitudes."""
+    frames = []
+    for i in range(n):
+        parent = WCS if i == 0 or rng.random() < 0.05 else frames[rng.integers(len(frames))]
+        tf = affine(rng) if kind == "affine" else rigid(rng, scale=10.0 ** rng.uniform(-3, 3))
+        frames.append(Coordsys(parent, tf, traits=Affine3 if kind == "affine" else None))
+    return frames
+
+
+@pytest.mark.parametrize("kind", ["rigid", "affine"])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_walks_bit_identical_across_paths(kind, seed):
+    _needs_fast()
+    rng = np.random.default_rng(seed)
+    frames = random_tree(rng, 120, kind)
+    for cs in rng.choice(frames, 6, replace=False):   # locks end walks early
+        cs.lock()
+    pairs = [(frames[i], frames[j]) for i, j in rng.integers(len(frames), size=(150, 2))]
+    results = {}
+    for level in ["portable", *FAST]:
+        with simd(level):
+            results[level] = (
+                [cs.tf_to_WCS().tobytes() for cs in frames],
+                [mapCS(a, b).tf.tobytes() for a, b in pairs],
+            )
+    for level in FAST:
+        assert results[level][0] == results["portable"][0], level
+        assert results[level][1] == results["portable"][1], level
+    # and the common answer is the right one (NumPy product of the locals)
+    with simd("portable"):
+        for cs in frames[:20]:
+            cs_world = np.frombuffer(results["portable"][0][frames.index(cs)]).reshape(4, 4)
+            if not cs.locked:
+                np.testing.assert_allclose(cs_world, world_of(cs), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("level", ["portable", *FAST])
+def test_hop_limit_and_locks_on_every_path(level):
+    rng = np.random.default_rng(7)
+    root = Coordsys(WCS, rigid(rng))
+    a = b = root
+    for _ in range(5):
+        a = Coordsys(a, rigid(rng))
+        b = Coordsys(b, rigid(rng))
+    with simd(level):
+        with pytest.raises(HopLimitExceededError, match="hop"):
+            a.tf_to_WCS(hop_limit=5)
+        assert a.tf_to_WCS(hop_limit=6).shape == (4, 4)
+        with pytest.raises(HopLimitExceededError, match="hop"):
+            mapCS(a, b, hop_limit=4)
+        t = mapCS(a, b, hop_limit=5).tf
+        root.lock()
+        try:
+            # a side ending in the world (the lock) joins the other through it
+            np.testing.assert_allclose(mapCS(a, b, hop_limit=5).tf, t, atol=1e-12)
+            assert a.tf_to_WCS(hop_limit=5).shape == (4, 4)
+        finally:
+            root.unlock()
+
+
+def test_set_simd_rejects_unknown_and_unavailable_levels():
+    before = N._get_simd()
+    with pytest.raises(ValueError, match="must be one of"):
+        N._set_simd("sse9")
+    if BEST != "avx2":
+        with pytest.raises(ValueError, match="not available"):
+            N._set_simd("avx2")
+    assert N._get_simd() == before
+    with simd("portable"):
+        assert N._get_simd() == ("portable", BEST)
+    assert N._get_simd() == before
+
+
+@pytest.mark.parametrize("value, expected", [("portable", "portable"), ("auto", BEST),
+                                             ("avx2", BEST if BEST != "avx" else "avx")])
+def test_env_var_read_at_import(value, expected):
+    env = dict(os.environ, NINPOS_SIMD=value)
+    code = "import ninpos._node as N; print(N._get_simd()[0])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True, cwd=os.getcwd())
+    assert out.stdout.strip() == expected
+
+
+def test_env_var_unknown_value_warns_and_keeps_auto():
+    env = dict(os.environ, NINPOS_SIMD="fast")
+    out = subprocess.run([sys.executable, "-W", "always", "-c",
+                          "import ninpos._node as N; print(N._get_simd()[0])"],
+                         env=env, capture_output=True, text=True, check=True, cwd=os.getcwd())
+    assert out.stdout.strip() == BEST
+    assert "NINPOS_SIMD ignored" in out.stderr
