@@ -151,8 +151,8 @@ cdef extern from *:
 # exact: results are bit-identical to the portable path.  Functions compiled
 # for AVX are only called after ``pos_cpu_simd()`` reported it, and only from
 # other ``POS_TARGET_AVX`` functions (a whole walk, not one hop, is
-# dispatched: see ``_node.pxd``).  ``pos_cpu_simd()`` is 0 (portable), 1 (AVX)
-# or 2 (AVX2); it is 0 wherever the dispatch is not compiled (MSVC, other
+# dispatched: see ``_node.pxd``).  ``pos_cpu_simd()`` is 0 (portable) or 1
+# (AVX); it is 0 wherever the dispatch is not compiled (MSVC, other
 # architectures), and ``POS_HAVE_AVX_DISPATCH`` says which.
 cdef extern from *:
     """
@@ -160,13 +160,10 @@ cdef extern from *:
     #include <immintrin.h>
     #define POS_HAVE_AVX_DISPATCH 1
     #define POS_TARGET_AVX __attribute__((target("avx")))
-    #define POS_TARGET_AVX2 __attribute__((target("avx2")))
 
     static inline int pos_cpu_simd(void) {
-        __builtin_cpu_init();
-        if (__builtin_cpu_supports("avx2")) return 2;
-        if (__builtin_cpu_supports("avx")) return 1;
-        return 0;
+        __builtin_cpu_init();   /* also checks that the OS saves the ymm state */
+        return __builtin_cpu_supports("avx") ? 1 : 0;
     }
 
     /* A 3x4 accumulator: row i is r[i] = (c0, c1, c2, c3). */

@@ -227,7 +227,7 @@ cdef class Node:
 cdef uint64_t pos_epoch() noexcept nogil
 cdef void node_touch(pos_node* n) noexcept nogil
 
-# SIMD level of the walks and clouds: 0 portable, 1 AVX, 2 AVX2 (see _node.pyx).
+# SIMD level of the walks and clouds: 0 portable, 1 AVX (see _node.pyx).
 cdef int pos_simd_level() noexcept nogil
 
 cdef Py_ssize_t node_depth(pos_node* n) noexcept nogil

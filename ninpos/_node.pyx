@@ -16,11 +16,11 @@ x86-64, scalars elsewhere) and once compiled for AVX (one 256-bit register a
 row); which one runs is chosen once per walk from the level picked at import
 (``pos_cpu_simd()``: the best the CPU supports, with GCC or Clang on x86; else
 portable).  Both give the same bits.  The environment variable
-``NINPOS_SIMD`` (``portable``, ``avx``, ``avx2`` or ``auto``), read when the
+``NINPOS_SIMD`` (``portable``, ``avx`` or ``auto``), read when the
 module is imported, caps the level; a level above what the CPU has means the
 best it has.  ``_set_simd(level)`` (private: tests, benchmarks) switches it at
 run time and ``_get_simd()`` reports it.  The cloud kernels (``_cloud``)
-follow the same level (AVX2 for their vector path).
+follow the same level.
 """
 
 cimport cython
@@ -47,7 +47,7 @@ import warnings
 # The C walks report their status with these values (see _node.pxd).
 assert POS_WALK_OK == POS_OK and POS_WALK_ERR_HOP_LIMIT == POS_ERR_HOP_LIMIT
 
-_SIMD_NAMES = ("portable", "avx", "avx2")
+_SIMD_NAMES = ("portable", "avx")
 cdef int _cpu_simd = pos_cpu_simd()
 cdef int _simd = _cpu_simd
 
@@ -60,8 +60,8 @@ def _set_simd(level):
     """Choose the SIMD code path of the walks and clouds; return the previous one.
 
     ``level`` is ``"portable"`` (SSE2 or scalar: runs anywhere), ``"avx"``
-    (walks), ``"avx2"`` (walks and clouds) or ``"auto"`` (the best this CPU
-    has).  A level above what the CPU (or this build) supports raises
+    (256-bit walks and clouds) or ``"auto"`` (the best this CPU has).  A
+    level above what the CPU (or this build) supports raises
     ``ValueError``.  For tests and measurements: every level gives the same
     walk results, bit for bit.
     """

@@ -22,8 +22,7 @@ from helpers import affine, rigid, world_of
 
 BEST = N._get_simd()[1]
 #: The non-portable paths this CPU has (empty: only the portable one exists).
-FAST = [lvl for lvl in ("avx", "avx2") if ("portable", "avx", "avx2").index(lvl)
-        <= ("portable", "avx", "avx2").index(BEST)]
+FAST = ["avx"] if BEST == "avx" else []
 
 
 @contextlib.contextmanager
@@ -105,9 +104,9 @@ def test_set_simd_rejects_unknown_and_unavailable_levels():
     before = N._get_simd()
     with pytest.raises(ValueError, match="must be one of"):
         N._set_simd("sse9")
-    if BEST != "avx2":
+    if BEST != "avx":
         with pytest.raises(ValueError, match="not available"):
-            N._set_simd("avx2")
+            N._set_simd("avx")
     assert N._get_simd() == before
     with simd("portable"):
         assert N._get_simd() == ("portable", BEST)
@@ -115,7 +114,7 @@ def test_set_simd_rejects_unknown_and_unavailable_levels():
 
 
 @pytest.mark.parametrize("value, expected", [("portable", "portable"), ("auto", BEST),
-                                             ("avx2", BEST if BEST != "avx" else "avx")])
+                                             ("avx", BEST)])
 def test_env_var_read_at_import(value, expected):
     env = dict(os.environ, NINPOS_SIMD=value)
     code = "import ninpos._node as N; print(N._get_simd()[0])"
@@ -131,3 +130,84 @@ def test_env_var_unknown_value_warns_and_keeps_auto():
                          env=env, capture_output=True, text=True, check=True, cwd=os.getcwd())
     assert out.stdout.strip() == BEST
     assert "NINPOS_SIMD ignored" in out.stderr
+
+
+def _cloud(rng, n, dtype):
+    # magnitudes from 1e-3 to 1e3, a few exact zeros and negative zeros
+    p = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-3, 3, size=(n, 1))
+    if n > 4:
+        p[1] = 0.0
+        p[3] = -0.0
+    return p.astype(dtype)
+
+
+def _map_ref(tf, p, vector):
+    """Independent model: NumPy in float64, translation only for points."""
+    q = p.astype(np.float64) @ tf[:3, :3].T
+    return q if vector else q + tf[:3, 3]
+
+
+# sizes around the 4-point (float64) and 8-point (float32) blocks: tails 0..7
+SIZES = [0, 1, 3, 4, 5, 7, 8, 9, 15, 16, 17, 1000, 1003]
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_cloud_float64_bit_identical_across_paths(vector):
+    _needs_fast()
+    from ninpos._cloud import map_array
+    rng = np.random.default_rng(11)
+    for n in SIZES:
+        tf = rigid(rng, scale=100.0)
+        p = _cloud(rng, n, np.float64)
+        with simd("portable"):
+            ref = map_array(tf, p, vector=vector)
+        for level in FAST:
+            with simd(level):
+                got = map_array(tf, p, vector=vector)
+            assert got.tobytes() == ref.tobytes(), (level, n)
+        np.testing.assert_allclose(ref, _map_ref(tf, p, vector), rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_cloud_float32_within_float32_rounding_on_every_path(vector):
+    from ninpos._cloud import map_array
+    rng = np.random.default_rng(12)
+    for n in SIZES:
+        tf = affine(rng)
+        p = _cloud(rng, n, np.float32)
+        expected = _map_ref(tf, p, vector)
+        # error bound of float32 arithmetic: eps times the sum of the magnitudes
+        # of the terms (the transform is rounded to float32 once, then 3 ops)
+        scale = np.abs(p.astype(np.float64)) @ np.abs(tf[:3, :3]).T
+        if not vector:
+            scale += np.abs(tf[:3, 3])
+        for level in ["portable", *FAST]:
+            with simd(level):
+                got = map_array(tf, p, vector=vector)
+            assert got.dtype == np.float32
+            assert np.all(np.abs(got - expected) <= 8 * np.finfo(np.float32).eps * scale), level
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("level", ["portable", *FAST])
+def test_cloud_in_place_and_out_on_every_path(dtype, level):
+    from ninpos._cloud import map_array
+    rng = np.random.default_rng(13)
+    tf = rigid(rng)
+    p = _cloud(rng, 1003, dtype)
+    with simd("portable"):
+        ref = map_array(tf, p)
+    with simd(level):
+        q = p.copy()
+        assert map_array(tf, q, out=q) is q                  # in place
+        np.testing.assert_array_equal(q, ref)
+        out = np.full_like(p, np.nan)
+        assert map_array(tf, p, out=out) is out
+        np.testing.assert_array_equal(out, ref)
+        # strided and Fortran-ordered inputs take the general loop: same values
+        big = np.zeros((2 * len(p), 3), dtype)
+        big[::2] = p
+        np.testing.assert_array_equal(map_array(tf, big[::2]), ref)
+        np.testing.assert_array_equal(map_array(tf, np.asfortranarray(p)), ref)
+        with pytest.raises(ValueError, match="overlaps the input"):
+            map_array(tf, p, out=np.lib.stride_tricks.as_strided(p[1:], p.shape, p.strides))
