@@ -41,9 +41,11 @@ macros = [
 if DEBUG:
     directives["linetrace"] = True
     macros.append(("CYTHON_TRACE_NOGIL", "1"))
-    compile_args = ["-O0", "-g"]
+    compile_args = ["-O0", "-g", "-ffp-contract=off"]
 else:
-    compile_args = [] if sys.platform == "win32" else ["-O3"]
+    # -ffp-contract=off: no fused multiply-adds behind our back, so that the
+    # portable and SIMD kernels give the same bits on every architecture.
+    compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
 
 MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
 

@@ -167,6 +167,43 @@ __all__ = ["check_cloud_array", "map_array"]
 
 @cython.boundscheck(False)
 @cython.wraparound(False)
+cdef int cloud_map_contig3(const floating* s, floating* o, Py_ssize_t n, const double* m,
+                           bint vector) noexcept nogil:
+    """Map ``n`` contiguous 3-vectors ``s`` into ``o`` (may be the same memory).
+
+    The kernel of every C-contiguous (N, 3) cloud, and of the C API's point
+    maps: the AVX loop when the CPU has it, else a plain loop the compiler
+    vectorises; both give the same bits.  Returns 0.
+    """
+    cdef Py_ssize_t i
+    # The transform in locals, in the cloud's dtype (see the module docstring).
+    cdef floating r00 = <floating>m[0], r01 = <floating>m[1], r02 = <floating>m[2]
+    cdef floating r10 = <floating>m[4], r11 = <floating>m[5], r12 = <floating>m[6]
+    cdef floating r20 = <floating>m[8], r21 = <floating>m[9], r22 = <floating>m[10]
+    cdef floating t0 = <floating>m[3], t1 = <floating>m[7], t2 = <floating>m[11]
+    cdef floating x, y, z
+    cdef floating c[12]
+    if vector:
+        t0 = t1 = t2 = 0.0
+    if pos_simd_level() >= 1:
+        c[0], c[1], c[2], c[3] = r00, r01, r02, t0
+        c[4], c[5], c[6], c[7] = r10, r11, r12, t1
+        c[8], c[9], c[10], c[11] = r20, r21, r22, t2
+        if floating is double:
+            pos_cloud3_d_avx(s, o, n, c)
+        else:
+            pos_cloud3_f_avx(s, o, n, c)
+        return 0
+    for i in range(n):
+        x = s[3 * i]
+        y = s[3 * i + 1]
+        z = s[3 * i + 2]
+        o[3 * i] = <floating>(r00 * x + r01 * y + r02 * z + t0)
+        o[3 * i + 1] = <floating>(r10 * x + r11 * y + r12 * z + t1)
+        o[3 * i + 2] = <floating>(r20 * x + r21 * y + r22 * z + t2)
+    return 0
+
+
 cdef int cloud_kernel(const floating[:, :] src, floating[:, :] out, const double* m,
                       int d, bint vector) noexcept nogil:
     """Map every row of ``src`` into ``out`` (same shape; may be the same memory).
@@ -183,7 +220,6 @@ cdef int cloud_kernel(const floating[:, :] src, floating[:, :] out, const double
     cdef floating r20 = <floating>m[8], r21 = <floating>m[9], r22 = <floating>m[10]
     cdef floating t0 = <floating>m[3], t1 = <floating>m[7], t2 = <floating>m[11]
     cdef floating x, y, z
-    cdef floating c[12]
     if vector:
         t0 = t1 = t2 = 0.0
     cdef Py_ssize_t isz = sizeof(floating)
@@ -196,23 +232,7 @@ cdef int cloud_kernel(const floating[:, :] src, floating[:, :] out, const double
 
     if d == 3:
         if ss1 == isz and os1 == isz and ss0 == 3 * isz and os0 == 3 * isz:
-            if pos_simd_level() >= 1:
-                c[0], c[1], c[2], c[3] = r00, r01, r02, t0
-                c[4], c[5], c[6], c[7] = r10, r11, r12, t1
-                c[8], c[9], c[10], c[11] = r20, r21, r22, t2
-                if floating is double:
-                    pos_cloud3_d_avx(s, o, n, c)
-                else:
-                    pos_cloud3_f_avx(s, o, n, c)
-                return 0
-            # Contiguous rows: a plain indexed loop the compiler vectorises.
-            for i in range(n):
-                x = s[3 * i]
-                y = s[3 * i + 1]
-                z = s[3 * i + 2]
-                o[3 * i] = <floating>(r00 * x + r01 * y + r02 * z + t0)
-                o[3 * i + 1] = <floating>(r10 * x + r11 * y + r12 * z + t1)
-                o[3 * i + 2] = <floating>(r20 * x + r21 * y + r22 * z + t2)
+            return cloud_map_contig3(s, o, n, m, vector)
         else:
             # Any strides, in bytes (negative strides and non-multiples of
             # the item size included).

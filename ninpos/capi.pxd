@@ -100,7 +100,8 @@ cdef int pos_check(const double* m16, int kind) noexcept nogil
 
 # Map ``n`` points (or free vectors, ``vector != 0``: no translation) stored
 # as rows of 3 contiguous values: out[i] = R in[i] + t.  ``out`` may be ``in``.
-# The float32 variant computes in double and rounds once.  POS_ERR_ARG for n < 0.
+# The kernel of C-contiguous CoordClouds (the same bits): the float32 variant
+# computes in float32, the transform rounded to float32 once.  POS_ERR_ARG for n < 0.
 cdef int pos_map_points_d(const double* inp, double* out, Py_ssize_t n,
                           const double* m16, int vector) noexcept nogil
 cdef int pos_map_points_f(const float* inp, float* out, Py_ssize_t n,

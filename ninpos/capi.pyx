@@ -52,6 +52,7 @@ Threading contract
 
 from ninpos cimport _kernels as K
 from ninpos cimport _node as N
+from ninpos._cloud cimport cloud_map_contig3
 from ninpos._coordsys cimport Coordsys, raise_status
 
 from ninpos._coordsys import WCS_t as _WCS_t
@@ -191,49 +192,17 @@ cdef int pos_map_points_d(const double* inp, double* out, Py_ssize_t n,
                           const double* m16, int vector) noexcept nogil:
     if n < 0:
         return POS_ERR_ARG
-    cdef Py_ssize_t i
-    cdef double x, y, z
-    # The matrix in locals: ``out`` may alias anything, so reads through m16
-    # could not stay in registers across the stores.
-    cdef double r0 = m16[0], r1 = m16[1], r2 = m16[2]
-    cdef double r4 = m16[4], r5 = m16[5], r6 = m16[6]
-    cdef double r8 = m16[8], r9 = m16[9], r10 = m16[10]
-    cdef double t0 = 0.0, t1 = 0.0, t2 = 0.0
-    if not vector:
-        t0 = m16[3]
-        t1 = m16[7]
-        t2 = m16[11]
-    for i in range(n):
-        x = inp[3 * i]
-        y = inp[3 * i + 1]
-        z = inp[3 * i + 2]
-        out[3 * i] = r0 * x + r1 * y + r2 * z + t0
-        out[3 * i + 1] = r4 * x + r5 * y + r6 * z + t1
-        out[3 * i + 2] = r8 * x + r9 * y + r10 * z + t2
+    cloud_map_contig3(inp, out, n, m16, vector)
     return POS_OK
 
 
 cdef int pos_map_points_f(const float* inp, float* out, Py_ssize_t n,
                           const double* m16, int vector) noexcept nogil:
+    # Computed in float32, with the transform rounded to float32 once, as for
+    # a float32 CoordCloud: the same bits as the Python API.
     if n < 0:
         return POS_ERR_ARG
-    cdef Py_ssize_t i
-    cdef double x, y, z
-    cdef double r0 = m16[0], r1 = m16[1], r2 = m16[2]
-    cdef double r4 = m16[4], r5 = m16[5], r6 = m16[6]
-    cdef double r8 = m16[8], r9 = m16[9], r10 = m16[10]
-    cdef double t0 = 0.0, t1 = 0.0, t2 = 0.0
-    if not vector:
-        t0 = m16[3]
-        t1 = m16[7]
-        t2 = m16[11]
-    for i in range(n):
-        x = inp[3 * i]
-        y = inp[3 * i + 1]
-        z = inp[3 * i + 2]
-        out[3 * i] = <float>(r0 * x + r1 * y + r2 * z + t0)
-        out[3 * i + 1] = <float>(r4 * x + r5 * y + r6 * z + t1)
-        out[3 * i + 2] = <float>(r8 * x + r9 * y + r10 * z + t2)
+    cloud_map_contig3(inp, out, n, m16, vector)
     return POS_OK
 
 

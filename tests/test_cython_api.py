@@ -231,6 +231,9 @@ def test_map_points_matches_numpy(consumer, dtype, vector):
     np.testing.assert_allclose(out, ref.astype(dtype), rtol=tol, atol=tol)
     assert np.isnan(out[5]).all()
     assert consumer.map_points(a, b, np.empty((0, 3), dtype)).shape == (0, 3)
+    # The same kernel as a C-contiguous CoordCloud: the same bits.
+    cloud = a.cloud(pts, vector=vector)
+    np.testing.assert_array_equal(out, cloud.array_in(b))
 
 
 def test_map_points_negative_count_is_arg_error(consumer):
