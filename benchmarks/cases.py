@@ -76,6 +76,11 @@ scipy_rot = _optional("scipy.spatial.transform")
 
 NO_PT3D = Skip("pytransform3d not installed (pip install -e '.[bench]')")
 NO_PIN = Skip("Pinocchio not installed (pip install pin)")
+#: Pinocchio's Data holds second-order tensors of nv^3 doubles (590 MB at 200
+#: joints, 4 GB at 400, ~64 GB at 1000): larger models are not built.
+PIN_MAX_JOINTS = 250
+PIN_TOO_BIG = Skip(f"Pinocchio's Data allocates nv^3 tensors: more than {PIN_MAX_JOINTS} "
+                   "joints do not fit in memory here")
 NO_SCIPY = Skip("SciPy not installed")
 Bridge = getattr(ninpos, "Bridge", None)
 CoordCloud = getattr(ninpos, "CoordCloud", None)
@@ -210,6 +215,8 @@ def frame_to_world(depth):
         cases["pytransform3d check=False"] = Case(lambda: tm_nc.get_transform(leaf, "world"))
     if pin is None:
         cases["pinocchio FK"] = NO_PIN
+    elif len(tfs) > PIN_MAX_JOINTS:
+        cases["pinocchio FK"] = PIN_TOO_BIG
     else:
         model, data, (leaf_id,) = pin_model([tfs])
         q = pin.neutral(model)
@@ -271,6 +278,8 @@ def leaf_to_leaf(depth):
         cases["pytransform3d"] = Case(lambda: tm.get_transform(la, lb))
     if pin is None:
         cases["pinocchio FK"] = NO_PIN
+    elif len(tb.a_tfs) + len(tb.b_tfs) + 1 > PIN_MAX_JOINTS:
+        cases["pinocchio FK"] = PIN_TOO_BIG
     else:
         model, data, (ia, ib) = pin_model([tb.a_tfs, tb.b_tfs], tb.root_tf)
         q = pin.neutral(model)
@@ -321,6 +330,8 @@ def move_then_query(depth):
         cases["pytransform3d"] = Case(pt_run)
     if pin is None:
         cases["pinocchio FK"] = NO_PIN
+    elif len(ch.tfs) > PIN_MAX_JOINTS:
+        cases["pinocchio FK"] = PIN_TOO_BIG
     else:
         model, data, (leaf_id,) = pin_model([ch.tfs])
         qs = []
