@@ -19,17 +19,19 @@ something its last result depended on has changed:
    * *link* nodes, which were only passed through: the nodes above a lock on
      one side, up to the common ancestor.  Their transforms and locks are not
      read (the lock's cache stands for them), so moving them changes nothing
-     and does not recompute; only their parent pointer, which decides where
-     the common ancestor is, is compared.  Once the lock is released its
+     and does not recompute; only where the chain goes, which decides the
+     common ancestor, is compared.  Once the lock is released its
      ``version`` changes, so the next use recomputes and sees the moves.
 
    If nothing on the path changed the stamp is refreshed, else the transform
    is recomputed and the path recorded again.
 
-The bridge keeps references to the ``Node`` objects of its recorded path
-(and to the common ancestor), so no pointer in the path can dangle or be
-reused by a new node, even after the tree is re-parented and the endpoints'
-chains no longer pass through them.
+The check walks the *current* parent chains from the two endpoints (which
+the bridge keeps alive) and compares them, node by node, with the recorded
+pointers: it reads only nodes reachable now, so a node freed since the
+recording (after a re-parenting) is never touched, and an address reused by
+a new node is caught by the new node's version.  The bridge holds no
+reference to the nodes of its path: recording it costs no Python object.
 """
 
 cimport cython
@@ -45,7 +47,7 @@ from ninpos._coordsys cimport (
     coordsys_traits,
     ends_kind,
 )
-from ninpos._node cimport Node, node_depth, pos_epoch, pos_node
+from ninpos._node cimport node_depth, pos_epoch, pos_node
 from ninpos._transform cimport coordtf_new, map_through
 
 __all__ = ["Bridge"]
@@ -60,8 +62,30 @@ cdef enum:
 
 cdef struct _watch:
     const pos_node* n
-    const pos_node* parent    # _LINK: the parent pointer when recorded
     int what
+    int locked        # _VALUE: its lock flag when recorded (decides where walks end)
+
+
+# What a check of the recorded path found.
+cdef enum:
+    _SAME = 0         # nothing the result depends on changed
+    _VALUES = 1       # a node on the path moved; the path itself is the same
+    _PATH = 2         # the path changed (re-parenting, a lock or an unlock)
+
+
+cdef const pos_node* _common_ancestor(pos_node* a, pos_node* b) noexcept nogil:
+    """Lowest common ancestor of ``a`` and ``b`` (NULL: the world)."""
+    cdef Py_ssize_t da = node_depth(a), db = node_depth(b)
+    while da > db:
+        a = a.parent
+        da -= 1
+    while db > da:
+        b = b.parent
+        db -= 1
+    while a != b:
+        a = a.parent
+        b = b.parent
+    return a
 
 
 @cython.final
@@ -105,10 +129,12 @@ cdef class Bridge:
     cdef double m[16]          # src -> dst as of ``_stamp``
     cdef uint64_t _stamp       # epoch at which ``m`` was last known current
     cdef bint _valid
-    cdef _watch* _path
+    cdef _watch* _path         # side a's entries, side b's, the ancestor's walk
     cdef Py_ssize_t _n
     cdef Py_ssize_t _cap
-    cdef list _keep            # the Node objects of the path: keeps them alive
+    cdef Py_ssize_t _na        # entries of side a
+    cdef Py_ssize_t _nb        # entries of side b
+    cdef const pos_node* _lca  # where both sides met (compared, never read)
     cdef Py_ssize_t _count     # recomputations so far (for tests)
 
     def __cinit__(self):
@@ -117,7 +143,8 @@ cdef class Bridge:
         self._cap = 0
         self._valid = False
         self._count = 0
-        self._keep = []
+        self._na = self._nb = 0
+        self._lca = NULL
 
     def __dealloc__(self):
         PyMem_Free(self._path)
@@ -138,91 +165,127 @@ cdef class Bridge:
 
     # -- keeping the transform current ---------------------------------------------
 
-    cdef bint _path_unchanged(self) noexcept nogil:
+    cdef int _check_side(self, const pos_node* n, Py_ssize_t start,
+                         Py_ssize_t count) noexcept nogil:
+        """Walk the *current* chain from ``n`` and compare it with the recorded
+        entries ``start .. start + count``; then it must reach the ancestor.
+
+        Only nodes reached through current parent pointers from a live node are
+        read (those are alive); recorded pointers are compared, never read, so
+        a node freed since the recording cannot be touched.  An address reused
+        by a new node is caught by its version (made after the stamp).
+        """
         cdef Py_ssize_t i
         cdef const _watch* w
-        for i in range(self._n):
+        cdef int found = _SAME
+        for i in range(start, start + count):
             w = &self._path[i]
-            if w.what == _VALUE:
-                if w.n.version > self._stamp:
-                    return False
-            elif w.n.parent != w.parent:
-                return False
-        return True
+            if n != w.n:
+                return _PATH
+            if w.what == _VALUE and n.version > self._stamp:
+                if n.locked != w.locked:
+                    return _PATH
+                found = _VALUES
+            n = n.parent
+        return found if n == self._lca else _PATH
+
+    cdef int _check(self) noexcept nogil:
+        cdef const pos_node* a = &self._src.node.c if self._src.node is not None else NULL
+        cdef const pos_node* b = &self._dst.node.c if self._dst.node is not None else NULL
+        cdef int found = self._check_side(a, 0, self._na)
+        if found != _PATH:
+            found = max(found, self._check_side(b, self._na, self._nb))
+        if found == _PATH:
+            return _PATH
+        # The ancestor's own walk to the world, when one side ended at a lock.
+        cdef const pos_node* n = self._lca
+        cdef Py_ssize_t i
+        for i in range(self._na + self._nb, self._n):
+            if n != self._path[i].n:
+                return _PATH
+            if n.version > self._stamp:
+                if n.locked != self._path[i].locked:
+                    return _PATH
+                found = _VALUES
+            n = n.parent
+        return found
 
     cdef inline int _refresh(self) except -1:
         cdef uint64_t e = pos_epoch()
+        cdef int found
         if self._valid:
             if e == self._stamp:
                 return 0
-            if self._path_unchanged():
+            found = self._check()
+            if found == _SAME:
                 self._stamp = e
+                return 0
+            if found == _VALUES:
+                # Same path, new values: compute again, no need to record.
+                self._valid = False
+                coordsys_map(self._src, self._dst, self._hop_limit, self.m)
+                self._stamp = e
+                self._valid = True
+                self._count += 1
                 return 0
         self._recompute()
         return 0
 
-    cdef int _push(self, Node n, int what) except -1:
+    cdef int _reserve(self, Py_ssize_t need) except -1:
         cdef _watch* p
-        cdef Py_ssize_t cap
-        if self._n == self._cap:
-            cap = self._cap * 2 if self._cap else 16
-            p = <_watch*>PyMem_Realloc(self._path, cap * sizeof(_watch))
-            if p == NULL:
-                raise MemoryError()
-            self._path = p
-            self._cap = cap
-        self._path[self._n].n = &n.c
-        self._path[self._n].parent = n.c.parent
-        self._path[self._n].what = what
-        self._n += 1
-        self._keep.append(n)
+        if need <= self._cap:
+            return 0
+        p = <_watch*>PyMem_Realloc(self._path, need * sizeof(_watch))
+        if p == NULL:
+            raise MemoryError()
+        self._path = p
+        self._cap = need
         return 0
 
-    cdef int _visit(self, Node n, bint* in_world) except -1:
-        """One node climbed by one side (``node_map``'s ``_climb``)."""
-        if in_world[0]:
-            self._push(n, _LINK)
-        else:
-            self._push(n, _VALUE)
-            if n.c.locked:
-                in_world[0] = True
-        return 0
+    cdef inline void _push(self, const pos_node* n, int what) noexcept nogil:
+        # Capacity reserved by _recompute: at most depth(a) + depth(b) entries.
+        self._path[self._n].n = n
+        self._path[self._n].what = what
+        self._path[self._n].locked = n.locked
+        self._n += 1
+
+    cdef bint _record_side(self, const pos_node* n, const pos_node* stop) noexcept nogil:
+        """Record one side's climb from ``n`` to the ancestor ``stop`` (as
+        node_map climbs): each node's state is read until the side reaches a
+        lock, above which nodes are only passed through.  Returns whether the
+        side ended at a lock."""
+        cdef bint in_world = False
+        while n != stop:
+            if in_world:
+                self._push(n, _LINK)
+            else:
+                self._push(n, _VALUE)
+                in_world = n.locked != 0
+            n = n.parent
+        return in_world
 
     cdef int _recompute(self) except -1:
         self._valid = False
         coordsys_map(self._src, self._dst, self._hop_limit, self.m)
-        # Record what that computation read: the same climb as node_map, on the
-        # Node objects (to keep them alive), without the arithmetic.
+        # Record what that computation read, without the arithmetic: side a,
+        # side b, then (when only one side ended at a lock) the ancestor's
+        # walk to the world: at most depth(a) + depth(b) entries in all.
+        cdef pos_node* a = &self._src.node.c if self._src.node is not None else NULL
+        cdef pos_node* b = &self._dst.node.c if self._dst.node is not None else NULL
+        self._reserve(node_depth(a) + node_depth(b) + 1)
+        cdef const pos_node* lca = _common_ancestor(a, b)
         self._n = 0
-        self._keep = []
-        cdef Node a = self._src.node, b = self._dst.node
-        cdef Py_ssize_t da = node_depth(&a.c) if a is not None else 0
-        cdef Py_ssize_t db = node_depth(&b.c) if b is not None else 0
-        cdef bint a_world = False, b_world = False
-        while da > db:
-            self._visit(a, &a_world)
-            a = a.parent
-            da -= 1
-        while db > da:
-            self._visit(b, &b_world)
-            b = b.parent
-            db -= 1
-        while a is not b:
-            self._visit(a, &a_world)
-            self._visit(b, &b_world)
-            a = a.parent
-            b = b.parent
-        if a is not None:
-            # The common ancestor: the parent pointers recorded above point to
-            # it, so it must stay alive as long as they are compared.
-            self._keep.append(a)
-            if a_world != b_world:
-                # The ancestor's own walk to the world, to its first lock.
-                while a is not None:
-                    self._push(a, _VALUE)
-                    if a.c.locked:
-                        break
-                    a = a.parent
+        cdef bint a_world = self._record_side(a, lca)
+        self._na = self._n
+        cdef bint b_world = self._record_side(b, lca)
+        self._nb = self._n - self._na
+        self._lca = lca
+        if lca != NULL and a_world != b_world:
+            while lca != NULL:
+                self._push(lca, _VALUE)
+                if lca.locked:
+                    break
+                lca = lca.parent
         self._stamp = pos_epoch()
         self._valid = True
         self._count += 1

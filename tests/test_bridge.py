@@ -191,6 +191,35 @@ def test_no_recompute_when_path_unchanged():
     assert br._recomputes == 4
 
 
+@pytest.mark.parametrize("change", ["lock", "unlock", "reparent", "lock_above"])
+def test_move_together_with_a_path_change(change):
+    """A move on the path and, before the next use, a change of the path
+    itself: the bridge must not reuse the recorded path."""
+    rng = np.random.default_rng(8)
+    root = Coordsys(WCS, rigid(rng))
+    mid = Coordsys(root, rigid(rng))
+    low = Coordsys(mid, rigid(rng))
+    leaf = Coordsys(low, rigid(rng))
+    other = Coordsys(root, rigid(rng))
+    if change == "unlock":
+        low.lock()
+    br = Bridge(leaf, other)
+    assert_tf(br, leaf, other)
+    leaf.tf = rigid(rng)                 # a value on the path ...
+    if change == "lock":                 # ... and where the walk ends
+        low.lock()
+    elif change == "unlock":
+        low.unlock()
+    elif change == "reparent":
+        low.set_parent(other)
+    else:
+        mid.lock()
+    mid.tf = rigid(rng)
+    assert_tf(br, leaf, other)
+    root.tf = rigid(rng)
+    assert_tf(br, leaf, other)
+
+
 def test_moves_above_a_lock_show_only_after_unlock():
     rng = np.random.default_rng(4)
     top = Coordsys(WCS, rigid(rng))
