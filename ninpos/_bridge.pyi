@@ -16,6 +16,7 @@ __all__ = ["Bridge"]
 class Bridge:
     """A live mapping from ``a`` to ``b`` that follows both trees."""
 
+    __array_ufunc__: None
     def __init__(self, a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ...) -> None: ...
     @property
     def tf(self) -> npt.NDArray[np.float64]: ...

@@ -340,6 +340,10 @@ cdef class Bridge:
         """A ``Bridge`` from ``dst`` to ``src`` with the same hop limit."""
         return Bridge(self._dst, self._src, self._hop_limit)
 
+    # ``br @ ndarray`` raises rather than letting NumPy multiply raw matrices
+    # (as for CoordTf); ``np.asarray(br)`` still gives the current matrix.
+    __array_ufunc__ = None
+
     def __array__(self, dtype=None, copy=None):
         a = self.tf
         return a if dtype is None else a.astype(dtype, copy=False)

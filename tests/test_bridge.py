@@ -117,6 +117,15 @@ def test_bridge_ends_inverse_snapshot_repr():
     np.testing.assert_allclose(Bridge(WCS, WCS).tf, np.eye(4))
 
 
+def test_numpy_does_not_mix_into_bridge_algebra():
+    a = Coordsys(WCS, shift(1.0))
+    br = Bridge(a, WCS)
+    np.testing.assert_array_equal(np.asarray(br), shift(1.0))
+    for op in (lambda: np.eye(4) @ br, lambda: br @ np.eye(4), lambda: np.eye(4) + br):
+        with pytest.raises(TypeError):
+            op()
+
+
 def test_bridge_rigid2():
     th = 0.5
     tf = np.array([[np.cos(th), -np.sin(th), 1.0], [np.sin(th), np.cos(th), 2.0], [0, 0, 1]])
