@@ -262,7 +262,7 @@ def leaf_to_leaf(depth):
     tb = TwoBranch(depth)
     a, b = tb.a, tb.b
     cases = {"ninpos": Case(lambda: mapCS(a, b).tf)}
-    cases["ninpos (no .tf)"] = Case(lambda: np.asarray(mapCS(a, b)))
+    cases["ninpos np.asarray"] = Case(lambda: np.asarray(mapCS(a, b)))
 
     def numpy_run():
         return rigid_inv(np_chain(tb.b_tfs)) @ np_chain(tb.a_tfs)
