@@ -48,7 +48,7 @@ from ninpos._coordsys cimport (
     ends_kind,
 )
 from ninpos._node cimport node_depth, pos_epoch, pos_node
-from ninpos._transform cimport coordtf_new, map_through
+from ninpos._transform cimport Mapping, coordtf_new
 
 __all__ = ["Bridge"]
 
@@ -89,7 +89,7 @@ cdef const pos_node* _common_ancestor(pos_node* a, pos_node* b) noexcept nogil:
 
 
 @cython.final
-cdef class Bridge:
+cdef class Bridge(Mapping):
     """A live transform from ``a`` to ``b``: each use reflects both trees now.
 
     Parameters
@@ -123,10 +123,7 @@ cdef class Bridge:
     array([5., 1., 0.])
     """
 
-    cdef Coordsys _src
-    cdef Coordsys _dst
     cdef long _hop_limit
-    cdef double m[16]          # src -> dst as of ``_stamp``
     cdef uint64_t _stamp       # epoch at which ``m`` was last known current
     cdef bint _valid
     cdef _watch* _path         # side a's entries, side b's, the ancestor's walk
@@ -293,25 +290,10 @@ cdef class Bridge:
 
     # -- the CoordTf interface, evaluated now ----------------------------------------
 
-    @property
-    def tf(self):
-        """The transform from ``src`` to ``dst`` now, as the traits' tf_data_type."""
+    cdef const double* current(self) except NULL:
+        # ``tf``, ``__call__`` and ``__array__`` (from Mapping) see the trees now.
         self._refresh()
-        return coordsys_traits(self._src).tf_from_c(self.m, None)
-
-    @property
-    def src(self):
-        """The source coordinate system (a linked copy)."""
-        return self._src
-
-    @property
-    def dst(self):
-        """The destination coordinate system (a linked copy)."""
-        return self._dst
-
-    @property
-    def traits(self):
-        return coordsys_traits(self._src)
+        return self.m
 
     @property
     def hop_limit(self):
@@ -324,29 +306,13 @@ cdef class Bridge:
         # unchanged path does not recompute).
         return self._count
 
-    def __call__(self, x, *, vector=False, out=None):
-        """Map ``x`` from ``src`` to ``dst`` in the current state of the trees;
-        accepts everything ``CoordTf.__call__`` does (raw quantities and
-        ``(N, d)`` arrays, ``CoordValue`` and ``CoordCloud`` in ``src``)."""
-        self._refresh()
-        return map_through(self.m, self._src, self._dst, x, vector, out)
-
     def snapshot(self):
         """The current transform as a ``CoordTf`` (which no longer follows the trees)."""
-        self._refresh()
-        return coordtf_new(self._src.linked_copy(), self._dst.linked_copy(), self.m)
+        return coordtf_new(self._src.linked_copy(), self._dst.linked_copy(), self.current())
 
     def inverse(self):
         """A ``Bridge`` from ``dst`` to ``src`` with the same hop limit."""
         return Bridge(self._dst, self._src, self._hop_limit)
-
-    # ``br @ ndarray`` raises rather than letting NumPy multiply raw matrices
-    # (as for CoordTf); ``np.asarray(br)`` still gives the current matrix.
-    __array_ufunc__ = None
-
-    def __array__(self, dtype=None, copy=None):
-        a = self.tf
-        return a if dtype is None else a.astype(dtype, copy=False)
 
     def __reduce__(self):
         # The handles pickle their node chains through the pickle memo, so a

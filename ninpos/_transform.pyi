@@ -8,17 +8,16 @@ from typing_extensions import disjoint_base
 
 from ninpos._coordsys import Coordsys, WCS_t
 from ninpos.traits import Traits
-from ninpos.values import CoordValue
+from ninpos.values import CoordCloud, CoordValue
 
-__all__ = ["mapCS", "CoordTf"]
+__all__ = ["mapCS", "CoordTf", "Mapping"]
 
 def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ...) -> CoordTf: ...
 
 @disjoint_base
-class CoordTf:
-    """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``)."""
+class Mapping:
+    """Base of ``CoordTf`` and ``Bridge``: a transform from ``src`` to ``dst``."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None: ...
     @property
     def tf(self) -> npt.NDArray[np.float64]: ...
     @property
@@ -33,11 +32,22 @@ class CoordTf:
         self, dtype: npt.DTypeLike | None = None, copy: bool | None = None
     ) -> npt.NDArray[Any]: ...
     @overload
-    def __call__(self, x: CoordValue, *, vector: bool = False) -> CoordValue: ...
+    def __call__(
+        self, x: CoordValue, *, vector: bool = False, out: None = None
+    ) -> CoordValue: ...
     @overload
     def __call__(
-        self, x: npt.ArrayLike, *, vector: bool = False
-    ) -> npt.NDArray[np.float64]: ...
+        self, x: CoordCloud, *, vector: bool = False, out: npt.NDArray[Any] | None = None
+    ) -> CoordCloud: ...
+    @overload
+    def __call__(
+        self, x: npt.ArrayLike, *, vector: bool = False, out: npt.NDArray[Any] | None = None
+    ) -> npt.NDArray[Any]: ...
+
+class CoordTf(Mapping):
+    """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None: ...
     def inverse(self) -> CoordTf: ...
     def __matmul__(self, other: CoordTf, /) -> CoordTf: ...
     def __rmatmul__(self, other: CoordTf, /) -> CoordTf: ...

@@ -27,7 +27,7 @@ from ninpos.traits cimport Traits
 
 from ninpos._coordsys import WCS_t
 
-__all__ = ["mapCS", "CoordTf"]
+__all__ = ["mapCS", "CoordTf", "Mapping"]
 
 cdef extern from *:
     const long POS_OFFSET_DEFAULT_HOP_LIMIT
@@ -92,32 +92,32 @@ cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):
     return t
 
 
-cdef class CoordTf:
-    """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``).
+cdef class Mapping:
+    """Base of ``CoordTf`` and ``Bridge``: a transform from ``src`` to ``dst``.
 
-    ``t(x)`` maps a raw quantity, a raw ``(N, d)`` array, or a ``CoordValue``
-    or ``CoordCloud`` in ``src``, to ``dst``;
-    ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
+    Subclasses decide what "the transform" is through ``current()``: a
+    snapshot returns it as computed, a bridge first brings it up to date.
     """
 
     def __cinit__(self):
-        # ``CoordTf.__new__(CoordTf)`` skips every constructor: make that
-        # object a valid identity from the world to the world of Rigid3, never
-        # a NULL end dereferenced by the methods.  (Cheap: no allocation.)
+        # ``__new__`` alone skips every constructor: make that object a valid
+        # identity from the world to the world of Rigid3, never a NULL end
+        # dereferenced by the methods.  (Cheap: no allocation.)
         self._src = _WCS_RIGID3
         self._dst = _WCS_RIGID3
         tf_identity(self.m)
 
-    # ``t @ ndarray`` raises rather than letting NumPy multiply raw matrices.
-    __array_ufunc__ = None
+    cdef const double* current(self) except NULL:
+        return self.m
 
-    def __init__(self, *args, **kwargs):
-        raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
+    # ``t @ ndarray`` raises rather than letting NumPy multiply raw matrices;
+    # ``np.asarray(t)`` still gives the matrix.
+    __array_ufunc__ = None
 
     @property
     def tf(self):
         """The transform, as the traits' ``tf_data_type`` (a new array)."""
-        return coordsys_traits(self._src).tf_from_c(self.m, None)
+        return coordsys_traits(self._src).tf_from_c(self.current(), None)
 
     @property
     def src(self):
@@ -170,7 +170,19 @@ cdef class CoordTf:
             ``x`` has an unsupported dtype, or ``vector=`` was given with a
             value or cloud.
         """
-        return map_through(self.m, self._src, self._dst, x, vector, out)
+        return map_through(self.current(), self._src, self._dst, x, vector, out)
+
+
+cdef class CoordTf(Mapping):
+    """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``).
+
+    ``t(x)`` maps a raw quantity, a raw ``(N, d)`` array, or a ``CoordValue``
+    or ``CoordCloud`` in ``src``, to ``dst``;
+    ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
+    """
+
+    def __init__(self, *args, **kwargs):
+        raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
 
     def inverse(self):
         """The transform from ``dst`` to ``src``."""
