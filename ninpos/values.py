@@ -26,7 +26,31 @@ def _as_cs(cs, what="cs"):
     raise TypeError(f"{what} must be a Coordsys or WCS, got {type(cs).__name__}")
 
 
-class CoordValue:
+class _InCs:
+    """What values and clouds share: a linked copy of their coordinate system
+    (so they move with it), whether they are free vectors, and no NumPy
+    arithmetic (``x + ndarray`` raises instead of mixing raw numbers of an
+    unknown frame into frame-safe data; ``np.asarray(x)`` still works)."""
+
+    __slots__ = ("_cs", "_vector")
+    __array_ufunc__ = None
+
+    @property
+    def cs(self):
+        """The coordinate system (a linked copy, equal to the one given)."""
+        return self._cs
+
+    @property
+    def is_vector(self):
+        """True for free vectors, False for points."""
+        return self._vector
+
+    @property
+    def traits(self):
+        return self._cs.traits
+
+
+class CoordValue(_InCs):
     """A point or, with ``vector=True``, a free vector in a coordinate system.
 
     Parameters
@@ -57,10 +81,7 @@ class CoordValue:
     array([1., 0., 0.])
     """
 
-    __slots__ = ("_cs", "_q", "_vector")
-    # Keep NumPy out of the algebra: ``p + ndarray`` raises instead of adding
-    # raw numbers to a value in some unknown frame.
-    __array_ufunc__ = None
+    __slots__ = ("_q",)
 
     def __init__(self, cs, q=None, *, vector=False):
         cs = _as_cs(cs)
@@ -79,23 +100,9 @@ class CoordValue:
         return v
 
     @property
-    def cs(self):
-        """The coordinate system (a linked copy, equal to the one given)."""
-        return self._cs
-
-    @property
     def q(self):
         """A copy of the raw quantity (float64)."""
         return self._q.copy()
-
-    @property
-    def is_vector(self):
-        """True for a free vector, False for a point."""
-        return self._vector
-
-    @property
-    def traits(self):
-        return self._cs.traits
 
     def to(self, other):
         """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed)."""
@@ -175,7 +182,7 @@ class CoordValue:
         return f"CoordValue({kind} {np.array2string(self._q, separator=', ')} in {self._cs!r})"
 
 
-class CoordCloud:
+class CoordCloud(_InCs):
     """N points (or, with ``vector=True``, N free vectors) in one coordinate system.
 
     Parameters
@@ -199,7 +206,9 @@ class CoordCloud:
     -----
     ``c.to(other)`` and ``c.array_in(other)`` map every quantity in C without
     the GIL and keep the dtype: a float32 cloud maps to float32 (computed in
-    double, rounded once).  ``c[i]`` is a ``CoordValue`` (float64 quantity),
+    float32, with the transform rounded to float32 once).  Arithmetic with
+    NumPy arrays raises ``TypeError``, as for values: ``np.asarray(c)`` or
+    ``c.array`` give the raw numbers.  ``c[i]`` is a ``CoordValue`` (float64 quantity),
     ``c[a:b]`` a cloud viewing the same memory.
 
     Examples
@@ -215,7 +224,7 @@ class CoordCloud:
     (2, array([0., 1., 0.]))
     """
 
-    __slots__ = ("_cs", "_array", "_vector")
+    __slots__ = ("_array",)
 
     def __init__(self, cs, array, *, vector=False):
         cs = _as_cs(cs)
@@ -233,11 +242,6 @@ class CoordCloud:
         return c
 
     @property
-    def cs(self):
-        """The coordinate system (a linked copy, equal to the one given)."""
-        return self._cs
-
-    @property
     def array(self):
         """The raw ``(N, d)`` array (the array held, not a copy)."""
         return self._array
@@ -246,15 +250,6 @@ class CoordCloud:
     def dtype(self):
         """float32 or float64."""
         return self._array.dtype
-
-    @property
-    def is_vector(self):
-        """True for free vectors, False for points."""
-        return self._vector
-
-    @property
-    def traits(self):
-        return self._cs.traits
 
     def __len__(self):
         return self._array.shape[0]

@@ -47,6 +47,9 @@ class CoordValue:
 class CoordCloud:
     """N quantities (points or free vectors) in a coordinate system."""
 
+    # None: NumPy defers its binary operators to this class (and they raise).
+    __array_ufunc__: None
+
     def __init__(
         self, cs: Coordsys | WCS_t, array: npt.ArrayLike, *, vector: bool = False
     ) -> None: ...

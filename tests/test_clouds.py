@@ -456,3 +456,15 @@ def test_cloud_mapping_against_pytransform3d(seed):
         np.testing.assert_allclose(got, expect, atol=1e-10)
         got32 = mapCS(nodes[a], nodes[b])(pts.astype(np.float32))
         np.testing.assert_allclose(got32, expect, atol=1e-4 * (1 + np.abs(expect).max()))
+
+
+def test_numpy_arithmetic_does_not_mix_into_clouds():
+    """As for values: raw arrays of an unknown frame do not combine with a cloud;
+    ``np.asarray(c)`` and ``c.array`` give the raw numbers."""
+    pts = np.arange(6.0).reshape(2, 3)
+    c = Coordsys(WCS, np.eye(4)).cloud(pts)
+    for op in (lambda: c + pts, lambda: pts + c, lambda: pts - c, lambda: 2.0 * c):
+        with pytest.raises(TypeError):
+            op()
+    np.testing.assert_array_equal(np.asarray(c), pts)
+    np.testing.assert_array_equal(c.array, pts)
