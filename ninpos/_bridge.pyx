@@ -205,6 +205,10 @@ cdef class Bridge(Mapping):
                     return _PATH
                 found = _VALUES
             n = n.parent
+        # That walk ended at its last entry's lock, or at the world: a
+        # re-parented last entry now leads somewhere else.
+        if self._n > self._na + self._nb and not self._path[self._n - 1].locked and n != NULL:
+            return _PATH
         return found
 
     cdef inline int _refresh(self) except -1:

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
 
 from ninpos import (
     WCS,
@@ -22,27 +21,12 @@ from ninpos import (
     pos_offset_default_hop_limit,
 )
 
-
-def rigid(rng):
-    m = np.eye(4)
-    m[:3, :3] = Rotation.random(random_state=rng.integers(1 << 31)).as_matrix()
-    m[:3, 3] = rng.normal(size=3)
-    return m
+from helpers import rigid, world_of
 
 
 def shift(x, y=0.0, z=0.0):
     m = np.eye(4)
     m[:3, 3] = [x, y, z]
-    return m
-
-
-def world(cs):
-    """Independent model: product of local transforms up to the world, honouring
-    locks (a locked node's pose is the one it had when locked: tested separately)."""
-    m = np.eye(4)
-    while cs is not None and not cs.is_wcs:
-        m = cs.tf @ m
-        cs = cs.parent
     return m
 
 
@@ -58,11 +42,11 @@ def test_bridge_follows_moves_and_matches_numpy():
     cam = Coordsys(base, rigid(rng))
     br = Bridge(tool, cam)
     for _ in range(5):
-        np.testing.assert_allclose(br.tf, np.linalg.inv(world(cam)) @ world(tool), atol=1e-12)
+        np.testing.assert_allclose(br.tf, np.linalg.inv(world_of(cam)) @ world_of(tool), atol=1e-12)
         arm.linked_copy().tf = rigid(rng)       # through another handle
         cam.tf = rigid(rng)
     tool.set_parent(cam)
-    np.testing.assert_allclose(br.tf, np.linalg.inv(world(cam)) @ world(tool), atol=1e-12)
+    np.testing.assert_allclose(br.tf, np.linalg.inv(world_of(cam)) @ world_of(tool), atol=1e-12)
 
 
 def test_bridge_maps_everything_coordtf_maps():
@@ -113,7 +97,7 @@ def test_bridge_ends_inverse_snapshot_repr():
     assert "Bridge" in repr(br) and "'b'" in repr(br) and "'a'" in repr(br)
     w = Bridge(WCS, b)
     assert w.src == WCS
-    np.testing.assert_allclose(w.tf, np.linalg.inv(world(b)), atol=1e-12)
+    np.testing.assert_allclose(w.tf, np.linalg.inv(world_of(b)), atol=1e-12)
     np.testing.assert_allclose(Bridge(WCS, WCS).tf, np.eye(4))
 
 
@@ -229,6 +213,23 @@ def test_move_together_with_a_path_change(change):
     assert_tf(br, leaf, other)
 
 
+def test_reparented_ancestor_above_the_common_one_is_seen():
+    """One side ends at a lock, so the common ancestor's own walk to the world is
+    on the path; re-parenting that ancestor and moving its new parent must show
+    (found by the random-mutation test below)."""
+    rng = np.random.default_rng(4)
+    top = Coordsys(WCS, rigid(rng))
+    child = Coordsys(top, rigid(rng))
+    other = Coordsys(WCS, rigid(rng))
+    child.lock()
+    br = Bridge(child, top)
+    assert_tf(br, child, top)
+    top.set_parent(other)
+    assert_tf(br, child, top)
+    other.tf = rigid(rng)                # now on the path: must not be missed
+    assert_tf(br, child, top)
+
+
 def test_moves_above_a_lock_show_only_after_unlock():
     rng = np.random.default_rng(4)
     top = Coordsys(WCS, rigid(rng))
@@ -244,7 +245,7 @@ def test_moves_above_a_lock_show_only_after_unlock():
     np.testing.assert_array_equal(br.tf, locked_tf)
     assert br._recomputes == n                       # and no recompute
     mid.unlock()
-    np.testing.assert_allclose(br.tf, np.linalg.inv(world(other)) @ world(leaf), atol=1e-12)
+    np.testing.assert_allclose(br.tf, np.linalg.inv(world_of(other)) @ world_of(leaf), atol=1e-12)
     assert br._recomputes == n + 1
 
 
