@@ -47,7 +47,7 @@ else:
     # portable and SIMD kernels give the same bits on every architecture.
     compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
 
-MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
+MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi", "_poses"]
 
 extensions = [
     Extension(

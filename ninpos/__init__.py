@@ -10,7 +10,8 @@ from ninpos import traits, transforms
 from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._transform import CoordTf, mapCS
-from ninpos.errors import HopLimitExceededError
+from ninpos.errors import ConnectivityError, HopLimitExceededError
+from ninpos.frames import Frames
 from ninpos.traits import Affine3, Offset3, Rigid2, Rigid3, Traits
 from ninpos.values import CoordCloud, CoordValue
 
@@ -35,6 +36,8 @@ __all__ = [
     "pos_offset_default_hop_limit",
     "traits",
     "transforms",
+    "Frames",
+    "ConnectivityError",
 ]
 
 

@@ -1,6 +1,6 @@
 """Exceptions raised by ninpos."""
 
-__all__ = ["HopLimitExceededError"]
+__all__ = ["ConnectivityError", "HopLimitExceededError"]
 
 
 class HopLimitExceededError(RuntimeError):
@@ -22,3 +22,14 @@ class HopLimitExceededError(RuntimeError):
 
     def __reduce__(self) -> tuple[type, tuple[int]]:
         return (type(self), (self.hop_limit,))
+
+
+class ConnectivityError(LookupError):
+    """A lookup between two named frames crossed an unconnected frame.
+
+    ``Frames.set`` creates an unknown parent as an *unconnected* frame under
+    the root; the edge from it to the root is not a transform anyone gave, so
+    a lookup whose path uses that edge raises this error (as tf2 does).
+    Lookups inside the unconnected subtree succeed.  The frame becomes
+    connected when it is itself ``set`` or ``add``-ed.
+    """

@@ -1,0 +1,415 @@
+"""Named frames: ``Frames``, a registry of named coordinate systems in one tree.
+
+Frames are ordinary ``Coordsys`` nodes: locks, bridges, values and pickling
+work on them as on any other.  The registry keeps the names; the structure
+(who is whose parent) is the nodes' own, read from them, so a frame moved with
+``Coordsys.set_parent`` is seen in its new place.  ``poses()`` gives the world
+pose of every frame in one pass over the tree, in C without the GIL
+(docs/design.md, "Named frames and robot models").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ninpos import _poses
+from ninpos._coordsys import Coordsys, WCS_t
+from ninpos._transform import CoordTf, mapCS
+from ninpos.errors import ConnectivityError
+from ninpos.traits import Rigid3, Traits
+
+__all__ = ["Frames"]
+
+
+def _check_name(name: object, what: str = "name") -> str:
+    if not isinstance(name, str):
+        raise TypeError(f"frame {what} must be a str, got {type(name).__name__}")
+    return name
+
+
+class Frames:
+    """A registry of named coordinate systems in one tree (tf2's frame names).
+
+    Parameters
+    ----------
+    root : str, optional
+        Name of the root frame (default ``"world"``); ``fr[root]`` is a WCS
+        handle of ``traits``.
+    traits : Traits, optional
+        Backend of every frame (default ``Rigid3``).
+
+    Notes
+    -----
+    * ``iter(fr)`` and ``fr.names`` list the frames with parents before
+      children: in the order they were registered, except that a frame
+      re-parented under a frame registered after it moves to just after its
+      new parent's place allows (the earliest-registered frame whose parent
+      is listed comes next).
+    * ``fr.set(child, parent, tf)`` is tf2's ``setTransform``: it creates,
+      re-parents (the local transform is the one given: the world pose is not
+      kept) and moves.  An unknown ``parent`` is created as an *unconnected*
+      frame under the root; a ``lookup`` whose path uses the edge from an
+      unconnected frame to the root raises ``ConnectivityError``.  A frame
+      becomes connected when it is itself ``set`` or ``add``-ed.
+    * ``fr.poses()`` composes each frame once from its parent's pose (one
+      pass, no hop limit, no recursion); a locked frame's pose is its cache,
+      as in a walk, so ``poses()[i]`` equals ``fr[names[i]].tf_to_WCS()``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ninpos import Frames, transforms
+    >>> fr = Frames()
+    >>> base = fr.add("base", "world", transforms.translation([1.0, 0.0, 0.0]))
+    >>> cam = fr.set("camera", "base", transforms.translation([0.0, 0.0, 2.0]))
+    >>> fr.names
+    ['world', 'base', 'camera']
+    >>> fr.lookup("world", "camera").tf[:3, 3]
+    array([1., 0., 2.])
+    >>> fr.poses().shape
+    (3, 4, 4)
+    """
+
+    def __init__(self, root: str = "world", *, traits: Traits = Rigid3) -> None:
+        _check_name(root, "root")
+        if not isinstance(traits, Traits):
+            raise TypeError(f"traits must be a ninpos.traits.Traits, got {type(traits).__name__}")
+        self._setup(root, Coordsys(traits=traits), traits)
+
+    def _setup(self, root: str, root_cs: Coordsys, traits: Traits) -> None:
+        self._root = root
+        self._traits = traits
+        self._identity = traits.identity()
+        self._cs: dict[str, Coordsys] = {root: root_cs}
+        self._name_of: dict[Coordsys, str] = {root_cs: root}
+        self._unconnected: set[str] = set()
+        self._tree: Any = None          # _poses.Tree of the current structure, or None
+        self._tree_names: list[str] = []
+
+    # -- structure ----------------------------------------------------------------------
+
+    def _structure(self) -> Any:
+        """The current ``Tree`` (rebuilt when frames were added, removed or
+        re-parented since it was made)."""
+        tree = self._tree
+        if tree is None or not tree.is_current():
+            names = list(self._cs)
+            tree = _poses.build_tree([self._cs[name] for name in names])
+            self._tree_names = [names[i] for i in tree.order]
+            self._tree_parent = {names[i]: (names[p] if p >= 0 else None)
+                                 for i, p in enumerate(tree.parent)}
+            self._tree = tree
+        return tree
+
+    def _frame(self, name: object, what: str = "frame") -> Coordsys:
+        try:
+            return self._cs[name]  # type: ignore[index]
+        except (KeyError, TypeError):
+            raise KeyError(f"unknown {what} {name!r}") from None
+
+    @property
+    def root(self) -> str:
+        """Name of the root frame."""
+        return self._root
+
+    @property
+    def traits(self) -> Traits:
+        """The traits of every frame."""
+        return self._traits
+
+    @property
+    def names(self) -> list[str]:
+        """Frame names, parents before children (a new list)."""
+        self._structure()
+        return list(self._tree_names)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self._cs)
+
+    def __contains__(self, name: object) -> bool:
+        try:
+            return name in self._cs
+        except TypeError:
+            return False
+
+    def __getitem__(self, name: str) -> Coordsys:
+        """The ``Coordsys`` of frame ``name`` (``KeyError`` if unknown)."""
+        return self._frame(name)
+
+    def name_of(self, cs: Coordsys | WCS_t) -> str:
+        """The name under which ``cs`` (or a handle linked to it) is registered."""
+        try:
+            return self._name_of[cs]  # type: ignore[index]
+        except (KeyError, TypeError):
+            raise KeyError(f"{cs!r} is not a frame of this registry") from None
+
+    def parent_of(self, name: str) -> str | None:
+        """Name of the parent frame; None for the root (or a frame whose
+        parent is not registered)."""
+        self._frame(name)
+        self._structure()
+        return self._tree_parent[name]
+
+    def children_of(self, name: str) -> list[str]:
+        """Names of the frames whose parent is ``name``, in ``iter`` order."""
+        self._frame(name)
+        self._structure()
+        return [n for n in self._tree_names if self._tree_parent[n] == name]
+
+    def is_connected(self, name: str) -> bool:
+        """False for a frame made by ``set`` as an unknown parent, until it is
+        itself ``set`` or ``add``-ed."""
+        self._frame(name)
+        return name not in self._unconnected
+
+    # -- changes ------------------------------------------------------------------------
+
+    def _register(self, name: str, cs: Coordsys) -> None:
+        self._cs[name] = cs
+        self._name_of[cs] = name
+        self._tree = None
+
+    def add(self, name: str, parent: str, tf: Any = None) -> Coordsys:
+        """A new frame ``name`` under the frame ``parent`` with local transform
+        ``tf`` (identity when None); returns its ``Coordsys``.
+
+        A name already registered raises ``ValueError``, unless it is an
+        unconnected frame (made by ``set``), which this connects: it is moved
+        under ``parent`` with ``tf``.  An unknown parent raises ``KeyError``.
+        """
+        _check_name(name)
+        pcs = self._frame(parent, "parent frame")
+        if name in self._cs and name not in self._unconnected:
+            raise ValueError(f"frame {name!r} already exists")
+        if name in self._unconnected:
+            self._place(name, pcs, self._identity if tf is None else tf)
+            return self._cs[name]
+        cs = Coordsys(pcs, self._identity if tf is None else tf, name=name)
+        self._register(name, cs)
+        return cs
+
+    def set(self, child: str, parent: str, tf: Any) -> Coordsys:
+        """tf2's ``setTransform``: the frame ``child`` becomes ``parent``'s
+        child with local transform ``tf``; returns its ``Coordsys``.
+
+        ``child`` is created if new and re-parented if its parent changed (the
+        world pose is not kept).  An unknown ``parent`` is created as an
+        unconnected frame under the root.  ``child`` becomes connected.  A
+        rejected call (bad ``tf``, a cycle, the root as ``child``) raises
+        ``ValueError`` and changes nothing.
+        """
+        _check_name(child, "child")
+        _check_name(parent, "parent")
+        if child == self._root:
+            raise ValueError(f"the root frame {child!r} has no parent to set")
+        if child == parent:
+            raise ValueError(f"frame {child!r} cannot be its own parent")
+        m = self._traits.validate(tf)
+        pcs = self._cs.get(parent)
+        if pcs is not None and child in self._cs:
+            self._check_no_cycle(child, pcs)
+        if pcs is None:
+            pcs = Coordsys(self._cs[self._root], self._identity, name=parent)
+            self._register(parent, pcs)
+            self._unconnected.add(parent)
+        if child in self._cs:
+            self._place(child, pcs, m)
+        else:
+            self._register(child, Coordsys(pcs, m, name=child))
+        return self._cs[child]
+
+    def _check_no_cycle(self, child: str, pcs: Coordsys) -> None:
+        cs = self._cs[child]
+        up: Coordsys | None = pcs
+        while up is not None and not up.is_wcs:
+            if up == cs:
+                raise ValueError(f"setting {self.name_of(pcs)!r} as the parent of {child!r} "
+                                 f"would make a cycle")
+            up = up.parent
+
+    def _place(self, name: str, pcs: Coordsys, tf: Any) -> None:
+        """Move the registered ``name`` under ``pcs`` with ``tf``; connects it.
+        Nothing changes if ``tf`` or the new parent is refused."""
+        cs = self._cs[name]
+        m = self._traits.validate(tf)
+        if cs.parent != pcs:
+            cs.set_parent(pcs)          # refuses a cycle, changing nothing
+            self._tree = None
+        cs.tf = m
+        self._unconnected.discard(name)
+
+    def remove(self, name: str) -> None:
+        """Remove the frame ``name``, which must have no children
+        (``ValueError`` otherwise, and for the root).  Handles on it stay valid."""
+        cs = self._frame(name)
+        if name == self._root:
+            raise ValueError(f"cannot remove the root frame {name!r}")
+        if self.children_of(name):
+            raise ValueError(f"frame {name!r} has children: {self.children_of(name)}")
+        del self._cs[name]
+        del self._name_of[cs]
+        self._unconnected.discard(name)
+        self._tree = None
+
+    # -- queries ------------------------------------------------------------------------
+
+    def _up_path(self, name: str) -> list[str]:
+        path = [name]
+        while True:
+            up = self._tree_parent[path[-1]]
+            if up is None:
+                return path
+            path.append(up)
+
+    def lookup(self, target: str, source: str) -> CoordTf:
+        """``mapCS(fr[source], fr[target])``: the transform from ``source`` to
+        ``target`` (tf2's ``lookupTransform(target, source, time)`` order).
+
+        Raises ``ConnectivityError`` when the path between the two frames uses
+        the edge from an unconnected frame to the root; ``KeyError`` for an
+        unknown name.
+        """
+        src = self._frame(source)
+        dst = self._frame(target)
+        if self._unconnected:
+            self._check_connected(target, source)
+        return mapCS(src, dst)
+
+    def _check_connected(self, target: str, source: str) -> None:
+        self._structure()
+        a, b = self._up_path(source), self._up_path(target)
+        common = set(a) & set(b)
+        for path in (a, b):
+            for name in path:
+                if name in common:
+                    break
+                if name in self._unconnected:
+                    raise ConnectivityError(
+                        f"cannot look up {target!r} <- {source!r}: frame {name!r} is "
+                        f"unconnected (it was named as a parent but never set)")
+        if not common:
+            raise ConnectivityError(f"frames {target!r} and {source!r} are in different trees")
+
+    def poses(self, *, names: Iterable[str] | None = None,
+              out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+        """World poses of the frames ``names`` (default: all, in ``iter``
+        order), an array ``(n,) + traits.tf_shape``.
+
+        One pass over the tree: each frame is composed once from its parent's
+        pose, in C without the GIL (what the pass reads is copied under the
+        GIL first).  A locked frame's pose is its cache, as in a walk, so each
+        pose equals ``fr[name].tf_to_WCS()``; there is no hop limit.
+        ``out`` is a C-contiguous float64 array of the result's shape.
+        """
+        tree = self._structure()
+        sel = None if names is None else self._positions(names)
+        full = self._tf_shape_is_4x4() and sel is None
+        n = tree.n if sel is None else len(sel)
+        shape = (n,) + self._traits.tf_shape
+        if out is not None:
+            _check_out(out, shape)
+        if full:
+            buf = out if out is not None else np.empty(shape)
+        else:
+            buf = np.empty((tree.n, 4, 4))
+        while not _poses.tree_poses(tree, buf):
+            tree = self._structure()        # re-parented meanwhile: a new order
+            if sel is not None:
+                sel = self._positions(names)  # type: ignore[arg-type]
+        return buf if full else self._select(buf, sel, out)
+
+    def _tf_shape_is_4x4(self) -> bool:
+        return self._traits.tf_shape == (4, 4)
+
+    def _positions(self, names: Iterable[str]) -> npt.NDArray[np.intp]:
+        if isinstance(names, str):
+            raise TypeError("names must be an iterable of frame names, not a str")
+        self._structure()
+        where = {name: k for k, name in enumerate(self._tree_names)}
+        sel = []
+        for name in names:
+            k = where.get(name) if isinstance(name, str) else None
+            if k is None:
+                raise KeyError(f"unknown frame {name!r}")
+            sel.append(k)
+        return np.asarray(sel, dtype=np.intp)
+
+    def _select(self, buf: npt.NDArray[np.float64], sel: npt.NDArray[np.intp] | None,
+                out: npt.NDArray[np.float64] | None) -> npt.NDArray[np.float64]:
+        m = buf if sel is None else buf[sel]
+        shape = self._traits.tf_shape
+        if shape == (3,):
+            res = m[:, :3, 3]
+        elif shape == (3, 3):
+            res = m[:, [0, 1, 3]][:, :, [0, 1, 3]]
+        else:
+            res = m
+        if out is None:
+            return np.ascontiguousarray(res)
+        out[...] = res
+        return out
+
+    # -- copies -------------------------------------------------------------------------
+
+    def _state(self) -> tuple[Any, ...]:
+        """Picklable state: names in ``iter`` order, their nodes (None for a
+        WCS handle) and parents (a position in that order, or the parent
+        handle when it is not registered)."""
+        self._structure()
+        names = list(self._tree_names)
+        at = {name: k for k, name in enumerate(names)}
+        nodes: list[Any] = []
+        parents: list[Any] = []
+        for name in names:
+            cs = self._cs[name]
+            up = self._tree_parent[name]
+            nodes.append(None if cs.is_wcs else _poses.node_of(cs))
+            if cs.is_wcs:
+                parents.append(None)
+            elif up is not None and not self._cs[up].is_wcs:
+                parents.append(at[up])
+            else:
+                parents.append(cs.parent)     # the world, or a Coordsys outside
+        return (self._root, self._traits, names, nodes, parents, sorted(self._unconnected))
+
+    def _restore(self, state: tuple[Any, ...]) -> None:
+        root, traits, names, nodes, parents, unconnected = state
+        _poses.relink(nodes, parents)
+        handles = [Coordsys(traits=traits) if node is None else _poses.wrap(node)
+                   for node in nodes]
+        self._setup(root, handles[names.index(root)], traits)
+        for name, cs in zip(names, handles, strict=True):
+            if name != root:
+                self._register(name, cs)
+        self._unconnected = set(unconnected)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Nodes are pickled flat (each without its parent) and linked again:
+        # no recursion and no per-frame chain, for trees of any depth.
+        return (_restore_frames, (type(self), self._state()))
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} root={self._root!r} {len(self)} frames {self._traits.name}>"
+
+
+def _restore_frames(cls: type, state: tuple[Any, ...]) -> Frames:
+    fr = cls.__new__(cls)
+    fr._restore(state)
+    return fr  # type: ignore[no-any-return]
+
+
+def _check_out(out: object, shape: tuple[int, ...]) -> None:
+    if not isinstance(out, np.ndarray):
+        raise TypeError(f"out must be a NumPy array, got {type(out).__name__}")
+    if out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous \
+            or not out.flags.writeable:
+        raise ValueError(f"out must be a writable C-contiguous float64 array of shape {shape}, "
+                         f"got {out.dtype} {out.shape}")
+
