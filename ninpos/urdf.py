@@ -1,0 +1,578 @@
+"""Robot models from URDF: ``load_urdf``, ``Model`` and ``Joint``.
+
+A ``Model`` is a ``Frames`` whose frames are the URDF's links, root link
+first.  The joints that move (revolute, continuous, prismatic, and mimics of
+them) are kept in C arrays (type, origin, unit axis, which value of ``q`` they
+read, mimic multiplier and offset): ``set_q`` writes each moving link's local
+transform ``origin @ motion(value)`` from C, with no Python object per joint,
+and ``poses(Q)`` computes world poses for many configurations in one call
+without the GIL and without changing the model (docs/design.md, "Named frames
+and robot models").
+
+The parser is the standard library's, on documents checked first: a URDF
+comes from anyone's repository, so a document type declaration that declares
+entities or names an external DTD is refused before anything is parsed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ninpos import _poses, transforms
+from ninpos._coordsys import WCS, Coordsys, WCS_t
+from ninpos.frames import Frames, _check_out
+from ninpos.traits import Rigid3
+
+__all__ = ["Joint", "Model", "load_urdf"]
+
+JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
+_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1}     # JointTable motion types
+_NO_MIMIC_TARGET = ("fixed", "floating", "planar")
+
+
+def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    a.setflags(write=False)
+    return a
+
+
+class Joint:
+    """A URDF joint (read-only).
+
+    Attributes
+    ----------
+    name, type : str
+        ``type`` is one of ``fixed``, ``revolute``, ``continuous``,
+        ``prismatic``, ``floating``, ``planar``.
+    parent, child : str
+        Link names.
+    origin : ndarray (4, 4)
+        Pose of the joint frame in the parent link (URDF ``xyz`` and fixed-axis
+        ``rpy``: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``).
+    axis : ndarray (3,)
+        Unit axis in the joint frame (default x, as in URDF).
+    lower, upper : float
+        Limits; ``-inf``/``inf`` when absent and for continuous joints.
+    mimic : tuple or None
+        ``(joint_name, multiplier, offset)``: the value is
+        ``multiplier * value(joint_name) + offset``.
+    """
+
+    __slots__ = ("_name", "_type", "_parent", "_child", "_origin", "_axis", "_lower",
+                 "_upper", "_mimic")
+
+    def __init__(self, name: str, type: str, parent: str, child: str,
+                 origin: npt.NDArray[np.float64], axis: npt.NDArray[np.float64],
+                 lower: float, upper: float,
+                 mimic: tuple[str, float, float] | None) -> None:
+        self._name, self._type, self._parent, self._child = name, type, parent, child
+        self._origin = _readonly(np.array(origin, dtype=np.float64))
+        self._axis = _readonly(np.array(axis, dtype=np.float64))
+        self._lower, self._upper, self._mimic = float(lower), float(upper), mimic
+
+    name = property(lambda self: self._name, doc="Joint name.")
+    type = property(lambda self: self._type, doc="Joint type.")
+    parent = property(lambda self: self._parent, doc="Parent link name.")
+    child = property(lambda self: self._child, doc="Child link name.")
+    origin = property(lambda self: self._origin, doc="Origin (4, 4), read-only.")
+    axis = property(lambda self: self._axis, doc="Unit axis (3,), read-only.")
+    lower = property(lambda self: self._lower, doc="Lower limit.")
+    upper = property(lambda self: self._upper, doc="Upper limit.")
+    mimic = property(lambda self: self._mimic, doc="(joint, multiplier, offset) or None.")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Joint, (self._name, self._type, self._parent, self._child, self._origin,
+                        self._axis, self._lower, self._upper, self._mimic))
+
+    def __repr__(self) -> str:
+        return (f"<Joint {self._name!r} {self._type} {self._parent!r} -> {self._child!r}"
+                + (f" mimic={self._mimic[0]!r}>" if self._mimic else ">"))
+
+
+class Model(Frames):
+    """A robot loaded from URDF (``load_urdf``): a ``Frames`` of its links.
+
+    Frames are registered by link name, the root link first; the root link
+    sits under the ``parent`` given to ``load_urdf`` (so a link named
+    ``world`` is an ordinary link).  A loaded model starts at ``q = 0``.
+
+    Joint values: ``q`` holds the actuated joints (revolute, continuous,
+    prismatic, not mimic) in document order (``joint_names``).  Mimic joints
+    follow (``multiplier * q_ref + offset``).  ``floating`` and ``planar``
+    joints load as free frames at their origin: never changed by ``set_q``,
+    moved by setting ``model[link].tf``.  Values outside the limits are
+    accepted, as Pinocchio does.  A link's ``tf`` set by hand holds until the
+    next ``set_q``.
+    """
+
+    # -- construction (load_urdf) -------------------------------------------------------
+
+    def _build(self, name: str, root: str, links: list[str], joints: tuple[Joint, ...],
+               parent: Coordsys | WCS_t) -> None:
+        root_cs = Coordsys(parent, np.eye(4), name=root)
+        self._setup(root, root_cs, Rigid3)
+        self._robot_name = name
+        self._joints = joints
+        self._joint_by_name = {j.name: j for j in joints}
+        by_child = {j.child: j for j in joints}
+        for link in links[1:]:
+            j = by_child[link]
+            self._register(link, Coordsys(self._cs[j.parent], j.origin, name=link))
+        self._links = frozenset(links)
+        actuated = [j for j in joints if j.type in _MOVING and j.mimic is None]
+        self._joint_names = tuple(j.name for j in actuated)
+        qi = {j.name: i for i, j in enumerate(actuated)}
+        moving = [j for j in joints if j.type in _MOVING]
+        nq = len(actuated)
+        self._table = _poses.JointTable(
+            [self._cs[j.child] for j in moving],
+            [_MOVING[j.type] for j in moving],
+            np.array([j.origin for j in moving]).reshape(len(moving), 16),
+            np.array([j.axis for j in moving]).reshape(len(moving), 3),
+            [qi[j.mimic[0] if j.mimic else j.name] for j in moving],
+            [j.mimic[1] if j.mimic else 1.0 for j in moving],
+            [j.mimic[2] if j.mimic else 0.0 for j in moving],
+            nq)
+        self._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
+        self._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
+        self._q = np.zeros(nq)
+        self._rows: Any = None          # (tree, rows of its positions) for poses(q)
+        self._table.apply(self._q)
+
+    # -- description --------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        """The robot's name (URDF ``<robot name=...>``)."""
+        return self._robot_name
+
+    @property
+    def joints(self) -> tuple[Joint, ...]:
+        """Every joint, in document order."""
+        return self._joints
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The actuated joints (revolute, continuous, prismatic, not mimic),
+        in document order: the entries of ``q``."""
+        return self._joint_names
+
+    @property
+    def nq(self) -> int:
+        """Number of actuated joints."""
+        return len(self._joint_names)
+
+    @property
+    def lower(self) -> npt.NDArray[np.float64]:
+        """Lower limits of the actuated joints ``(nq,)`` (read-only)."""
+        return self._lower
+
+    @property
+    def upper(self) -> npt.NDArray[np.float64]:
+        """Upper limits of the actuated joints ``(nq,)`` (read-only)."""
+        return self._upper
+
+    # -- joint values -------------------------------------------------------------------
+
+    @property
+    def q(self) -> npt.NDArray[np.float64]:
+        """Current joint values ``(nq,)``, a copy."""
+        return self._q.copy()
+
+    def _as_q(self, q: Any, ndim: tuple[int, ...] = (1,)) -> npt.NDArray[np.float64]:
+        try:
+            a = np.ascontiguousarray(q, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"q must be real numbers, got {type(q).__name__}") from None
+        if a.ndim not in ndim or a.shape[-1] != self.nq:
+            want = "(nq,)" if ndim == (1,) else "(nq,) or (B, nq)"
+            raise ValueError(f"q must have shape {want} with nq={self.nq}, got {a.shape}")
+        if not _poses.all_finite(a):
+            raise ValueError("q must be finite (NaN or inf given)")
+        return a
+
+    def set_q(self, q: Any) -> None:
+        """Set every actuated joint at once (``(nq,)``, finite; ``ValueError``
+        otherwise, and nothing changes).  Mimic joints follow; free links are
+        untouched."""
+        a = self._as_q(q)
+        self._q[:] = a
+        self._table.apply(self._q)
+
+    def _actuated_index(self, name: object) -> int:
+        j = self._joint_by_name.get(name) if isinstance(name, str) else None
+        if j is None:
+            raise KeyError(f"unknown joint {name!r}")
+        if j.mimic is not None:
+            raise ValueError(f"joint {name!r} mimics {j.mimic[0]!r}: set that joint instead")
+        if j.type not in _MOVING:
+            raise ValueError(f"joint {name!r} is {j.type}: it has no value to set")
+        return self._joint_names.index(j.name)
+
+    def set_joint(self, name: str, value: float) -> None:
+        """Set one actuated joint by name (``KeyError`` if unknown,
+        ``ValueError`` for a mimic, fixed or free joint or a non-finite value)."""
+        self.set_joints({name: value})
+
+    def set_joints(self, mapping: Mapping[str, float]) -> None:
+        """Set actuated joints by name; all are checked before any is set."""
+        q = self._q.copy()
+        for name, value in mapping.items():
+            i = self._actuated_index(name)
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"value of joint {name!r} must be a real number, "
+                                 f"got {value!r}") from None
+            if not math.isfinite(v):
+                raise ValueError(f"value of joint {name!r} must be finite, got {v}")
+            q[i] = v
+        self._q[:] = q
+        self._table.apply(self._q)
+
+    def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
+        """Uniform joint values within the limits (within [-pi, pi] on a side
+        whose limit is infinite).  ``rng``: a NumPy ``Generator`` or a seed."""
+        gen = np.random.default_rng(rng)
+        lo = np.where(np.isfinite(self._lower), self._lower, -np.pi)
+        hi = np.where(np.isfinite(self._upper), self._upper, np.pi)
+        hi = np.where(hi < lo, lo + 2 * np.pi, hi)      # e.g. lower > pi, no upper
+        return gen.uniform(lo, hi)
+
+    # -- poses --------------------------------------------------------------------------
+
+    def poses(self, q: Any = None, *, names: Iterable[str] | None = None,
+              out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+        """World poses of the links (default: all, in ``iter`` order).
+
+        With ``q=None``: the present poses, as ``Frames.poses`` (locks used).
+        With ``q`` of shape ``(nq,)``: ``(n, 4, 4)`` computed for ``q``; with
+        ``(B, nq)``: ``(B, n, 4, 4)``, many configurations in one call, in C
+        without the GIL.  For a given ``q`` the model is not changed and locks
+        are ignored (a cache of the present says nothing about another
+        configuration); links not moved by ``q`` (fixed, free, frames added
+        by hand) contribute their present local transforms, and the root its
+        parent's present world pose.
+        """
+        if q is None:
+            return super().poses(names=names, out=out)
+        a = self._as_q(q, (1, 2))
+        Q = a.reshape(-1, self.nq)
+        B = Q.shape[0]
+        if out is not None:
+            n = self._structure().n if names is None else len(self._positions(names))
+            _check_out(out, (n, 4, 4) if a.ndim == 1 else (B, n, 4, 4))
+        while True:
+            tree = self._structure()
+            if self._rows is None or self._rows[0] is not tree:
+                self._rows = (tree, self._table.rows_for(tree))
+            sel = None if names is None else self._positions(names)
+            direct = sel is None and out is not None
+            buf = out.reshape(B, tree.n, 4, 4) if direct else np.empty((B, tree.n, 4, 4))
+            if self._table.poses(tree, self._rows[1], Q, buf):
+                break                       # else re-parented meanwhile: a new order
+        res = buf if sel is None else buf[:, sel]
+        if a.ndim == 1:
+            res = res[0]
+        if out is None:
+            return res
+        if not direct:
+            out[...] = res
+        return out
+
+    # -- registry rules specific to a model ---------------------------------------------
+
+    def remove(self, name: str) -> None:
+        """As ``Frames.remove``; a URDF link cannot be removed (``ValueError``)."""
+        if name in self._links:
+            raise ValueError(f"{name!r} is a link of the URDF model {self._robot_name!r}")
+        super().remove(name)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_restore_model, (self._state(), self._robot_name, self._joints,
+                                 self._q.copy()))
+
+    def __repr__(self) -> str:
+        return (f"<Model {self._robot_name!r} {len(self._links)} links, nq={self.nq}, "
+                f"root={self._root!r}>")
+
+
+def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
+                   q: npt.NDArray[np.float64]) -> Model:
+    m = Model.__new__(Model)
+    m._restore(state)
+    m._robot_name = name
+    m._joints = tuple(joints)
+    m._joint_by_name = {j.name: j for j in m._joints}
+    # The links' nodes (with any hand-set tf and locks) come from the state;
+    # the joint table is rebuilt over them.
+    links = [m._root] + [j.child for j in m._joints]
+    m._links = frozenset(links)
+    actuated = [j for j in m._joints if j.type in _MOVING and j.mimic is None]
+    m._joint_names = tuple(j.name for j in actuated)
+    qi = {j.name: i for i, j in enumerate(actuated)}
+    moving = [j for j in m._joints if j.type in _MOVING]
+    m._table = _poses.JointTable(
+        [m._cs[j.child] for j in moving], [_MOVING[j.type] for j in moving],
+        np.array([j.origin for j in moving]).reshape(len(moving), 16),
+        np.array([j.axis for j in moving]).reshape(len(moving), 3),
+        [qi[j.mimic[0] if j.mimic else j.name] for j in moving],
+        [j.mimic[1] if j.mimic else 1.0 for j in moving],
+        [j.mimic[2] if j.mimic else 0.0 for j in moving], len(actuated))
+    m._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
+    m._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
+    m._q = np.array(q, dtype=np.float64)
+    m._rows = None
+    return m
+
+
+# -- parsing ----------------------------------------------------------------------------
+
+_DOCTYPE = re.compile(r"<!DOCTYPE", re.IGNORECASE)
+_DANGER = re.compile(r"<!ENTITY|\bSYSTEM\b|\bPUBLIC\b", re.IGNORECASE)
+
+
+def _decode(data: bytes) -> str:
+    """The document's text, for the DTD check (BOMs and UTF-16/32 honoured)."""
+    for bom, codec in ((b"\xef\xbb\xbf", "utf-8-sig"), (b"\xff\xfe\x00\x00", "utf-32"),
+                       (b"\x00\x00\xfe\xff", "utf-32"), (b"\xff\xfe", "utf-16"),
+                       (b"\xfe\xff", "utf-16")):
+        if data.startswith(bom):
+            return data.decode(codec, "replace")
+    if data[:4] in (b"\x00\x00\x00<", b"<\x00\x00\x00"):
+        return data.decode("utf-32-be" if data[0] == 0 else "utf-32-le", "replace")
+    if data[:2] in (b"\x00<", b"<\x00"):
+        return data.decode("utf-16-be" if data[0] == 0 else "utf-16-le", "replace")
+    return data.decode("latin-1")       # ASCII-compatible: markup is visible as is
+
+
+def _refuse_dtd(text: str, where: str) -> None:
+    """Refuse entity declarations, and a document type declaration that
+    declares entities or names an external DTD, before any parser sees the
+    document (nothing is expanded or read)."""
+    if re.search(r"<!ENTITY", text, re.IGNORECASE):
+        raise ValueError(f"{where}: entity declarations are refused (entity expansion is "
+                         f"not allowed in a URDF)")
+    m = _DOCTYPE.search(text)
+    if m is None:
+        return
+    end = text.find(">", m.start())
+    bracket = text.find("[", m.start())
+    if bracket != -1 and (end == -1 or bracket < end):
+        end = text.find("]", bracket)       # the internal subset
+    decl = text[m.start():] if end == -1 else text[m.start():end + 1]
+    if _DANGER.search(decl):
+        raise ValueError(f"{where}: a document type declaration with entities or an "
+                         f"external DTD is refused")
+
+
+def _floats(elem: ET.Element, attr: str, n: int, default: tuple[float, ...],
+            what: str) -> tuple[float, ...]:
+    raw = elem.get(attr)
+    if raw is None:
+        return default
+    try:
+        vals = tuple(float(x) for x in raw.split())
+    except ValueError:
+        raise ValueError(f"{what}: <{elem.tag} {attr}={raw!r}> is not numeric") from None
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"{what}: <{elem.tag} {attr}={raw!r}> must be {n} finite number"
+                         f"{'s' if n > 1 else ''}")
+    return vals
+
+
+def _name(elem: ET.Element, what: str) -> str:
+    name = elem.get("name")
+    if not name:
+        raise ValueError(f"{what} has no name")
+    return name
+
+
+def _parse_joint(e: ET.Element) -> Joint:
+    name = _name(e, "<joint>")
+    what = f"joint {name!r}"
+    jtype = e.get("type")
+    if jtype not in JOINT_TYPES:
+        raise ValueError(f"{what}: unknown type {jtype!r} (one of {', '.join(JOINT_TYPES)})")
+    ends = []
+    for tag in ("parent", "child"):
+        el = e.find(tag)
+        if el is None or not el.get("link"):
+            raise ValueError(f"{what}: missing <{tag} link=...>")
+        ends.append(el.get("link"))
+    origin = np.eye(4)
+    el = e.find("origin")
+    if el is not None:
+        xyz = _floats(el, "xyz", 3, (0.0, 0.0, 0.0), what)
+        rpy = _floats(el, "rpy", 3, (0.0, 0.0, 0.0), what)
+        # URDF rpy: fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll) = extrinsic "xyz".
+        origin = transforms.from_euler("xyz", rpy, xyz)
+    axis = np.array([1.0, 0.0, 0.0])
+    el = e.find("axis")
+    if el is not None:
+        axis = np.array(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what))
+    norm = float(np.linalg.norm(axis))
+    if jtype in _MOVING and norm == 0.0:
+        raise ValueError(f"{what}: <axis xyz> is zero")
+    if norm > 0.0:
+        axis = axis / norm
+    lower, upper = -math.inf, math.inf
+    el = e.find("limit")
+    if el is not None and jtype != "continuous":
+        (lower,) = _floats(el, "lower", 1, (-math.inf,), what)
+        (upper,) = _floats(el, "upper", 1, (math.inf,), what)
+    mimic = None
+    el = e.find("mimic")
+    if el is not None:
+        ref = el.get("joint")
+        if not ref:
+            raise ValueError(f"{what}: <mimic> has no joint")
+        (mult,) = _floats(el, "multiplier", 1, (1.0,), what)
+        (off,) = _floats(el, "offset", 1, (0.0,), what)
+        mimic = (ref, mult, off)
+    return Joint(name, jtype, ends[0], ends[1], origin, axis, lower, upper, mimic)
+
+
+def _read_source(source: Any) -> tuple[str | bytes, str]:
+    """(document for the parser, where) from a path or an XML string; the
+    DTD check runs on the text before it is returned."""
+    if isinstance(source, os.PathLike) or (isinstance(source, str)
+                                           and not source.lstrip().startswith("<")):
+        path = os.fspath(source)
+        if not isinstance(path, str):
+            raise TypeError("a URDF path must be a str or os.PathLike of str")
+        with open(path, "rb") as f:
+            data = f.read()
+        _refuse_dtd(_decode(data), path)
+        return data, path           # expat reads the encoding declaration
+    if isinstance(source, str):
+        text = source.lstrip()
+        _refuse_dtd(text, "URDF string")
+        return text, "URDF string"
+    raise TypeError(f"source must be a path or a URDF XML string, got {type(source).__name__}")
+
+
+def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS) -> Model:
+    """Load the kinematics of a URDF robot as a ``Model``.
+
+    Parameters
+    ----------
+    source : str or os.PathLike
+        A path, or the URDF XML itself (a string that starts with ``<`` once
+        leading whitespace is stripped).
+    parent : Coordsys or WCS
+        Where the root link goes (with the identity); a Rigid3 frame.
+
+    Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
+    mimic); meshes, inertias and everything else are ignored.
+
+    Raises
+    ------
+    ValueError
+        Bad URDF, naming the element: malformed XML, a document type
+        declaration with entities or an external DTD (refused before
+        parsing), no ``<robot>``, duplicate link or joint names, a joint
+        naming an unknown link, a link with two parent joints, a cycle, no
+        root or several roots, a zero axis, a non-numeric or non-finite
+        attribute, a mimic of an unknown joint, of a mimic, of a fixed,
+        floating or planar joint, or a mimic on a joint that does not move.
+    """
+    if not isinstance(parent, (Coordsys, WCS_t)):
+        raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")
+    if isinstance(parent, Coordsys) and parent.traits is not Rigid3:
+        raise TypeError(f"a URDF model needs a Rigid3 parent, got {parent.traits.name}")
+    text, where = _read_source(source)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ValueError(f"{where}: malformed XML: {exc}") from None
+    if root.tag != "robot":
+        raise ValueError(f"{where}: the root element is <{root.tag}>, not <robot>")
+    robot_name = root.get("name", "")
+    links: list[str] = []
+    for e in root.findall("link"):
+        name = _name(e, "<link>")
+        if name in links:
+            raise ValueError(f"{where}: duplicate link name {name!r}")
+        links.append(name)
+    joints: list[Joint] = []
+    seen: set[str] = set()
+    for e in root.findall("joint"):
+        j = _parse_joint(e)
+        if j.name in seen:
+            raise ValueError(f"{where}: duplicate joint name {j.name!r}")
+        seen.add(j.name)
+        joints.append(j)
+    link_set = set(links)
+    parent_joint: dict[str, Joint] = {}
+    for j in joints:
+        for end in (j.parent, j.child):
+            if end not in link_set:
+                raise ValueError(f"{where}: joint {j.name!r} names unknown link {end!r}")
+        if j.child in parent_joint:
+            raise ValueError(f"{where}: link {j.child!r} has two parent joints "
+                             f"({parent_joint[j.child].name!r} and {j.name!r})")
+        parent_joint[j.child] = j
+    if not links:
+        raise ValueError(f"{where}: no <link>: no root link")
+    roots = [name for name in links if name not in parent_joint]
+    if not roots:
+        raise ValueError(f"{where}: no root link (every link has a parent joint: a cycle)")
+    if len(roots) > 1:
+        raise ValueError(f"{where}: several root links: {', '.join(map(repr, roots))}")
+    children: dict[str, list[Joint]] = {}
+    for j in joints:
+        children.setdefault(j.parent, []).append(j)
+    order = [roots[0]]
+    k = 0
+    while k < len(order):
+        order.extend(j.child for j in children.get(order[k], ()))
+        k += 1
+    if len(order) != len(links):
+        cyc = [name for name in links if name not in set(order)]
+        raise ValueError(f"{where}: a cycle of joints through links {', '.join(map(repr, cyc))}")
+    by_name = {j.name: j for j in joints}
+    for j in joints:
+        if j.mimic is None:
+            continue
+        ref = by_name.get(j.mimic[0])
+        if ref is None:
+            raise ValueError(f"{where}: joint {j.name!r} mimics unknown joint {j.mimic[0]!r}")
+        if j.type not in _MOVING:
+            raise ValueError(f"{where}: joint {j.name!r} is {j.type}: it cannot mimic")
+        if ref.mimic is not None:
+            raise ValueError(f"{where}: joint {j.name!r} mimics {ref.name!r}, itself a mimic "
+                             f"(chains and cycles of mimics are refused)")
+        if ref.type in _NO_MIMIC_TARGET:
+            raise ValueError(f"{where}: joint {j.name!r} mimics {ref.name!r}, a {ref.type} joint")
+    # Links in document order, parents before children: the registry order.
+    doc_order = _parents_first(links, roots[0], parent_joint)
+    model = Model.__new__(Model)
+    model._build(robot_name, roots[0], doc_order, tuple(joints), parent)
+    return model
+
+
+def _parents_first(links: list[str], root: str, parent_joint: dict[str, Joint]) -> list[str]:
+    """Links with the root first and every link after its parent, otherwise
+    in document order (the earliest link whose parent is placed comes next)."""
+    import heapq
+
+    pos = {name: i for i, name in enumerate(links)}
+    kids: dict[str, list[str]] = {}
+    for child, j in parent_joint.items():
+        kids.setdefault(j.parent, []).append(child)
+    ready = [pos[root]]
+    out: list[str] = []
+    while ready:
+        name = links[heapq.heappop(ready)]
+        out.append(name)
+        for c in kids.get(name, ()):
+            heapq.heappush(ready, pos[c])
+    return out
