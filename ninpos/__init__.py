@@ -12,8 +12,8 @@ from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError, HopLimitExceededError
 from ninpos.frames import Frames
-from ninpos.urdf import Joint, Model, load_urdf
 from ninpos.traits import Affine3, Offset3, Rigid2, Rigid3, Traits
+from ninpos.urdf import Joint, Model, load_urdf
 from ninpos.values import CoordCloud, CoordValue
 
 __version__ = "0.1.0"

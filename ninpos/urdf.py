@@ -258,13 +258,13 @@ class Model(Frames):
         without the GIL.  For a given ``q`` the model is not changed and locks
         are ignored (a cache of the present says nothing about another
         configuration); links not moved by ``q`` (fixed, free, frames added
-        by hand) contribute their present local transforms, and the root its
-        parent's present world pose.
+        by hand) contribute their present local transforms, and the root the
+        product of its ancestors' local transforms (locks ignored there too).
         """
         if q is None:
             return super().poses(names=names, out=out)
         a = self._as_q(q, (1, 2))
-        Q = a.reshape(-1, self.nq)
+        Q = a[None, :] if a.ndim == 1 else a
         B = Q.shape[0]
         if out is not None:
             n = self._structure().n if names is None else len(self._positions(names))

@@ -1,0 +1,133 @@
+"""Robot models against Pinocchio and pytransform3d on real robots.
+
+The URDFs are those of the ``example-robot-data`` package, which installs only
+the files, under ``cmeel.prefix/share/example-robot-data/robots/`` in
+site-packages: UR5, Panda, Talos full v2 (60 links, mimic joints) and PR2
+(continuous joints).  Joints are mapped by name (Pinocchio orders them
+depth-first, and its continuous joints take ``(cos, sin)``); mimic joints get
+``multiplier * q_ref + offset`` on the other side.  Every link's world pose,
+from ``poses()``, ``poses(q)``, ``poses(Q)`` and ``model[link].tf_to_WCS()``,
+must agree within 1e-10 for random configurations.
+"""
+
+import site
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ninpos import load_urdf
+
+ROBOTS = {
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "talos": "talos_data/robots/talos_full_v2.urdf",
+    "pr2": "pr2_description/urdf/pr2.urdf",
+}
+MOVING = ("revolute", "continuous", "prismatic")
+TOL = 1e-10
+
+
+def _robots_dir():
+    places = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *sys.path]
+    places += site.getsitepackages() if hasattr(site, "getsitepackages") else []
+    for place in places:
+        d = Path(place) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if d.is_dir():
+            return d
+    return None
+
+
+ROBOTS_DIR = _robots_dir()
+needs_robots = pytest.mark.skipif(
+    ROBOTS_DIR is None, reason="example-robot-data is not installed (pip install "
+    "example-robot-data): it ships the UR5, Panda, Talos and PR2 URDFs")
+
+
+def _path(robot):
+    return ROBOTS_DIR / ROBOTS[robot]
+
+
+def joint_values(model, q):
+    """Value of every moving joint (mimics included) for ``q``, by name."""
+    vals = dict(zip(model.joint_names, q, strict=True))
+    out = {}
+    for j in model.joints:
+        if j.type in MOVING:
+            out[j.name] = j.mimic[1] * vals[j.mimic[0]] + j.mimic[2] if j.mimic else vals[j.name]
+    return out
+
+
+@needs_robots
+@pytest.mark.parametrize("robot", list(ROBOTS))
+def test_against_pinocchio(robot):
+    pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is the reference")
+    model = load_urdf(_path(robot))
+    pm = pin.buildModelFromUrdf(str(_path(robot)))
+    pd = pm.createData()
+    frame_ids = {}
+    for name in model.names:
+        fid = pm.getFrameId(name, pin.BODY)
+        assert fid < len(pm.frames), f"Pinocchio has no frame for link {name!r}"
+        frame_ids[name] = fid
+    if robot == "talos":
+        assert len(model) == 60 and any(j.mimic for j in model.joints)
+    if robot == "pr2":
+        assert any(j.type == "continuous" for j in model.joints)
+    rng = np.random.default_rng(11)
+    Q = np.stack([model.random_q(rng) for _ in range(6)])
+    batch = model.poses(Q)
+    for b, q in enumerate(Q):
+        qp = pin.neutral(pm)
+        for name, v in joint_values(model, q).items():
+            jm = pm.joints[pm.getJointId(name)]
+            if jm.nq == 2:                      # continuous: (cos, sin)
+                qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
+            else:
+                qp[jm.idx_q] = v
+        pin.forwardKinematics(pm, pd, qp)
+        pin.updateFramePlacements(pm, pd)
+        model.set_q(q)
+        present, of_q = model.poses(), model.poses(q)
+        for k, name in enumerate(model.names):
+            want = pd.oMf[frame_ids[name]].homogeneous
+            for got in (present[k], of_q[k], batch[b, k], model[name].tf_to_WCS()):
+                np.testing.assert_allclose(got, want, atol=TOL, rtol=0, err_msg=name)
+
+
+@needs_robots
+@pytest.mark.parametrize("robot", list(ROBOTS))
+def test_against_pytransform3d(robot):
+    urdf_mod = pytest.importorskip("pytransform3d.urdf")
+    model = load_urdf(_path(robot))
+    tm = urdf_mod.UrdfTransformManager()
+    tm.load_urdf(_path(robot).read_text())
+    rng = np.random.default_rng(12)
+    for _ in range(4):
+        q = model.random_q(rng)
+        vals = joint_values(model, q)
+        # pytransform3d clips values to the limits (ninpos and Pinocchio accept
+        # them); a mimic can fall outside its own limits: links below such a
+        # joint are not compared.
+        clipped = set()
+        for j in model.joints:
+            if j.name in vals:
+                tm.set_joint(j.name, vals[j.name])
+                if not j.lower <= vals[j.name] <= j.upper:
+                    clipped.add(j.child)
+        model.set_q(q)
+        p = model.poses()
+        compared = 0
+        for k, name in enumerate(model.names):
+            up, below_clipped = name, False
+            while up is not None:
+                below_clipped |= up in clipped
+                up = model.parent_of(up)
+            if below_clipped:
+                continue
+            np.testing.assert_allclose(p[k], tm.get_transform(name, model.root), atol=TOL,
+                                       rtol=0, err_msg=name)
+            compared += 1
+        assert compared >= len(model) - 4
