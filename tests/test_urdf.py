@@ -301,7 +301,7 @@ def test_bad_urdf(doc, message):
 BILLION_LAUGHS = """<?xml version="1.0"?>
 <!DOCTYPE robot [
   <!ENTITY lol "lol">
-""" + "".join(f'  <!ENTITY lol{i} "{("&lol" + str(i - 1) + ";") * 10 if i > 1 else "&lol;" * 10}">\n'
+""" + "".join(f'  <!ENTITY lol{i} "{(f"&lol{i - 1};" if i > 1 else "&lol;") * 10}">\n'
               for i in range(1, 10)) + """]>
 <robot name="&lol9;"><link name="a"/></robot>
 """
