@@ -98,6 +98,7 @@ cdef list _earliest_topological(list parent, Py_ssize_t n):
 
 
 @cython.final
+@cython.auto_pickle(False)
 cdef class Tree:
     """The nodes of a registry in an order with parents before children.
 
@@ -295,6 +296,7 @@ cdef inline void _joint_local(double* out, int jtype, const double* origin,
 
 
 @cython.final
+@cython.auto_pickle(False)
 cdef class JointTable:
     """The moving joints of a model, in C arrays (fixed after construction).
 

@@ -399,10 +399,10 @@ class Frames:
         return f"<{type(self).__name__} root={self._root!r} {len(self)} frames {self._traits.name}>"
 
 
-def _restore_frames(cls: type, state: tuple[Any, ...]) -> Frames:
+def _restore_frames(cls: type[Frames], state: tuple[Any, ...]) -> Frames:
     fr = cls.__new__(cls)
     fr._restore(state)
-    return fr  # type: ignore[no-any-return]
+    return fr
 
 
 def _check_out(out: object, shape: tuple[int, ...]) -> None:

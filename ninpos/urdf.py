@@ -77,15 +77,50 @@ class Joint:
         self._axis = _readonly(np.array(axis, dtype=np.float64))
         self._lower, self._upper, self._mimic = float(lower), float(upper), mimic
 
-    name = property(lambda self: self._name, doc="Joint name.")
-    type = property(lambda self: self._type, doc="Joint type.")
-    parent = property(lambda self: self._parent, doc="Parent link name.")
-    child = property(lambda self: self._child, doc="Child link name.")
-    origin = property(lambda self: self._origin, doc="Origin (4, 4), read-only.")
-    axis = property(lambda self: self._axis, doc="Unit axis (3,), read-only.")
-    lower = property(lambda self: self._lower, doc="Lower limit.")
-    upper = property(lambda self: self._upper, doc="Upper limit.")
-    mimic = property(lambda self: self._mimic, doc="(joint, multiplier, offset) or None.")
+    @property
+    def name(self) -> str:
+        """Joint name."""
+        return self._name
+
+    @property
+    def type(self) -> str:
+        """Joint type."""
+        return self._type
+
+    @property
+    def parent(self) -> str:
+        """Parent link name."""
+        return self._parent
+
+    @property
+    def child(self) -> str:
+        """Child link name."""
+        return self._child
+
+    @property
+    def origin(self) -> npt.NDArray[np.float64]:
+        """Origin (4, 4), read-only."""
+        return self._origin
+
+    @property
+    def axis(self) -> npt.NDArray[np.float64]:
+        """Unit axis (3,), read-only."""
+        return self._axis
+
+    @property
+    def lower(self) -> float:
+        """Lower limit."""
+        return self._lower
+
+    @property
+    def upper(self) -> float:
+        """Upper limit."""
+        return self._upper
+
+    @property
+    def mimic(self) -> tuple[str, float, float] | None:
+        """``(joint, multiplier, offset)`` or None."""
+        return self._mimic
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (Joint, (self._name, self._type, self._parent, self._child, self._origin,
@@ -275,7 +310,8 @@ class Model(Frames):
                 self._rows = (tree, self._table.rows_for(tree))
             sel = None if names is None else self._positions(names)
             direct = sel is None and out is not None
-            buf = out.reshape(B, tree.n, 4, 4) if direct else np.empty((B, tree.n, 4, 4))
+            buf = (out.reshape(B, tree.n, 4, 4) if direct and out is not None
+                   else np.empty((B, tree.n, 4, 4)))
             if self._table.poses(tree, self._rows[1], Q, buf):
                 break                       # else re-parented meanwhile: a new order
         res = buf if sel is None else buf[:, sel]
@@ -401,12 +437,13 @@ def _parse_joint(e: ET.Element) -> Joint:
     jtype = e.get("type")
     if jtype not in JOINT_TYPES:
         raise ValueError(f"{what}: unknown type {jtype!r} (one of {', '.join(JOINT_TYPES)})")
-    ends = []
+    ends: list[str] = []
     for tag in ("parent", "child"):
         el = e.find(tag)
-        if el is None or not el.get("link"):
+        link = el.get("link") if el is not None else None
+        if not link:
             raise ValueError(f"{what}: missing <{tag} link=...>")
-        ends.append(el.get("link"))
+        ends.append(link)
     origin = np.eye(4)
     el = e.find("origin")
     if el is not None:
