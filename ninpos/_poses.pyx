@@ -48,6 +48,33 @@ cdef extern from *:
     """
     void POS_PREFETCH_NODE(const void* p) noexcept nogil
 
+# The kernels here are SSE2 (the x86-64 baseline).  After AVX code (the
+# library's AVX walks, libm's FMA sincos, NumPy's kernels) leaves the upper
+# halves of the ymm registers dirty, every legacy SSE instruction waits on
+# them: measured, the pass over Talos's 60 links took 2.3 us instead of 0.7.
+# ``vzeroupper`` (on CPUs with AVX) at the entry of each pass and after each
+# sincos clears that state for one cycle.
+cdef extern from *:
+    """
+    #if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
+    #include <immintrin.h>
+    static inline __attribute__((target("avx"))) void pos_poses_zeroupper_avx(void) {
+        _mm256_zeroupper();
+    }
+    static int pos_poses_has_avx = -1;
+    static inline void pos_poses_zeroupper(void) {
+        if (pos_poses_has_avx < 0) {
+            __builtin_cpu_init();
+            pos_poses_has_avx = __builtin_cpu_supports("avx") ? 1 : 0;
+        }
+        if (pos_poses_has_avx) pos_poses_zeroupper_avx();
+    }
+    #else
+    static inline void pos_poses_zeroupper(void) {}
+    #endif
+    """
+    void pos_poses_zeroupper() noexcept nogil
+
 cdef enum:
     _AHEAD = 8      # nodes prefetched ahead of the pass
 
@@ -204,7 +231,10 @@ cdef int _fill(Tree t, double* out, Py_ssize_t* eff) noexcept:
         elif nd.locked:
             tf_copy(out + 16 * k, nd.cache)     # a locked node's pose is its cache
         elif pidx[k] < 0:
-            node_walk(nd, _NO_LIMIT, out + 16 * k)
+            if nd.parent == NULL:
+                tf_copy(out + 16 * k, nd.local)     # under the world: its walk
+            else:
+                node_walk(nd, _NO_LIMIT, out + 16 * k)
         else:
             tf_copy(out + 16 * k, nd.local)
             eff[k] = pidx[k]
@@ -229,6 +259,7 @@ def tree_poses(Tree t, cnp.ndarray out):
     if eff == NULL:
         raise MemoryError()
     cdef Py_ssize_t n = t.n
+    pos_poses_zeroupper()
     try:
         if _fill(t, o, eff):
             return False
@@ -237,6 +268,17 @@ def tree_poses(Tree t, cnp.ndarray out):
     finally:
         PyMem_Free(eff)
     return True
+
+
+def fresh_poses(Tree t):
+    """A new ``(n, 4, 4)`` array of the world poses in ``t.order``, or None if
+    ``t`` is stale (the fast path of ``Frames.poses()``)."""
+    cdef cnp.npy_intp dims[3]
+    dims[0] = t.n
+    dims[1] = 4
+    dims[2] = 4
+    cdef cnp.ndarray out = cnp.PyArray_EMPTY(3, dims, cnp.NPY_FLOAT64, 0)
+    return out if tree_poses(t, out) else None
 
 
 def relink(list nodes, list parents):
@@ -287,6 +329,7 @@ cdef inline void _joint_local(double* out, int jtype, const double* origin,
     cdef double t[3]
     if jtype == J_REVOLUTE:
         pos_about_axis(m, axis, v)
+        pos_poses_zeroupper()
     else:
         t[0] = v * axis[0]
         t[1] = v * axis[1]
@@ -340,6 +383,7 @@ cdef class JointTable:
         cdef double* mu = _f64(self.mult)
         cdef double* of = _f64(self.offset)
         cdef Node node
+        pos_poses_zeroupper()
         for j in range(self.nj):
             node = <Node>self.children[j]
             _joint_local(node.c.local, jt[j], org + 16 * j, ax + 3 * j, mu[j] * q[qi[j]] + of[j])
@@ -350,6 +394,28 @@ cdef class JointTable:
         the caller: float64, C-contiguous, ``(nq,)``, finite)."""
         assert q.dtype == np.float64 and q.flags.c_contiguous and q.size == self.nq
         self._apply(_f64(q))
+
+    def set_q(self, object q, cnp.ndarray current):
+        """Fast path of ``Model.set_q``: when ``q`` is a C-contiguous float64
+        ndarray of ``nq`` finite values, copy it into ``current`` and apply
+        it; return False (nothing changed) for anything else, which the
+        caller converts and checks."""
+        if type(q) is not cnp.ndarray:
+            return False
+        cdef cnp.ndarray a = <cnp.ndarray>q
+        if (cnp.PyArray_TYPE(a) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(a) != 1
+                or cnp.PyArray_DIMS(a)[0] != self.nq or not cnp.PyArray_ISCARRAY_RO(a)):
+            return False
+        cdef double* src = _f64(a)
+        cdef Py_ssize_t i
+        for i in range(self.nq):
+            if not isfinite(src[i]):
+                return False
+        cdef double* dst = _f64(current)
+        for i in range(self.nq):
+            dst[i] = src[i]
+        self._apply(dst)
+        return True
 
     def rows_for(self, Tree t):
         """Per position of ``t``: the row of the joint that moves it, or -1."""

@@ -84,6 +84,7 @@ class Frames:
         self._root = root
         self._traits = traits
         self._identity = traits.identity()
+        self._is_4x4 = traits.tf_shape == (4, 4)
         self._cs: dict[str, Coordsys] = {root: root_cs}
         self._name_of: dict[Coordsys, str] = {root_cs: root}
         self._unconnected: set[str] = set()
@@ -308,9 +309,13 @@ class Frames:
         pose equals ``fr[name].tf_to_WCS()``; there is no hop limit.
         ``out`` is a C-contiguous float64 array of the result's shape.
         """
+        if names is None and out is None and self._tree is not None and self._is_4x4:
+            fresh = _poses.fresh_poses(self._tree)   # the common call, short
+            if fresh is not None:
+                return fresh
         tree = self._structure()
         sel = None if names is None else self._positions(names)
-        full = self._tf_shape_is_4x4() and sel is None
+        full = self._is_4x4 and sel is None
         n = tree.n if sel is None else len(sel)
         shape = (n,) + self._traits.tf_shape
         if out is not None:
@@ -324,9 +329,6 @@ class Frames:
             if sel is not None:
                 sel = self._positions(names)  # type: ignore[arg-type]
         return buf if full else self._select(buf, sel, out)
-
-    def _tf_shape_is_4x4(self) -> bool:
-        return self._traits.tf_shape == (4, 4)
 
     def _positions(self, names: Iterable[str]) -> npt.NDArray[np.intp]:
         if isinstance(names, str):

@@ -237,6 +237,8 @@ class Model(Frames):
         """Set every actuated joint at once (``(nq,)``, finite; ``ValueError``
         otherwise, and nothing changes).  Mimic joints follow; free links are
         untouched."""
+        if self._table.set_q(q, self._q):
+            return
         a = self._as_q(q)
         self._q[:] = a
         self._table.apply(self._q)
@@ -297,7 +299,7 @@ class Model(Frames):
         product of its ancestors' local transforms (locks ignored there too).
         """
         if q is None:
-            return super().poses(names=names, out=out)
+            return Frames.poses(self, names=names, out=out)
         a = self._as_q(q, (1, 2))
         Q = a[None, :] if a.ndim == 1 else a
         B = Q.shape[0]
