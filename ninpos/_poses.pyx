@@ -132,13 +132,7 @@ cdef class Tree:
     Built by ``build_tree``; read-only afterwards (a change of structure makes
     a new ``Tree``), so a pass that holds a reference may release the GIL.
     """
-    cdef readonly list order        # registry positions, parents first
-    cdef readonly list parent       # per registry position: parent's position, or -1
-    cdef readonly Py_ssize_t n
-    cdef list nodes                 # Node (None: a WCS handle), in order: keeps them alive
-    cdef cnp.ndarray ptr            # uintp (n,): &node.c in order, 0 for a WCS handle
-    cdef cnp.ndarray up             # uintp (n,): node.c.parent when built (staleness check)
-    cdef cnp.ndarray pidx           # intp (n,): position in order of the parent, -1: none
+    # (attributes in _poses.pxd)
 
     def is_current(self):
         """False when a node was re-parented since the tree was built."""
@@ -249,12 +243,8 @@ cdef void _pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil
             tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
 
 
-def tree_poses(Tree t, cnp.ndarray out):
-    """Fill ``out`` (C-contiguous float64, ``t.n * 16`` values) with the world
-    pose of every node in ``t.order``; False (``out`` partly written) if the
-    tree is stale."""
-    assert out.flags.c_contiguous and out.dtype == np.float64 and out.size == 16 * t.n
-    cdef double* o = _f64(out)
+cdef int _tree_poses(Tree t, double* o) except -1:
+    """The pass into ``o`` (``t.n * 16`` doubles): 1 done, 0 if ``t`` is stale."""
     cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(t.n, 1) * sizeof(Py_ssize_t))
     if eff == NULL:
         raise MemoryError()
@@ -262,12 +252,48 @@ def tree_poses(Tree t, cnp.ndarray out):
     pos_poses_zeroupper()
     try:
         if _fill(t, o, eff):
-            return False
+            return 0
         with nogil:
             _pass(o, eff, n)
     finally:
         PyMem_Free(eff)
-    return True
+    return 1
+
+
+def tree_poses(Tree t, cnp.ndarray out):
+    """Fill ``out`` (C-contiguous float64, ``t.n * 16`` values) with the world
+    pose of every node in ``t.order``; False (``out`` partly written) if the
+    tree is stale."""
+    assert out.flags.c_contiguous and out.dtype == np.float64 and out.size == 16 * t.n
+    return _tree_poses(t, _f64(out)) == 1
+
+
+cdef Py_ssize_t frames_count(object frames) except -1:
+    return len(frames)
+
+
+cdef Py_ssize_t model_nq(object frames) noexcept:
+    table = getattr(frames, "_table", None)
+    return (<JointTable>table).nq if isinstance(table, JointTable) else -1
+
+
+cdef int frames_poses_into(object frames, double* out) except -1:
+    cdef Tree t
+    while True:
+        t = frames._structure()
+        if _tree_poses(t, out):
+            return 0
+
+
+cdef int model_set_q_from(object model, const double* q) except -1:
+    cdef JointTable table = model._table
+    cdef cnp.ndarray current = model._q
+    cdef double* dst = _f64(current)
+    cdef Py_ssize_t i
+    for i in range(table.nq):
+        dst[i] = q[i]
+    table._apply(dst)
+    return 0
 
 
 def fresh_poses(Tree t):
@@ -346,14 +372,7 @@ cdef class JointTable:
     Row j moves the node ``children[j]`` by ``value_j = mult[j] * q[qi[j]] +
     offset[j]`` (an actuated joint has ``mult`` 1 and ``offset`` 0).
     """
-    cdef readonly Py_ssize_t nj, nq
-    cdef list children                  # Node per row: keeps them alive
-    cdef cnp.ndarray jtype              # intc (nj,)
-    cdef cnp.ndarray origin             # float64 (nj, 16)
-    cdef cnp.ndarray axis               # float64 (nj, 3), unit
-    cdef cnp.ndarray qi                 # intp (nj,)
-    cdef cnp.ndarray mult, offset       # float64 (nj,)
-    cdef dict row_of                    # Node -> row
+    # (attributes in _poses.pxd)
 
     def __init__(self, list children, jtype, origin, axis, qi, mult, offset, Py_ssize_t nq):
         cdef Py_ssize_t j

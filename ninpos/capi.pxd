@@ -20,6 +20,14 @@ cdef extern from *:
     ctypedef struct pos_node_t "ninpos_pos_node_t":
         pass
 
+cdef extern from *:
+    """
+    /* Opaque handle on a ninpos Frames or Model (a borrowed Python object). */
+    typedef struct ninpos_pos_frames ninpos_pos_frames_t;
+    """
+    ctypedef struct pos_frames_t "ninpos_pos_frames_t":
+        pass
+
 # Status codes (C enum constants, same values as ninpos's kernels).  The C
 # names carry a ``NINPOS_`` prefix so that they never clash with other headers.
 cdef enum:
@@ -134,3 +142,27 @@ cdef Py_ssize_t pos_depth(pos_node_t* n) noexcept nogil
 cdef int pos_kind(const pos_node_t* n) noexcept nogil
 # The parent node (NULL: the parent is the world, or ``n`` is NULL).
 cdef pos_node_t* pos_parent(const pos_node_t* n) noexcept nogil
+
+
+# -- registries and robot models (Frames, Model) ----------------------------------------
+
+# The handle of a ``Frames`` (or ``Model``); NULL with TypeError for any other
+# object.  Borrowed: valid while the caller keeps a reference to ``frames``.
+cdef pos_frames_t* pos_frames_handle(object frames) except NULL
+
+# Number of frames (``len(frames)``: the n of pos_frames_poses) and, for a
+# Model, of joint values (``model.nq``; -1 for a Frames that is no Model);
+# -1 for NULL.  Both take the GIL briefly.
+cdef Py_ssize_t pos_frames_count(pos_frames_t* fr) noexcept nogil
+cdef Py_ssize_t pos_model_nq(pos_frames_t* fr) noexcept nogil
+
+# World poses of every frame, in ``iter(frames)`` order, into ``out`` (n * 16
+# doubles, row-major 4x4 each): ``frames.poses()``.  Takes the GIL to copy
+# what the pass reads, and composes without it.  POS_ERR_ARG for NULL or when
+# ``n`` is not pos_frames_count (out untouched).
+cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept nogil
+
+# ``model.set_q(q)`` from ``nq`` doubles: POS_ERR_ARG for NULL, a Frames
+# that is no Model or a wrong ``nq``, POS_ERR_NONFINITE for NaN or inf (the
+# model unchanged).  Checks without the GIL, takes it briefly to write.
+cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexcept nogil

@@ -52,11 +52,15 @@ Threading contract
 
 from ninpos cimport _kernels as K
 from ninpos cimport _node as N
+from ninpos cimport _poses as P
+from cpython.ref cimport PyObject
+from libc.math cimport isfinite
 from ninpos._cloud cimport cloud_map_contig3
 from ninpos._coordsys cimport Coordsys, raise_status
 
 from ninpos._coordsys import WCS_t as _WCS_t
 from ninpos.errors import HopLimitExceededError as _HopLimitExceededError
+from ninpos.frames import Frames as _Frames
 
 __all__ = []
 
@@ -267,3 +271,58 @@ cdef int pos_kind(const pos_node_t* n) noexcept nogil:
 
 cdef pos_node_t* pos_parent(const pos_node_t* n) noexcept nogil:
     return <pos_node_t*>_real(n).parent if n != NULL else NULL
+
+
+# -- registries and robot models --------------------------------------------------------
+
+cdef inline object _frames(pos_frames_t* fr):
+    return <object><PyObject*>fr
+
+
+cdef pos_frames_t* pos_frames_handle(object frames) except NULL:
+    if not isinstance(frames, _Frames):
+        raise TypeError(f"expected a ninpos Frames or Model, got {type(frames).__name__}")
+    return <pos_frames_t*><PyObject*>frames
+
+
+cdef Py_ssize_t pos_frames_count(pos_frames_t* fr) noexcept nogil:
+    if fr == NULL:
+        return -1
+    with gil:
+        return len(<object>_frames(fr))
+
+
+cdef Py_ssize_t pos_model_nq(pos_frames_t* fr) noexcept nogil:
+    if fr == NULL:
+        return -1
+    with gil:
+        return P.model_nq(_frames(fr))
+
+
+cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept nogil:
+    if fr == NULL or out == NULL:
+        return POS_ERR_ARG
+    with gil:
+        try:
+            if P.frames_count(_frames(fr)) != n:
+                return POS_ERR_ARG
+            P.frames_poses_into(_frames(fr), out)
+        except MemoryError:
+            return POS_ERR_NOMEM
+        except Exception:       # a status, never an unraisable exception
+            return POS_ERR_ARG
+    return POS_OK
+
+
+cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexcept nogil:
+    cdef Py_ssize_t i
+    if fr == NULL or (q == NULL and nq > 0):
+        return POS_ERR_ARG
+    for i in range(nq):
+        if not isfinite(q[i]):
+            return POS_ERR_NONFINITE
+    with gil:
+        if P.model_nq(_frames(fr)) != nq or nq < 0:
+            return POS_ERR_ARG
+        P.model_set_q_from(_frames(fr), q)
+    return POS_OK

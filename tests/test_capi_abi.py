@@ -84,8 +84,8 @@ def test_every_capsule_is_declared_in_the_pxd():
 def test_every_nogil_declaration_has_an_explicit_exception_spec():
     for name, decl in declarations().items():
         assert re.search(r"\b(noexcept|except\??\s*(-1|NULL))\b", decl), name
-        if "nogil" not in decl:          # the two handle accessors need the GIL
-            assert name in ("pos_coordsys_node", "pos_coordsys_kind"), name
+        if "nogil" not in decl:          # the handle accessors need the GIL
+            assert name in ("pos_coordsys_node", "pos_coordsys_kind", "pos_frames_handle"), name
 
 
 def test_guard_fails_on_removed_or_changed_and_passes_on_added():

@@ -334,3 +334,43 @@ def test_raise_status(consumer, status, exc, match):
     with pytest.raises(exc, match=match):
         consumer.raise_status(status)
     assert consumer.raise_status(0) is None
+
+
+def test_frames_and_model_through_capi(consumer):
+    """Registries and robot models (docs/design.md, "Named frames and robot
+    models"): one-pass poses and joint values from a double*, without the GIL."""
+    rng = np.random.default_rng(21)
+    fr = ninpos.Frames()
+    names = ["world"]
+    for i in range(50):
+        tf = np.eye(4)
+        tf[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+        tf[:3, 3] = rng.normal(size=3)
+        fr.add(f"f{i}", names[rng.integers(len(names))], tf)
+        names.append(f"f{i}")
+    fr["f3"].lock()
+    rc, poses = consumer.frames_poses(fr)
+    assert rc == 0
+    np.testing.assert_array_equal(poses, fr.poses())
+    assert consumer.frames_poses(fr, 3)[0] == consumer.status_codes()["POS_ERR_ARG"]
+    assert consumer.model_nq(fr) == -1
+    with pytest.raises(TypeError):
+        consumer.frames_poses(Coordsys(WCS, np.eye(4)))
+
+    model = ninpos.load_urdf(Path(ninpos.__file__).parent / "data" / "arm.urdf")
+    Q = np.stack([model.random_q(rng) for _ in range(5)])
+    status, out = consumer.model_control_loop(model, Q)
+    assert (status == 0).all()
+    np.testing.assert_array_equal(model.q, Q[-1])
+    np.testing.assert_allclose(out, model.poses(Q), atol=1e-12)
+    assert consumer.model_nq(model) == model.nq
+    codes = consumer.status_codes()
+    bad = Q[:2].copy()
+    bad[1, 2] = np.nan
+    status, _ = consumer.model_control_loop(model, bad)
+    assert status[1, 0] == codes["POS_ERR_NONFINITE"]
+    np.testing.assert_array_equal(model.q, bad[0])        # unchanged by the refused row
+    status, _ = consumer.model_control_loop(model, np.zeros((1, model.nq + 1)))
+    assert status[0, 0] == codes["POS_ERR_ARG"]
+    status, _ = consumer.model_control_loop(fr, np.zeros((1, 2)))
+    assert status[0, 0] == codes["POS_ERR_ARG"]

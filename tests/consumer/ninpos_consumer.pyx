@@ -290,3 +290,48 @@ def parent_is(cs, parent):
 
 def raise_status(int status, long hop_limit=7):
     capi.pos_raise_status(status, hop_limit, "consumer")
+
+
+def frames_poses(fr, Py_ssize_t n=-1):
+    """``fr.poses()`` through the C API, inside ``with nogil`` (``n``: the
+    count given; -1 asks the registry first); (status, poses or None)."""
+    cdef capi.pos_frames_t* h = capi.pos_frames_handle(fr)
+    cdef Py_ssize_t count
+    with nogil:
+        count = capi.pos_frames_count(h)
+    if n < 0:
+        n = count
+    out = np.zeros((max(n, 0), 4, 4))
+    cdef double[:, :, ::1] o = out
+    cdef int rc
+    with nogil:
+        rc = capi.pos_frames_poses(h, &o[0, 0, 0] if n > 0 else NULL, n)
+    return rc, (out if rc == capi.POS_OK else None)
+
+
+def model_control_loop(model, q_rows):
+    """A controller's loop without the GIL: for each row of ``q_rows``, set
+    the joints from a ``double*`` and read every link's pose; returns
+    (statuses, poses (B, n, 4, 4))."""
+    cdef capi.pos_frames_t* h = capi.pos_frames_handle(model)
+    cdef double[:, ::1] Q = np.ascontiguousarray(q_rows, dtype=np.float64)
+    cdef Py_ssize_t B = Q.shape[0], nq = Q.shape[1], n, b
+    with nogil:
+        n = capi.pos_frames_count(h)
+    out = np.zeros((B, n, 4, 4))
+    status = np.zeros((B, 2), dtype=np.intc)
+    cdef double[:, :, :, ::1] o = out
+    cdef int[:, ::1] st = status
+    with nogil:
+        for b in range(B):
+            st[b, 0] = capi.pos_model_set_q(h, &Q[b, 0] if nq > 0 else NULL, nq)
+            st[b, 1] = capi.pos_frames_poses(h, &o[b, 0, 0, 0], n)
+    return status, out
+
+
+def model_nq(fr):
+    cdef capi.pos_frames_t* h = capi.pos_frames_handle(fr)
+    cdef Py_ssize_t nq
+    with nogil:
+        nq = capi.pos_model_nq(h)
+    return nq
