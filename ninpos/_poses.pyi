@@ -8,6 +8,7 @@ import numpy.typing as npt
 from ninpos._coordsys import Coordsys
 
 __test__: dict[str, str]
+__pyx_capi__: dict[str, Any]
 
 @final
 class Tree:
