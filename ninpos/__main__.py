@@ -1,12 +1,16 @@
 """``python -m ninpos``: a short tour on a small arm.
 
 Builds a base, a two-joint planar arm with a tool and a camera on the base,
-moves a joint, locks the arm, and prints the transforms along the way.
+moves a joint, locks the arm, and prints the transforms along the way; then
+loads a robot from URDF (the arm shipped in ``ninpos/data/arm.urdf``), moves
+its joints, reads its tool frame's pose and every link's pose in one call.
 """
+
+from pathlib import Path
 
 import numpy as np
 
-from ninpos import WCS, Coordsys, mapCS
+from ninpos import WCS, Coordsys, load_urdf, mapCS
 
 
 def _rot_z(angle, t=(0.0, 0.0, 0.0)):
@@ -57,6 +61,30 @@ def main():
     print("\nLinked copies share the backend; copies clone it:")
     print("  tool.linked_copy() == tool:", tool.linked_copy() == tool)
     print("  Coordsys(tool) == tool:    ", Coordsys(tool) == tool)
+
+    robot()
+
+
+def robot():
+    """A robot from URDF: names, joints, a tool pose, all poses at once."""
+    arm = load_urdf(Path(__file__).with_name("data") / "arm.urdf")
+    print(f"\nA robot from URDF: {arm!r}")
+    print("  fr.names:   ", arm.names)
+    print("  joint_names:", arm.joint_names)
+    _show("tool origin in WCS at q = 0:", arm["tool"].origin_to(WCS))
+    arm.set_joints({"pan": np.pi / 2, "elbow": -np.pi / 4, "grip": 0.02})
+    print(f"\nset_joints(pan=90 deg, elbow=-45 deg, grip=0.02); q = {arm.q}")
+    _show("tool origin in WCS:", arm["tool"].origin_to(WCS))
+    _show("fingers apart (left - right, in the wrist):",
+          arm["finger_left"].origin_to(arm["wrist"]) - arm["finger_right"].origin_to(arm["wrist"]))
+    poses = arm.poses()
+    print(f"\narm.poses(): every link's world pose in one call, {poses.shape}; the tool's:")
+    print(poses[arm.names.index("tool")] + 0.0)  # print -0.0 as 0.0
+    Q = np.stack([arm.random_q(seed) for seed in range(1000)])
+    tips = arm.poses(Q, names=["tool"])[:, 0, :3, 3]
+    print(f"arm.poses(Q) for {len(Q)} random configurations: tool within "
+          f"{np.linalg.norm(tips, axis=1).max():.3f} m of the base; the model is unchanged "
+          f"(q = {arm.q})")
 
 
 if __name__ == "__main__":

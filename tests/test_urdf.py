@@ -351,3 +351,14 @@ def test_plain_doctype_is_accepted():
 def test_exported():
     for name in ("Model", "Joint", "load_urdf"):
         assert name in ninpos.__all__ and getattr(ninpos, name) is not None
+
+
+def test_demo_shows_the_robot():
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "ninpos"], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "fr.names:    ['base', 'turntable'" in res.stdout
+    assert "tool origin in WCS:" in res.stdout and "arm.poses(Q)" in res.stdout
