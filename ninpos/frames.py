@@ -185,15 +185,21 @@ class Frames:
         unconnected frame (made by ``set``), which this connects: it is moved
         under ``parent`` with ``tf``.  An unknown parent raises ``KeyError``.
         """
-        _check_name(name)
-        pcs = self._frame(parent, "parent frame")
-        if name in self._cs and name not in self._unconnected:
-            raise ValueError(f"frame {name!r} already exists")
-        if name in self._unconnected:
+        if type(name) is not str:
+            _check_name(name)
+        frames = self._cs
+        pcs = frames.get(parent) if type(parent) is str else None
+        if pcs is None:
+            pcs = self._frame(parent, "parent frame")
+        if name in frames:
+            if name not in self._unconnected:
+                raise ValueError(f"frame {name!r} already exists")
             self._place(name, pcs, self._identity if tf is None else tf)
-            return self._cs[name]
+            return frames[name]
         cs = Coordsys(pcs, self._identity if tf is None else tf, name=name)
-        self._register(name, cs)
+        frames[name] = cs                   # _register, inline: the build loop
+        self._name_of[cs] = name
+        self._tree = None
         return cs
 
     def set(self, child: str, parent: str, tf: Any) -> Coordsys:

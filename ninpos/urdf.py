@@ -522,6 +522,19 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         root or several roots, a zero axis, a non-numeric or non-finite
         attribute, a mimic of an unknown joint, of a mimic, of a fixed,
         floating or planar joint, or a mimic on a joint that does not move.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import ninpos
+    >>> arm = ninpos.load_urdf(Path(ninpos.__file__).with_name("data") / "arm.urdf")
+    >>> arm.names[:3], arm.joint_names[:2], arm.nq
+    (['base', 'turntable', 'upper_arm'], ('pan', 'shoulder'), 5)
+    >>> arm.set_joints({"pan": 0.5, "grip": 0.01})
+    >>> arm.poses().shape, arm.poses(np.zeros((10, arm.nq))).shape
+    ((9, 4, 4), (10, 9, 4, 4))
+    >>> bool(np.allclose(arm.poses()[7], arm["tool"].tf_to_WCS()))
+    True
     """
     if not isinstance(parent, (Coordsys, WCS_t)):
         raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")

@@ -10,13 +10,16 @@ import ninpos
 import ninpos._bridge
 import ninpos._coordsys
 import ninpos._transform
+import ninpos.frames
 import ninpos.transforms
+import ninpos.urdf
 import ninpos.values
 
 
 @pytest.mark.parametrize(
     "module",
-    [ninpos._coordsys, ninpos._transform, ninpos._bridge, ninpos.values, ninpos.transforms],
+    [ninpos._coordsys, ninpos._transform, ninpos._bridge, ninpos.values, ninpos.transforms,
+     ninpos.frames, ninpos.urdf],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module):

@@ -1,0 +1,264 @@
+"""Robot models and named frames: ``python -m benchmarks.models [--quick]``.
+
+Measured in one run, side by side, on the URDFs of ``example-robot-data``
+(UR5 and Talos full v2):
+
+* ``set_q`` then ``poses()`` (a new ``(n, 4, 4)`` array) against Pinocchio's
+  ``forwardKinematics`` + ``updateFramePlacements`` alone (its C++, no reads)
+  and followed by reading every link's ``oMf`` as NumPy;
+* ``poses(Q)`` for B = 1e4 configurations against a Python loop over
+  Pinocchio (FK + frames + reads) and Pinocchio's FK + frames per
+  configuration;
+* ``Frames.poses()`` on a 1e5-frame random tree, per frame;
+* building a 1e5-frame ``Frames`` with ``add``;
+* ``load_urdf`` of Talos beside Pinocchio's ``buildModelFromUrdf`` and
+  pytransform3d's ``UrdfTransformManager.load_urdf``;
+* the other Python libraries a user would pick instead, where they are
+  installed (kinpy, roboticstoolbox-python, pytorch-kinematics on the CPU);
+  each absent one is listed as skipped with the reason.
+
+Each figure is the best of several repeats (the machine is shared: read the
+ratios within one run).  Prints Markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.util
+import io
+import os
+import site
+import sys
+import sysconfig
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+import ninpos
+
+ROBOTS = {
+    "UR5": "ur_description/urdf/ur5_robot.urdf",
+    "Talos": "talos_data/robots/talos_full_v2.urdf",
+}
+MOVING = ("revolute", "continuous", "prismatic")
+
+
+def robots_dir():
+    places = [sysconfig.get_paths()["purelib"], *sys.path]
+    places += site.getsitepackages() if hasattr(site, "getsitepackages") else []
+    for place in places:
+        d = Path(place) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if d.is_dir():
+            return d
+    return None
+
+
+def best(fn, number, repeat):
+    """Best time of one call, in seconds."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+
+
+def us(t):
+    return f"{t * 1e6:.2f} µs"
+
+
+def pin_config(pm, pin, model, q):
+    vals = dict(zip(model.joint_names, q, strict=True))
+    qp = pin.neutral(pm)
+    for j in model.joints:
+        if j.type in MOVING:
+            v = j.mimic[1] * vals[j.mimic[0]] + j.mimic[2] if j.mimic else vals[j.name]
+            jm = pm.joints[pm.getJointId(j.name)]
+            if jm.nq == 2:
+                qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
+            else:
+                qp[jm.idx_q] = v
+    return qp
+
+
+def robot_rows(name, path, quick, skipped):
+    """Rows (what, ninpos, peer, ratio) for one robot."""
+    rows = []
+    n_small = 2000 if quick else 20000
+    rep = 3 if quick else 7
+    model = ninpos.load_urdf(path)
+    rng = np.random.default_rng(0)
+    q = model.random_q(rng)
+    t_ours = best(lambda: (model.set_q(q), model.poses()), n_small, rep)
+    pin = _import("pinocchio", skipped, "Pinocchio (pip install pin)")
+    if pin is not None:
+        pm = pin.buildModelFromUrdf(str(path))
+        pd = pm.createData()
+        qp = pin_config(pm, pin, model, q)
+        fids = [pm.getFrameId(link, pin.BODY) for link in model.names]
+
+        def fk():
+            pin.forwardKinematics(pm, pd, qp)
+            pin.updateFramePlacements(pm, pd)
+
+        def fk_read():
+            fk()
+            return [pd.oMf[i].homogeneous for i in fids]
+
+        t_fk = best(fk, n_small, rep)
+        t_fk_read = best(fk_read, n_small // 10, rep)
+        rows.append((f"{name}: set_q + poses() vs Pinocchio FK + frames + read every oMf",
+                     us(t_ours), us(t_fk_read), f"{t_fk_read / t_ours:.1f}x faster"))
+        rows.append((f"{name}: set_q + poses() vs Pinocchio FK + frames (C++, no reads)",
+                     us(t_ours), us(t_fk), f"{t_ours / t_fk:.2f}x Pinocchio's time"))
+    else:
+        rows.append((f"{name}: set_q + poses()", us(t_ours), "-", "-"))
+    B = 1000 if quick else 10_000
+    Q = np.stack([model.random_q(rng) for _ in range(B)])
+    t_batch = best(lambda: model.poses(Q), 1, rep)
+    if pin is not None:
+        QP = [pin_config(pm, pin, model, qq) for qq in Q[:1000]]
+
+        def loop():
+            for qq in QP:
+                pin.forwardKinematics(pm, pd, qq)
+                pin.updateFramePlacements(pm, pd)
+                [pd.oMf[i].homogeneous for i in fids]
+
+        t_loop = best(loop, 1, 3) * B / len(QP)
+        rows.append((f"{name}: poses(Q), B={B}, vs a Python loop over Pinocchio (FK+frames+reads)",
+                     us(t_batch / B) + " /config", us(t_loop / B) + " /config",
+                     f"{t_loop / t_batch:.1f}x faster"))
+        rows.append((f"{name}: poses(Q) per configuration vs Pinocchio FK + frames (C++)",
+                     us(t_batch / B), us(t_fk), f"{t_batch / B / t_fk:.2f}x Pinocchio's time"))
+    else:
+        rows.append((f"{name}: poses(Q), B={B}", us(t_batch / B) + " /config", "-", "-"))
+    rows += peer_rows(name, path, model, q, quick, skipped)
+    return rows
+
+
+def peer_rows(name, path, model, q, quick, skipped):
+    """The other libraries on the same robot: FK of every link."""
+    rows = []
+    n = 200 if quick else 1000
+    vals = {j.name: (j.mimic[1] * dict(zip(model.joint_names, q, strict=True))[j.mimic[0]]
+                     + j.mimic[2]) if j.mimic else None for j in model.joints if j.type in MOVING}
+    vals = {k: (v if v is not None else q[model.joint_names.index(k)]) for k, v in vals.items()}
+    t_ours = best(lambda: (model.set_q(q), model.poses()), n * 10, 5)
+    ptm = _import("pytransform3d.urdf", skipped, "pytransform3d")
+    if ptm is not None:
+        tm = ptm.UrdfTransformManager()
+        tm.load_urdf(path.read_text())
+
+        def p3d():
+            for k, v in vals.items():
+                tm.set_joint(k, v)
+            return [tm.get_transform(link, model.root) for link in model.names]
+
+        t = best(p3d, max(n // 20, 5), 3)
+        rows.append((f"{name}: set joints + every link pose, pytransform3d UrdfTransformManager",
+                     us(t_ours), us(t), f"{t / t_ours:.0f}x faster"))
+    kp = _import("kinpy", skipped, "kinpy (pip install kinpy)")
+    if kp is not None:
+        try:
+            with contextlib.redirect_stdout(io.StringIO()), \
+                    contextlib.redirect_stderr(io.StringIO()):   # its parser's warnings
+                chain = kp.build_chain_from_urdf(path.read_bytes())
+            kq = {k: v for k, v in vals.items() if k in chain.get_joint_parameter_names()}
+            t = best(lambda: chain.forward_kinematics(kq), max(n // 20, 5), 3)
+            rows.append((f"{name}: every link pose, kinpy forward_kinematics", us(t_ours), us(t),
+                         f"{t / t_ours:.0f}x faster"))
+        except Exception as exc:   # noqa: BLE001  (reported, not hidden)
+            skipped[f"kinpy on {name}"] = f"failed: {type(exc).__name__}: {exc}"[:160]
+    _import("roboticstoolbox", skipped, "roboticstoolbox-python")
+    _import("pytorch_kinematics", skipped, "pytorch-kinematics")
+    return rows
+
+
+def _import(module, skipped, label):
+    if importlib.util.find_spec(module.split(".")[0]) is None:
+        skipped[label] = "not installed"
+        return None
+    try:
+        return importlib.import_module(module)
+    except Exception as exc:   # noqa: BLE001  (reported, not hidden)
+        skipped[label] = f"import failed: {type(exc).__name__}: {exc}"[:160]
+        return None
+
+
+def frames_rows(quick):
+    n = 10_000 if quick else 100_000
+    rng = np.random.default_rng(1)
+    parents = [int(p) for p in (rng.random(n) * np.arange(n))]
+    tfs = [ninpos.transforms.from_rotvec(rng.normal(size=3), rng.normal(size=3))
+           for _ in range(n)]
+    names = ["world"] + [f"f{i}" for i in range(n)]
+    t_build = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        fr = ninpos.Frames()
+        add = fr.add
+        for i in range(n):
+            add(names[i + 1], names[parents[i]], tfs[i])
+        t_build.append(time.perf_counter() - t0)
+    fr.poses()                                   # the order is built once
+    out = np.empty((n + 1, 4, 4))
+    t_new = best(fr.poses, 5, 5)
+    t_out = best(lambda: fr.poses(out=out), 5, 5)
+    t_copy = best(lambda: np.copyto(out, out[::-1]), 5, 5)
+    return [
+        (f"Frames.poses() on a {n:.0e}-frame random tree (new array)",
+         f"{t_new / n * 1e9:.1f} ns/frame", "goal 15 ns", ""),
+        ("Frames.poses(out=) on the same tree", f"{t_out / n * 1e9:.1f} ns/frame",
+         f"floor: np.copyto of the poses {t_copy / n * 1e9:.1f} ns/frame", ""),
+        (f"building a {n:.0e}-frame Frames with add", f"{min(t_build):.3f} s", "goal 0.3 s", ""),
+    ]
+
+
+def load_rows(path, skipped):
+    rows = []
+    t = best(lambda: ninpos.load_urdf(path), 3, 3)
+    peers = []
+    pin = _import("pinocchio", skipped, "Pinocchio (pip install pin)")
+    if pin is not None:
+        peers.append(("Pinocchio buildModelFromUrdf",
+                      best(lambda: pin.buildModelFromUrdf(str(path)), 3, 3)))
+    ptm = _import("pytransform3d.urdf", skipped, "pytransform3d")
+    if ptm is not None:
+        text = path.read_text()
+        peers.append(("pytransform3d UrdfTransformManager.load_urdf",
+                      best(lambda: ptm.UrdfTransformManager().load_urdf(text), 1, 3)))
+    for label, tp in peers:
+        rows.append((f"load_urdf of Talos vs {label}", f"{t * 1e3:.1f} ms", f"{tp * 1e3:.1f} ms",
+                     f"{tp / t:.1f}x"))
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.models",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller sizes, fewer repeats")
+    args = ap.parse_args(argv)
+    d = robots_dir()
+    skipped: dict[str, str] = {}
+    rows = []
+    if d is None:
+        skipped["example-robot-data"] = "not installed: no URDFs (pip install example-robot-data)"
+    else:
+        for name, rel in ROBOTS.items():
+            rows += robot_rows(name, d / rel, args.quick, skipped)
+        rows += load_rows(d / ROBOTS["Talos"], skipped)
+    rows += frames_rows(args.quick)
+    print(f"ninpos {ninpos.__version__}, Python {sys.version.split()[0]}, NumPy {np.__version__}, "
+          f"{os.cpu_count()} CPUs, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    print()
+    print("| what | ninpos | peer / reference | ratio |")
+    print("|---|---|---|---|")
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
+    if skipped:
+        print()
+        for k, v in sorted(skipped.items()):
+            print(f"- skipped {k}: {v}")
+
+
+if __name__ == "__main__":
+    main()
