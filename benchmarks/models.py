@@ -114,6 +114,8 @@ def robot_rows(name, path, quick, skipped):
     B = 1000 if quick else 10_000
     Q = np.stack([model.random_q(rng) for _ in range(B)])
     t_batch = best(lambda: model.poses(Q), 1, rep)
+    out = np.empty((B, len(model), 4, 4))
+    t_batch_out = best(lambda: model.poses(Q, out=out), 1, rep)
     if pin is not None:
         QP = [pin_config(pm, pin, model, qq) for qq in Q[:1000]]
 
@@ -129,6 +131,9 @@ def robot_rows(name, path, quick, skipped):
                      f"{t_loop / t_batch:.1f}x faster"))
         rows.append((f"{name}: poses(Q) per configuration vs Pinocchio FK + frames (C++)",
                      us(t_batch / B), us(t_fk), f"{t_batch / B / t_fk:.2f}x Pinocchio's time"))
+        rows.append((f"{name}: poses(Q, out=) per configuration vs Pinocchio FK + frames",
+                     us(t_batch_out / B), us(t_fk),
+                     f"{t_batch_out / B / t_fk:.2f}x Pinocchio's time"))
     else:
         rows.append((f"{name}: poses(Q), B={B}", us(t_batch / B) + " /config", "-", "-"))
     rows += peer_rows(name, path, model, q, quick, skipped)

@@ -220,8 +220,6 @@ class Frames:
             raise ValueError(f"frame {child!r} cannot be its own parent")
         m = self._traits.validate(tf)
         pcs = self._cs.get(parent)
-        if pcs is not None and child in self._cs:
-            self._check_no_cycle(child, pcs)
         if pcs is None:
             pcs = Coordsys(self._cs[self._root], self._identity, name=parent)
             self._register(parent, pcs)
@@ -231,15 +229,6 @@ class Frames:
         else:
             self._register(child, Coordsys(pcs, m, name=child))
         return self._cs[child]
-
-    def _check_no_cycle(self, child: str, pcs: Coordsys) -> None:
-        cs = self._cs[child]
-        up: Coordsys | None = pcs
-        while up is not None and not up.is_wcs:
-            if up == cs:
-                raise ValueError(f"setting {self.name_of(pcs)!r} as the parent of {child!r} "
-                                 f"would make a cycle")
-            up = up.parent
 
     def _place(self, name: str, pcs: Coordsys, tf: Any) -> None:
         """Move the registered ``name`` under ``pcs`` with ``tf``; connects it.

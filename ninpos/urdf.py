@@ -155,17 +155,24 @@ class Model(Frames):
         self._setup(root, root_cs, Rigid3)
         self._robot_name = name
         self._joints = joints
-        self._joint_by_name = {j.name: j for j in joints}
         by_child = {j.child: j for j in joints}
         for link in links[1:]:
             j = by_child[link]
             self._register(link, Coordsys(self._cs[j.parent], j.origin, name=link))
+        self._joints_in_c(links)
+        self._q = np.zeros(self.nq)
+        self._table.apply(self._q)
+
+    def _joints_in_c(self, links: list[str]) -> None:
+        """The joint table over the registered links, and what derives from
+        the joints: actuated names, limits."""
         self._links = frozenset(links)
+        joints = self._joints
+        self._joint_by_name = {j.name: j for j in joints}
         actuated = [j for j in joints if j.type in _MOVING and j.mimic is None]
         self._joint_names = tuple(j.name for j in actuated)
         qi = {j.name: i for i, j in enumerate(actuated)}
         moving = [j for j in joints if j.type in _MOVING]
-        nq = len(actuated)
         self._table = _poses.JointTable(
             [self._cs[j.child] for j in moving],
             [_MOVING[j.type] for j in moving],
@@ -174,12 +181,10 @@ class Model(Frames):
             [qi[j.mimic[0] if j.mimic else j.name] for j in moving],
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
-            nq)
+            len(actuated))
         self._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
         self._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
-        self._q = np.zeros(nq)
         self._rows: Any = None          # (tree, rows of its positions) for poses(q)
-        self._table.apply(self._q)
 
     # -- description --------------------------------------------------------------------
 
@@ -348,26 +353,10 @@ def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
     m._restore(state)
     m._robot_name = name
     m._joints = tuple(joints)
-    m._joint_by_name = {j.name: j for j in m._joints}
     # The links' nodes (with any hand-set tf and locks) come from the state;
     # the joint table is rebuilt over them.
-    links = [m._root] + [j.child for j in m._joints]
-    m._links = frozenset(links)
-    actuated = [j for j in m._joints if j.type in _MOVING and j.mimic is None]
-    m._joint_names = tuple(j.name for j in actuated)
-    qi = {j.name: i for i, j in enumerate(actuated)}
-    moving = [j for j in m._joints if j.type in _MOVING]
-    m._table = _poses.JointTable(
-        [m._cs[j.child] for j in moving], [_MOVING[j.type] for j in moving],
-        np.array([j.origin for j in moving]).reshape(len(moving), 16),
-        np.array([j.axis for j in moving]).reshape(len(moving), 3),
-        [qi[j.mimic[0] if j.mimic else j.name] for j in moving],
-        [j.mimic[1] if j.mimic else 1.0 for j in moving],
-        [j.mimic[2] if j.mimic else 0.0 for j in moving], len(actuated))
-    m._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
-    m._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
+    m._joints_in_c([m._root] + [j.child for j in m._joints])
     m._q = np.array(q, dtype=np.float64)
-    m._rows = None
     return m
 
 
