@@ -490,6 +490,7 @@ cdef class JointTable:
         cdef double* o = _f64(out)
         cdef double* ob
         cdef double loc[16]
+        cdef const double* lk
         cdef Py_ssize_t nq = self.nq
         with nogil:
             for b in range(B):
@@ -499,13 +500,11 @@ cdef class JointTable:
                     if j >= 0:
                         _joint_local(loc, jt[j], org + 16 * j, ax + 3 * j,
                                      mu[j] * qq[nq * b + qi[j]] + of[j])
+                        lk = loc
                     else:
-                        tf_copy(loc, base + 16 * k)
+                        lk = base + 16 * k
                     p = pidx[k]
-                    if p >= 0:
-                        tf_compose(ob + 16 * k, ob + 16 * p, loc)
-                    else:
-                        tf_compose(ob + 16 * k, pre + 16 * k, loc)
+                    tf_compose(ob + 16 * k, ob + 16 * p if p >= 0 else pre + 16 * k, lk)
         return True
 
 
