@@ -14,8 +14,9 @@ Measured in one run, side by side, on the URDFs of ``example-robot-data``
 * ``load_urdf`` of Talos beside Pinocchio's ``buildModelFromUrdf`` and
   pytransform3d's ``UrdfTransformManager.load_urdf``;
 * the other Python libraries a user would pick instead, where they are
-  installed (kinpy, roboticstoolbox-python, pytorch-kinematics on the CPU);
-  each absent one is listed as skipped with the reason.
+  installed (kinpy; roboticstoolbox-python's ``fkine_all``, on the URDF
+  without visuals, which its xacro step fails on; pytorch-kinematics on the
+  CPU); each absent one is listed as skipped with the reason.
 
 Each figure is the best of several repeats (the machine is shared: read the
 ratios within one run).  Prints Markdown tables.
@@ -28,6 +29,7 @@ import contextlib
 import importlib.util
 import io
 import os
+import re
 import site
 import sys
 import sysconfig
@@ -173,9 +175,24 @@ def peer_rows(name, path, model, q, quick, skipped):
                          f"{t / t_ours:.0f}x faster"))
         except Exception as exc:   # noqa: BLE001  (reported, not hidden)
             skipped[f"kinpy on {name}"] = f"failed: {type(exc).__name__}: {exc}"[:160]
-    _import("roboticstoolbox", skipped, "roboticstoolbox-python")
+    rtb = _import("roboticstoolbox", skipped, "roboticstoolbox-python")
+    if rtb is not None:
+        try:
+            robot = rtb.Robot.URDF(io.StringIO(kinematics_only(path)))
+            qr = np.zeros(robot.n)
+            t = best(lambda: robot.fkine_all(qr), max(n // 20, 5), 3)
+            rows.append((f"{name}: every link pose, roboticstoolbox fkine_all", us(t_ours), us(t),
+                         f"{t / t_ours:.0f}x faster"))
+        except Exception as exc:   # noqa: BLE001  (reported, not hidden)
+            skipped[f"roboticstoolbox on {name}"] = f"failed: {type(exc).__name__}: {exc}"[:160]
     _import("pytorch_kinematics", skipped, "pytorch-kinematics")
     return rows
+
+
+def kinematics_only(path):
+    """The URDF without <visual>/<collision> (roboticstoolbox's xacro step
+    fails on these files' mesh URIs; kinematics do not need them)."""
+    return re.sub(r"<(visual|collision)>.*?</\1>", "", path.read_text(), flags=re.S)
 
 
 def _import(module, skipped, label):
@@ -231,6 +248,11 @@ def load_rows(path, skipped):
         text = path.read_text()
         peers.append(("pytransform3d UrdfTransformManager.load_urdf",
                       best(lambda: ptm.UrdfTransformManager().load_urdf(text), 1, 3)))
+    rtb = _import("roboticstoolbox", skipped, "roboticstoolbox-python")
+    if rtb is not None:
+        text = kinematics_only(path)
+        peers.append(("roboticstoolbox Robot.URDF (no visuals)",
+                      best(lambda: rtb.Robot.URDF(io.StringIO(text)), 1, 3)))
     for label, tp in peers:
         rows.append((f"load_urdf of Talos vs {label}", f"{t * 1e3:.1f} ms", f"{tp * 1e3:.1f} ms",
                      f"{tp / t:.1f}x"))
