@@ -430,3 +430,55 @@ def test_against_numpy_model(steps):
 def test_exported():
     assert ninpos.Frames is Frames and ninpos.ConnectivityError is ConnectivityError
     assert "Frames" in ninpos.__all__ and "ConnectivityError" in ninpos.__all__
+
+
+def test_poses_while_another_thread_moves_and_reparents():
+    """What a pass reads is copied under the GIL (docs/design.md, "Threading
+    contract"): poses() in one thread while another moves, re-parents, adds
+    and removes frames never crashes and returns rigid poses."""
+    import threading
+
+    rng = np.random.default_rng(9)
+    fr = Frames()
+    for i in range(300):
+        fr.add(f"f{i}", "world" if i == 0 else f"f{rng.integers(i)}", rigid(rng))
+    stop = threading.Event()
+    barrier = threading.Barrier(2)
+    errors = []
+
+    def mutate():
+        r = np.random.default_rng(10)
+        barrier.wait()
+        k = 0
+        while not stop.is_set():
+            i = int(r.integers(1, 300))
+            fr[f"f{i}"].tf = rigid(r)
+            try:
+                fr.set(f"f{i}", f"f{r.integers(i)}", rigid(r))
+            except ValueError:
+                pass
+            fr.add(f"x{k}", "world")
+            fr.remove(f"x{k}")
+            k += 1
+
+    def read():
+        barrier.wait()
+        try:
+            for _ in range(200):
+                p = fr.poses()
+                r = p[:, :3, :3]
+                assert np.allclose(r @ r.transpose(0, 2, 1), np.eye(3), atol=1e-9)
+        except Exception as exc:  # noqa: BLE001  (reported below)
+            errors.append(exc)
+        finally:
+            stop.set()
+
+    threads = [threading.Thread(target=mutate), threading.Thread(target=read)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors, errors
+    p = fr.poses()
+    for k, name in enumerate(fr.names):
+        assert_pose(p[k], fr[name].tf_to_WCS(hop_limit=10_000))
