@@ -19,8 +19,9 @@ from setuptools import Extension, setup
 
 DEBUG = os.environ.get("NINPOS_CYTHON_DEBUG", "") not in ("", "0")
 
-hop_limit = os.environ.get("POS_OFFSET_DEFAULT_HOP_LIMIT", "1024")
-if not hop_limit.isdigit():
+# The default itself (1024) is written once, in ninpos/src/pos_defaults.h.
+hop_limit = os.environ.get("POS_OFFSET_DEFAULT_HOP_LIMIT")
+if hop_limit is not None and not hop_limit.isdigit():
     raise SystemExit(
         f"POS_OFFSET_DEFAULT_HOP_LIMIT must be a non-negative integer, got {hop_limit!r}"
     )
@@ -34,10 +35,9 @@ directives = {
     "embedsignature": True,
     "binding": True,
 }
-macros = [
-    ("POS_OFFSET_DEFAULT_HOP_LIMIT", hop_limit),
-    ("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"),
-]
+macros = [("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")]
+if hop_limit is not None:
+    macros.append(("POS_OFFSET_DEFAULT_HOP_LIMIT", hop_limit))
 if DEBUG:
     directives["linetrace"] = True
     macros.append(("CYTHON_TRACE_NOGIL", "1"))
@@ -47,13 +47,15 @@ else:
     # portable and SIMD kernels give the same bits on every architecture.
     compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
 
-MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
+MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
 
 extensions = [
     Extension(
         f"ninpos.{name}",
         [f"ninpos/{name}.pyx"],
-        include_dirs=[np.get_include(), "ninpos"],
+        # "." is the include root of the C headers ("ninpos/src/*.h"), as
+        # ninpos.get_include() is for an installed package.
+        include_dirs=[np.get_include(), ".", "ninpos"],
         define_macros=macros,
         extra_compile_args=compile_args,
     )

@@ -348,3 +348,19 @@ cdef inline int tf_check(const double* m, int kind) noexcept nogil:
     if tf_det3(m) < 0.0:
         return POS_ERR_REFLECTION
     return POS_OK
+
+
+cdef inline double tf_ortho_deviation(const double* m) noexcept nogil:
+    """``max |R^T R - I|`` over the entries, R the rotation part (what
+    ``tf_check`` compares with ``POS_ORTHO_TOL``)."""
+    cdef int i, j, k
+    cdef double s, worst = 0.0
+    for i in range(3):
+        for j in range(i, 3):
+            s = 0.0
+            for k in range(3):
+                s += m[4 * k + i] * m[4 * k + j]
+            s = fabs(s - (1.0 if i == j else 0.0))
+            if s > worst:
+                worst = s
+    return worst

@@ -53,20 +53,10 @@ Threading contract
 from ninpos cimport _kernels as K
 from ninpos cimport _node as N
 from ninpos._cloud cimport cloud_map_contig3
-from ninpos._coordsys cimport Coordsys, raise_status
-
-from ninpos._coordsys import WCS_t as _WCS_t
-from ninpos.errors import HopLimitExceededError as _HopLimitExceededError
+from ninpos._coordsys cimport Coordsys
+from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, raise_status
 
 __all__ = []
-
-cdef extern from *:
-    """
-    #ifndef POS_OFFSET_DEFAULT_HOP_LIMIT
-    #define POS_OFFSET_DEFAULT_HOP_LIMIT 1024
-    #endif
-    """
-    const long POS_OFFSET_DEFAULT_HOP_LIMIT
 
 
 # The interface redeclares the kernels' codes (it may not cimport): refuse to
@@ -98,16 +88,12 @@ cdef pos_node_t* pos_coordsys_node(object cs) except? NULL:
         if (<Coordsys>cs).node is None:
             return NULL
         return <pos_node_t*>&(<Coordsys>cs).node.c
-    if isinstance(cs, _WCS_t):
-        return NULL
     raise TypeError(f"expected a ninpos Coordsys or WCS, got {type(cs).__name__}")
 
 
 cdef int pos_coordsys_kind(object cs) except -1:
     if isinstance(cs, Coordsys):
         return (<Coordsys>cs)._kind
-    if isinstance(cs, _WCS_t):
-        return POS_RIGID3
     raise TypeError(f"expected a ninpos Coordsys or WCS, got {type(cs).__name__}")
 
 
@@ -115,17 +101,8 @@ cdef int pos_raise_status(int status, long hop_limit, const char* what) except -
     if status == POS_OK:
         return 0
     with gil:
-        name = what.decode("utf-8", "replace") if what != NULL else "ninpos.capi"
-        if status == POS_ERR_KIND:
-            raise TypeError(f"{name}: mismatched traits or unknown kind")
-        if status == POS_ERR_ARG:
-            raise ValueError(f"{name}: bad argument (NULL pointer, negative count or "
-                             f"hop_limit={hop_limit})")
-        if status == POS_ERR_HOP_LIMIT:
-            raise _HopLimitExceededError(hop_limit, name)
-        if POS_ERR_NONFINITE <= status <= POS_ERR_NOT_PLANAR:
-            raise ValueError(f"{name}: transform rejected (status {status})")
-        raise_status(status, hop_limit, name)
+        raise_status(status, hop_limit,
+                     what.decode("utf-8", "replace") if what != NULL else "ninpos.capi")
     return -1
 
 

@@ -15,4 +15,3 @@ cdef class Traits:
     cdef object q_from_c(self, const double* p)
 
 cdef Traits traits_of_kind(int kind)
-cdef str status_message(int rc)

@@ -32,13 +32,6 @@ import numpy as np
 
 from ninpos._kernels cimport (
     POS_AFFINE3,
-    POS_ERR_HOP_LIMIT,
-    POS_ERR_LAST_ROW,
-    POS_ERR_NONFINITE,
-    POS_ERR_NOT_ORTHONORMAL,
-    POS_ERR_NOT_PLANAR,
-    POS_ERR_REFLECTION,
-    POS_ERR_SINGULAR,
     POS_OFFSET3,
     POS_OK,
     POS_RIGID2,
@@ -50,27 +43,11 @@ from ninpos._kernels cimport (
     tf_invert,
 )
 
+from ninpos._status cimport raise_status
+
 cnp.import_array()
 
 __all__ = ["Traits", "Rigid3", "Affine3", "Offset3", "Rigid2"]
-
-
-cdef str status_message(int rc):
-    if rc == POS_ERR_NONFINITE:
-        return "contains NaN or inf"
-    if rc == POS_ERR_LAST_ROW:
-        return "last row must be exactly 0 0 0 1 (0 0 1 for a planar transform)"
-    if rc == POS_ERR_NOT_ORTHONORMAL:
-        return "rotation part is not orthonormal (|R^T R - I| > 1e-6)"
-    if rc == POS_ERR_REFLECTION:
-        return "rotation part has determinant -1 (a reflection, not a rotation)"
-    if rc == POS_ERR_SINGULAR:
-        return "is singular (not invertible)"
-    if rc == POS_ERR_NOT_PLANAR:
-        return "is not planar"
-    if rc == POS_ERR_HOP_LIMIT:
-        return "hop limit exceeded"
-    return f"failed with status {rc}"
 
 
 cdef cnp.ndarray _real_array(object x, str what):
@@ -105,12 +82,19 @@ cdef inline cnp.ndarray _new_array(int nd, cnp.npy_intp* dims):
     return cnp.PyArray_EMPTY(nd, dims, cnp.NPY_DOUBLE, 0)
 
 
-cdef inline double* _check_out(object out, tuple shape, str what) except NULL:
-    """Data pointer of a writeable C-contiguous float64 ``out`` of ``shape``."""
+cdef inline double* _check_out(object out, int ndim, cnp.npy_intp d0, cnp.npy_intp d1,
+                               str what) except NULL:
+    """Data pointer of a writeable C-contiguous float64 ``out`` of shape
+    ``(d0,)`` or ``(d0, d1)``.  The checks read the array's C fields (no
+    dtype or shape objects), so that filling ``out`` costs less than making
+    a new array."""
     if not isinstance(out, np.ndarray):
         raise TypeError(f"{what} must be a numpy.ndarray, got {type(out).__name__}")
     cdef cnp.ndarray a = <cnp.ndarray>out
-    if a.dtype != np.float64 or (<object>a).shape != shape:
+    cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
+    if (cnp.PyArray_TYPE(a) != cnp.NPY_DOUBLE or not cnp.PyArray_ISNOTSWAPPED(a)
+            or cnp.PyArray_NDIM(a) != ndim or dims[0] != d0 or (ndim == 2 and dims[1] != d1)):
+        shape = (d0,) if ndim == 1 else (d0, <object>d1)
         raise ValueError(f"{what} must be a float64 array of shape {shape}, "
                          f"got {a.dtype} {(<object>a).shape}")
     if not cnp.PyArray_ISWRITEABLE(a):
@@ -185,7 +169,7 @@ cdef class Traits:
             m[15] = d[8]
         cdef int rc = tf_check(m, self.kind)
         if rc != POS_OK:
-            raise ValueError(f"{what} of {self.name} {status_message(rc)}")
+            raise_status(rc, 0, f"{what} of {self.name}", m)
         memcpy(out, m, 16 * sizeof(double))
         return 0
 
@@ -200,7 +184,7 @@ cdef class Traits:
                 out = _new_array(2, dims)
                 d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
             else:
-                d = _check_out(out, (4, 4), "out")
+                d = _check_out(out, 2, 4, 4, "out")
             memcpy(d, m, 16 * sizeof(double))
         elif self.kind == POS_OFFSET3:
             if out is None:
@@ -208,7 +192,7 @@ cdef class Traits:
                 out = _new_array(1, dims)
                 d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
             else:
-                d = _check_out(out, (3,), "out")
+                d = _check_out(out, 1, 3, 1, "out")
             d[0] = m[3]
             d[1] = m[7]
             d[2] = m[11]
@@ -219,7 +203,7 @@ cdef class Traits:
                 out = _new_array(2, dims)
                 d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
             else:
-                d = _check_out(out, (3, 3), "out")
+                d = _check_out(out, 2, 3, 3, "out")
             d[0] = m[0]
             d[1] = m[1]
             d[2] = m[3]

@@ -325,7 +325,7 @@ def test_depth_kind_parent(consumer):
 @pytest.mark.parametrize(("status", "exc", "match"), [
     (1, HopLimitExceededError, "consumer exceeded hop_limit=7"),
     (2, ValueError, "singular"),
-    (5, ValueError, "transform rejected"),
+    (5, ValueError, "consumer rotation part is not orthonormal"),
     (8, MemoryError, "consumer"),
     (32, TypeError, "mismatched traits"),
     (33, ValueError, "bad argument"),

@@ -1,0 +1,109 @@
+# cython: language_level=3
+"""Status codes into exceptions, and the ``hop_limit`` argument.
+
+The C kernels and walks never touch Python: they return a status code
+(``POS_OK`` = 0; the codes are listed in docs/design.md, "Errors and status
+codes").  Every Python entry point, the C API's ``pos_raise_status``
+included, turns a code into an exception here, so that one code always
+becomes the same exception with the same wording:
+
+=========================  ========================================
+code                       exception
+=========================  ========================================
+``POS_ERR_HOP_LIMIT``      ``HopLimitExceededError`` (names the limit)
+``POS_ERR_SINGULAR``       ``ValueError``
+``POS_ERR_NONFINITE`` ...  ``ValueError`` naming the defect
+``POS_ERR_NOMEM``          ``MemoryError``
+``POS_ERR_KIND``           ``TypeError`` (C API: mismatched traits)
+``POS_ERR_ARG``            ``ValueError`` (C API: bad argument)
+=========================  ========================================
+"""
+
+from cpython.long cimport PyLong_AsLongAndOverflow
+
+import operator
+
+from ninpos._kernels cimport (
+    POS_ERR_HOP_LIMIT,
+    POS_ERR_LAST_ROW,
+    POS_ERR_NOMEM,
+    POS_ERR_NONFINITE,
+    POS_ERR_NOT_ORTHONORMAL,
+    POS_ERR_NOT_PLANAR,
+    POS_ERR_REFLECTION,
+    POS_ERR_SINGULAR,
+    POS_ORTHO_TOL,
+    tf_ortho_deviation,
+)
+
+from ninpos.errors import HopLimitExceededError
+
+# The C API's own argument checks (values fixed by ninpos/capi.pxd).
+cdef enum:
+    _ERR_KIND = 32
+    _ERR_ARG = 33
+
+
+cdef str status_message(int rc):
+    """What a transform check found, as the end of a sentence."""
+    if rc == POS_ERR_NONFINITE:
+        return "contains NaN or inf"
+    if rc == POS_ERR_LAST_ROW:
+        return "last row must be exactly 0 0 0 1 (0 0 1 for a planar transform)"
+    if rc == POS_ERR_NOT_ORTHONORMAL:
+        return f"rotation part is not orthonormal (|R^T R - I| > {POS_ORTHO_TOL:g})"
+    if rc == POS_ERR_REFLECTION:
+        return "rotation part has determinant -1 (a reflection, not a rotation)"
+    if rc == POS_ERR_SINGULAR:
+        return "is singular (not invertible)"
+    if rc == POS_ERR_NOT_PLANAR:
+        return "is not planar"
+    if rc == POS_ERR_HOP_LIMIT:
+        return "hop limit exceeded"
+    return f"failed with status {rc}"
+
+
+cdef int raise_status(int rc, long hop_limit, str what, const double* m=NULL) except -1:
+    """Raise the exception the Python API documents for status ``rc``.
+
+    ``what`` names the call or the argument (``"mapCS"``, ``"tf of Rigid3"``);
+    ``m``, when given, is the rejected matrix, so that a rotation that is not
+    orthonormal is reported with its deviation and the way out.
+    """
+    if rc == POS_ERR_HOP_LIMIT:
+        raise HopLimitExceededError(hop_limit, what)
+    if rc == POS_ERR_NOT_ORTHONORMAL and m != NULL:
+        raise ValueError(
+            f"{what} rotation part is not orthonormal: max |R^T R - I| = "
+            f"{tf_ortho_deviation(m):.3g} > {POS_ORTHO_TOL:g}; "
+            f"ninpos.transforms.orthonormalize(tf) gives the nearest rigid transform")
+    if POS_ERR_SINGULAR <= rc <= POS_ERR_NOT_PLANAR:
+        raise ValueError(f"{what} {status_message(rc)}")
+    if rc == POS_ERR_NOMEM:
+        raise MemoryError(what)
+    if rc == _ERR_KIND:
+        raise TypeError(f"{what}: mismatched traits or unknown kind")
+    if rc == _ERR_ARG:
+        raise ValueError(f"{what}: bad argument (NULL pointer, negative count or "
+                         f"hop_limit={hop_limit})")
+    raise RuntimeError(f"{what} {status_message(rc)}")
+
+
+cdef long as_hop_limit(object hop_limit) except? -1:
+    """``hop_limit`` as a C long: an integer >= 0 (not a bool, not a float)."""
+    cdef int overflow = 0
+    cdef long v
+    if type(hop_limit) is not int:
+        if isinstance(hop_limit, bool):
+            raise TypeError("hop_limit must be an integer, got bool")
+        try:
+            hop_limit = operator.index(hop_limit)
+        except TypeError:
+            raise TypeError(f"hop_limit must be an integer, got "
+                            f"{type(hop_limit).__name__}") from None
+    v = PyLong_AsLongAndOverflow(hop_limit, &overflow)
+    if overflow > 0:   # name the argument, not just "C long"
+        raise OverflowError(f"hop_limit={hop_limit} is too large for a C long")
+    if overflow < 0 or v < 0:
+        raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
+    return v

@@ -1,0 +1,15 @@
+/* Build-time defaults of ninpos.
+ *
+ * POS_OFFSET_DEFAULT_HOP_LIMIT is the default hop_limit of every walk
+ * (ninpos.pos_offset_default_hop_limit).  Building with the environment
+ * variable of the same name set defines the macro on the compiler's command
+ * line (see setup.py); this is the one place where its default is written.
+ */
+#ifndef NINPOS_POS_DEFAULTS_H
+#define NINPOS_POS_DEFAULTS_H
+
+#ifndef POS_OFFSET_DEFAULT_HOP_LIMIT
+#define POS_OFFSET_DEFAULT_HOP_LIMIT 1024
+#endif
+
+#endif
