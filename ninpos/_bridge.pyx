@@ -41,19 +41,15 @@ from libc.stdint cimport uint64_t
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
-    as_hop_limit,
-    coordsys_linked,
     coordsys_map,
     coordsys_traits,
     ends_kind,
 )
 from ninpos._node cimport node_depth, pos_epoch, pos_node
+from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
 from ninpos._transform cimport Mapping, coordtf_new
 
 __all__ = ["Bridge"]
-
-cdef extern from *:
-    const long POS_OFFSET_DEFAULT_HOP_LIMIT
 
 cdef enum:
     _VALUE = 0    # the node's state was read: compare its version
@@ -155,27 +151,30 @@ cdef class Bridge(Mapping):
         if src._kind != dst._kind:
             raise TypeError(f"cannot bridge traits {coordsys_traits(src).name} and "
                             f"{coordsys_traits(dst).name}")
-        self._src = coordsys_linked(src)
-        self._dst = coordsys_linked(dst)
+        self.set_ends(src, dst)
         self._hop_limit = limit
         self._valid = False
 
     # -- keeping the transform current ---------------------------------------------
 
-    cdef int _check_side(self, const pos_node* n, Py_ssize_t start,
-                         Py_ssize_t count) noexcept nogil:
+    cdef int _check_chain(self, const pos_node* n, Py_ssize_t start, Py_ssize_t stop,
+                          const pos_node* end, bint open_end) noexcept nogil:
         """Walk the *current* chain from ``n`` and compare it with the recorded
-        entries ``start .. start + count``; then it must reach the ancestor.
+        entries ``start .. stop``; then it must reach ``end``, unless
+        ``open_end`` (the recorded walk ended at its last entry's lock).
 
         Only nodes reached through current parent pointers from a live node are
         read (those are alive); recorded pointers are compared, never read, so
         a node freed since the recording cannot be touched.  An address reused
-        by a new node is caught by its version (made after the stamp).
+        by a new node is caught by its version (made after the stamp).  A
+        value node that changed without changing its lock state only changes
+        values (``_VALUES``); a lock or unlock changes where walks end
+        (``_PATH``).
         """
         cdef Py_ssize_t i
         cdef const _watch* w
         cdef int found = _SAME
-        for i in range(start, start + count):
+        for i in range(start, stop):
             w = &self._path[i]
             if n != w.n:
                 return _PATH
@@ -184,31 +183,22 @@ cdef class Bridge(Mapping):
                     return _PATH
                 found = _VALUES
             n = n.parent
-        return found if n == self._lca else _PATH
+        return found if open_end or n == end else _PATH
 
     cdef int _check(self) noexcept nogil:
-        cdef const pos_node* a = &self._src.node.c if self._src.node is not None else NULL
-        cdef const pos_node* b = &self._dst.node.c if self._dst.node is not None else NULL
-        cdef int found = self._check_side(a, 0, self._na)
+        """What changed on the recorded path: side a, side b (each up to the
+        common ancestor), then the ancestor's own walk to the world, recorded
+        when only one side ended at a lock (it ends at its last entry's lock,
+        or at the world)."""
+        cdef const pos_node* a = &self._src_node.c if self._src_node is not None else NULL
+        cdef const pos_node* b = &self._dst_node.c if self._dst_node is not None else NULL
+        cdef Py_ssize_t nab = self._na + self._nb
+        cdef int found = self._check_chain(a, 0, self._na, self._lca, False)
         if found != _PATH:
-            found = max(found, self._check_side(b, self._na, self._nb))
-        if found == _PATH:
-            return _PATH
-        # The ancestor's own walk to the world, when one side ended at a lock.
-        cdef const pos_node* n = self._lca
-        cdef Py_ssize_t i
-        for i in range(self._na + self._nb, self._n):
-            if n != self._path[i].n:
-                return _PATH
-            if n.version > self._stamp:
-                if n.locked != self._path[i].locked:
-                    return _PATH
-                found = _VALUES
-            n = n.parent
-        # That walk ended at its last entry's lock, or at the world: a
-        # re-parented last entry now leads somewhere else.
-        if self._n > self._na + self._nb and not self._path[self._n - 1].locked and n != NULL:
-            return _PATH
+            found = max(found, self._check_chain(b, self._na, nab, self._lca, False))
+        if found != _PATH and self._n > nab:
+            found = max(found, self._check_chain(self._lca, nab, self._n, NULL,
+                                                 self._path[self._n - 1].locked))
         return found
 
     cdef inline int _refresh(self) except -1:
@@ -224,7 +214,7 @@ cdef class Bridge(Mapping):
             if found == _VALUES:
                 # Same path, new values: compute again, no need to record.
                 self._valid = False
-                coordsys_map(self._src, self._dst, self._hop_limit, self.m)
+                coordsys_map(self.src_handle(), self.dst_handle(), self._hop_limit, self.m)
                 self._stamp = e
                 self._valid = True
                 self._count += 1
@@ -267,12 +257,12 @@ cdef class Bridge(Mapping):
 
     cdef int _recompute(self) except -1:
         self._valid = False
-        coordsys_map(self._src, self._dst, self._hop_limit, self.m)
+        coordsys_map(self.src_handle(), self.dst_handle(), self._hop_limit, self.m)
         # Record what that computation read, without the arithmetic: side a,
         # side b, then (when only one side ended at a lock) the ancestor's
         # walk to the world: at most depth(a) + depth(b) entries in all.
-        cdef pos_node* a = &self._src.node.c if self._src.node is not None else NULL
-        cdef pos_node* b = &self._dst.node.c if self._dst.node is not None else NULL
+        cdef pos_node* a = &self._src_node.c if self._src_node is not None else NULL
+        cdef pos_node* b = &self._dst_node.c if self._dst_node is not None else NULL
         self._reserve(node_depth(a) + node_depth(b) + 1)
         cdef const pos_node* lca = _common_ancestor(a, b)
         self._n = 0
@@ -312,16 +302,17 @@ cdef class Bridge(Mapping):
 
     def snapshot(self):
         """The current transform as a ``CoordTf`` (which no longer follows the trees)."""
-        return coordtf_new(self._src.linked_copy(), self._dst.linked_copy(), self.current())
+        return coordtf_new(self.src_handle(), self.dst_handle(), self.current())
 
     def inverse(self):
         """A ``Bridge`` from ``dst`` to ``src`` with the same hop limit."""
-        return Bridge(self._dst, self._src, self._hop_limit)
+        return Bridge(self.dst_handle(), self.src_handle(), self._hop_limit)
 
     def __reduce__(self):
         # The handles pickle their node chains through the pickle memo, so a
         # bridge pickled with its trees comes back linked to them.
-        return (Bridge, (self._src, self._dst, self._hop_limit))
+        return (Bridge, (self.src_handle(), self.dst_handle(), self._hop_limit))
 
     def __repr__(self):
-        return f"<Bridge {self._src!r} -> {self._dst!r} hop_limit={self._hop_limit}>"
+        return (f"<Bridge {self.src_handle()!r} -> {self.dst_handle()!r} "
+                f"hop_limit={self._hop_limit}>")

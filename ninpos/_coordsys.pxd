@@ -15,7 +15,5 @@ cdef Coordsys coordsys_from_node(Node node, int kind)
 cdef Coordsys coordsys_linked(Coordsys cs)
 cdef Coordsys as_coordsys(object x, str what, int kind)
 cdef int ends_kind(object a, object b) noexcept
-cdef long as_hop_limit(object hop_limit) except? -1
-cdef int raise_status(int rc, long hop_limit, str what) except -1
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1

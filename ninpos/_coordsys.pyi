@@ -15,17 +15,6 @@ _Array: TypeAlias = npt.NDArray[np.float64]
 
 pos_offset_default_hop_limit: Final[int]
 
-class WCS_t:
-    """Type of ``WCS``, the world coordinate system (a singleton)."""
-
-    _instance: ClassVar[WCS_t | None]
-    def __new__(cls) -> Self: ...
-    def __eq__(self, other: object) -> bool: ...
-    def __hash__(self) -> int: ...
-    def __reduce__(self) -> str: ...
-
-WCS: Final[WCS_t]
-
 @disjoint_base
 class Coordsys:
     """A coordinate system: a handle onto a backend node, or the world (WCS)."""
@@ -75,3 +64,16 @@ class Coordsys:
     def point(self, q: npt.ArrayLike | None = None) -> CoordValue: ...
     def vector(self, v: npt.ArrayLike | None = None) -> CoordValue: ...
     def cloud(self, array: npt.ArrayLike, *, vector: bool = False) -> CoordCloud: ...
+
+class WCS_t(Coordsys):
+    """Type of ``WCS``, the world coordinate system (a singleton WCS handle)."""
+
+    __slots__ = ()
+    _instance: ClassVar[WCS_t | None]
+    def __new__(cls) -> Self: ...
+    def __init__(self) -> None: ...
+    def __reduce__(self) -> str: ...  # type: ignore[override]
+
+WCS: Final[WCS_t]
+
+def _register_value_classes(value_cls: type[CoordValue], cloud_cls: type[CoordCloud]) -> None: ...

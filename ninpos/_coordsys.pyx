@@ -7,14 +7,10 @@ moves and locks live in the node, so every linked handle sees them.
 """
 
 cimport cython
+cimport numpy as cnp
 from libc.stdint cimport uintptr_t
 
-import operator
-
 from ninpos._kernels cimport (
-    POS_ERR_HOP_LIMIT,
-    POS_ERR_NOMEM,
-    POS_ERR_SINGULAR,
     POS_OK,
     POS_RIGID2,
     POS_RIGID3,
@@ -35,20 +31,14 @@ from ninpos._node cimport (
     node_walk,
     pos_node,
 )
-from ninpos.traits cimport Traits, status_message, traits_of_kind
+from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit, raise_status
+from ninpos.traits cimport Traits, traits_of_kind
 
-from ninpos.errors import HopLimitExceededError
 from ninpos.traits import Rigid3
 
-__all__ = ["Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
+cnp.import_array()
 
-cdef extern from *:
-    """
-    #ifndef POS_OFFSET_DEFAULT_HOP_LIMIT
-    #define POS_OFFSET_DEFAULT_HOP_LIMIT 1024
-    #endif
-    """
-    const long POS_OFFSET_DEFAULT_HOP_LIMIT
+__all__ = ["Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
 
 #: Default ``hop_limit`` of every walk; set at build time from the environment
 #: variable (and C macro) ``POS_OFFSET_DEFAULT_HOP_LIMIT``.
@@ -58,39 +48,17 @@ cdef Py_hash_t _WCS_HASH = 0x5EED_0C5  # any constant: all WCS handles are equal
 cdef unsigned int _WITH_EMPTY = 1      # sentinel bit at the bottom of the with-stack
 
 
-class WCS_t:
-    """Type of ``WCS``, the world coordinate system.
-
-    ``WCS`` has no backend and no traits: wherever a coordinate system is
-    expected it stands for the world of the other operand's traits (Rigid3
-    when there is none).  It equals every WCS handle.
-    """
-
-    _instance = None
-
-    def __new__(cls):
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
-
-    def __repr__(self):
-        return "WCS"
-
-    def __reduce__(self):
-        return "WCS"
-
-    def __eq__(self, other):
-        if isinstance(other, WCS_t):
-            return True
-        if isinstance(other, Coordsys):
-            return (<Coordsys>other).node is None
-        return NotImplemented
-
-    def __hash__(self):
-        return _WCS_HASH
+# The value classes (CoordValue, CoordCloud) belong to the Python layer,
+# ``ninpos.values``, which registers them here when it is imported (as
+# ``import ninpos`` does): the core never imports the layer above it.
+cdef tuple _value_classes = (None, None)
 
 
-WCS = WCS_t()
+def _register_value_classes(value_cls, cloud_cls):
+    """Called once by ``ninpos.values``: the classes behind ``cs.point``,
+    ``cs.vector``, ``cs.origin`` and ``cs.cloud``."""
+    global _value_classes
+    _value_classes = (value_cls, cloud_cls)
 
 
 cdef Traits coordsys_traits(Coordsys cs):
@@ -112,51 +80,29 @@ cdef Coordsys coordsys_linked(Coordsys cs):
     return cs.linked_copy()
 
 
+cdef inline bint is_wcs_sentinel(object x):
+    """True for ``WCS`` itself: a world that takes the other operand's traits."""
+    return type(x) is WCS_t
+
+
 cdef int ends_kind(object a, object b) noexcept:
     """Traits id of a pair of ends: ``WCS`` takes the other end's (Rigid3 if none)."""
-    if isinstance(a, Coordsys):
+    if isinstance(a, Coordsys) and not is_wcs_sentinel(a):
         return (<Coordsys>a)._kind
-    if isinstance(b, Coordsys):
+    if isinstance(b, Coordsys) and not is_wcs_sentinel(b):
         return (<Coordsys>b)._kind
     return POS_RIGID3
 
 
 cdef Coordsys as_coordsys(object x, str what, int kind):
     """``x`` as a handle: a Coordsys as is; ``WCS`` or None as the world of ``kind``."""
+    if type(x) is Coordsys:
+        return <Coordsys>x
+    if x is None or is_wcs_sentinel(x):
+        return coordsys_from_node(None, kind)
     if isinstance(x, Coordsys):
         return <Coordsys>x
-    if x is None or isinstance(x, WCS_t):
-        return coordsys_from_node(None, kind)
     raise TypeError(f"{what} must be a Coordsys or WCS, got {type(x).__name__}")
-
-
-cdef long as_hop_limit(object hop_limit) except? -1:
-    """``hop_limit`` as a C long: an integer >= 0 (not a bool, not a float)."""
-    if type(hop_limit) is not int:
-        if isinstance(hop_limit, bool):
-            raise TypeError("hop_limit must be an integer, got bool")
-        try:
-            hop_limit = operator.index(hop_limit)
-        except TypeError:
-            raise TypeError(f"hop_limit must be an integer, got "
-                            f"{type(hop_limit).__name__}") from None
-    if hop_limit < 0:
-        raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
-    try:
-        return hop_limit
-    except OverflowError:   # name the argument, not just "C long"
-        raise OverflowError(f"hop_limit={hop_limit} is too large for a C long") from None
-
-
-cdef int raise_status(int rc, long hop_limit, str what) except -1:
-    """Turn a kernel status into the exception the Python API documents."""
-    if rc == POS_ERR_HOP_LIMIT:
-        raise HopLimitExceededError(hop_limit, what)
-    if rc == POS_ERR_SINGULAR:
-        raise ValueError(f"{what}: transform is singular (not invertible)")
-    if rc == POS_ERR_NOMEM:
-        raise MemoryError(what)
-    raise RuntimeError(f"{what}: {status_message(rc)}")
 
 
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
@@ -185,6 +131,7 @@ cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) e
 
 
 @cython.no_gc
+@cython.freelist(16)
 cdef class Coordsys:
     """A coordinate system: a handle onto a backend node, or the world (WCS).
 
@@ -244,10 +191,10 @@ cdef class Coordsys:
             raise TypeError(f"traits must be a ninpos.traits.Traits, got {type(traits).__name__}")
         if name is not None and not isinstance(name, str):
             raise TypeError(f"name must be a str or None, got {type(name).__name__}")
-        if parent is not None and not isinstance(parent, (Coordsys, WCS_t)):
+        if parent is not None and not isinstance(parent, Coordsys):
             raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")
 
-        if isinstance(parent, Coordsys):
+        if isinstance(parent, Coordsys) and not is_wcs_sentinel(parent):
             p = <Coordsys>parent
             if traits is not None and traits is not coordsys_traits(p):
                 raise TypeError(f"traits={traits!r} does not match the parent's traits "
@@ -259,14 +206,18 @@ cdef class Coordsys:
 
         if tf is None:
             # A copy of ``parent`` (or a WCS handle).
+            if p is not None and p.node is not None and (name is not None
+                                                         or traits is not None):
+                raise TypeError(
+                    "Coordsys(other, name=..., traits=...) without tf would copy other; "
+                    "make a child with Coordsys(parent, tf, name=...), or a copy "
+                    "with Coordsys(other)")
             if p is None or p.node is None:
                 if name is not None:
                     raise ValueError("a WCS handle has no backend to hold a name")
                 self._kind = tr.kind
                 return
             self.node = node_clone(p.node)
-            if name is not None:
-                self.node.name = name
             self._kind = tr.kind
             return
 
@@ -279,8 +230,6 @@ cdef class Coordsys:
     def __eq__(self, other):
         if isinstance(other, Coordsys):
             return self.node is (<Coordsys>other).node
-        if isinstance(other, WCS_t):
-            return self.node is None
         return NotImplemented
 
     def __hash__(self):
@@ -376,8 +325,7 @@ cdef class Coordsys:
 
     def origin(self):
         """The origin of this coordinate system, as a ``CoordValue`` in it."""
-        from ninpos.values import CoordValue
-        return CoordValue(self)
+        return _value_classes[0](self)
 
     def origin_to(self, in_cs, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """The origin of this coordinate system expressed in ``in_cs``, as a raw
@@ -445,7 +393,8 @@ cdef class Coordsys:
 
     @property
     def tf(self):
-        """Local transform (this coordinate system -> its parent), a new array.
+        """Local transform (this coordinate system -> its parent), a new
+        read-only array.
 
         Setting it moves the coordinate system, as seen through every linked
         handle; the value is validated by the traits, and a rejected value
@@ -453,10 +402,16 @@ cdef class Coordsys:
         set.
         """
         cdef double m[16]
+        cdef cnp.ndarray a
         if self.node is None:
             tf_identity(m)
-            return coordsys_traits(self).tf_from_c(m, None)
-        return coordsys_traits(self).tf_from_c(self.node.c.local, None)
+            a = coordsys_traits(self).tf_from_c(m, None)
+        else:
+            a = coordsys_traits(self).tf_from_c(self.node.c.local, None)
+        # Read-only: ``cs.tf[0, 3] = 1.0`` raises instead of silently changing
+        # a copy (set the whole transform to move the coordinate system).
+        cnp.PyArray_CLEARFLAGS(a, cnp.NPY_ARRAY_WRITEABLE)
+        return a
 
     @tf.setter
     def tf(self, value):
@@ -531,20 +486,17 @@ cdef class Coordsys:
 
     def point(self, q=None):
         """A point in this coordinate system (``CoordValue``)."""
-        from ninpos.values import CoordValue
-        return CoordValue(self, q)
+        return _value_classes[0](self, q)
 
     def vector(self, v=None):
         """A free vector in this coordinate system (``CoordValue``, rotated but
         never translated when mapped)."""
-        from ninpos.values import CoordValue
-        return CoordValue(self, v, vector=True)
+        return _value_classes[0](self, v, vector=True)
 
     def cloud(self, array, *, vector=False):
         """N points (or free vectors) in this coordinate system (``CoordCloud``);
         the ``(N, d)`` float32/float64 array is kept without a copy."""
-        from ninpos.values import CoordCloud
-        return CoordCloud(self, array, vector=vector)
+        return _value_classes[1](self, array, vector=vector)
 
     def __repr__(self):
         cdef str tname = coordsys_traits(self).name
@@ -561,6 +513,45 @@ cdef class Coordsys:
         label = repr(n.name) if n.name is not None else "<unnamed>"
         state = "locked" if n.c.locked else "unlocked"
         return f"<Coordsys {label} parent={pname} {tname} {state}>"
+
+
+class WCS_t(Coordsys):
+    """Type of ``WCS``, the world coordinate system.
+
+    ``WCS`` is a WCS handle in every respect (no backend: ``tf_to_WCS()`` is
+    the identity, ``WCS.point(q)``, ``WCS.cloud(a)``, ``WCS.depth == 0``,
+    ``WCS.tf = ...`` raises ``ValueError``) and takes no new attributes.  Where
+    a coordinate system is expected, ``WCS`` stands for the world of the other
+    operand's traits (Rigid3 when there is none), so ``mapCS(rigid2_cs, WCS)``
+    works; on its own it is a Rigid3 WCS handle.  It equals every WCS handle.
+    ``WCS_t()`` returns ``WCS``.
+    """
+
+    __slots__ = ()
+    _instance = None
+
+    def __new__(cls):
+        if WCS_t._instance is None:
+            WCS_t._instance = Coordsys.__new__(WCS_t)
+        return WCS_t._instance
+
+    def __init__(self):
+        pass
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __reduce__(self):
+        return "WCS"
+
+    def __repr__(self):
+        return "WCS"
+
+
+WCS = WCS_t()
 
 
 def _restore_handle(cls, int kind, list chain):

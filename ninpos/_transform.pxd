@@ -1,15 +1,22 @@
 # cython: language_level=3
 
 from ninpos._coordsys cimport Coordsys
+from ninpos._node cimport Node
 
 
 cdef class Mapping:
     # What CoordTf (a snapshot) and Bridge (live) share: the two ends, the
     # transform, and everything computed from them.
     cdef double m[16]        # src -> dst, row-major homogeneous
-    cdef Coordsys _src       # linked copies of the two ends
-    cdef Coordsys _dst
+    cdef Node _src_node      # the ends' backends (None: the world); they keep
+    cdef Node _dst_node      # the ends' trees alive
+    cdef int _kind           # the ends' traits id
+    cdef Coordsys _src       # linked copies of the ends, made at first use of
+    cdef Coordsys _dst       # ``src``/``dst`` (at once for subclass handles)
     cdef const double* current(self) except NULL   # ``m``, brought up to date
+    cdef void set_ends(self, Coordsys src, Coordsys dst) noexcept
+    cdef Coordsys src_handle(self)
+    cdef Coordsys dst_handle(self)
 
 
 cdef class CoordTf(Mapping):
@@ -17,5 +24,3 @@ cdef class CoordTf(Mapping):
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m)
-cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x, bint vector,
-                        object out=*)

@@ -1,6 +1,7 @@
 # cython: language_level=3
 """Transforms between two coordinate systems: ``mapCS`` and ``CoordTf``."""
 
+cimport cython
 from libc.string cimport memcpy
 
 import numpy as np
@@ -8,10 +9,8 @@ import numpy as np
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
-    as_hop_limit,
-    coordsys_linked,
+    coordsys_from_node,
     coordsys_map,
-    coordsys_traits,
     ends_kind,
 )
 from ninpos._kernels cimport (
@@ -23,16 +22,17 @@ from ninpos._kernels cimport (
     tf_invert,
 )
 from ninpos._cloud cimport cloud_input, cloud_map
-from ninpos.traits cimport Traits
-
-from ninpos._coordsys import WCS_t
+from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
+from ninpos.traits cimport Traits, traits_of_kind
 
 __all__ = ["mapCS", "CoordTf", "Mapping"]
 
-cdef extern from *:
-    const long POS_OFFSET_DEFAULT_HOP_LIMIT
-
-cdef Coordsys _WCS_RIGID3 = Coordsys()
+cdef object _matmul_error(object other):
+    """What ``t @ x`` says when it is not ``CoordTf @ CoordTf``."""
+    if isinstance(other, Mapping):
+        return TypeError("only CoordTf snapshots compose: take bridge.snapshot() first")
+    return TypeError("a mapping is not a matrix: use t(x) to map quantities, arrays, "
+                     "values or clouds, or t.tf for the matrix (np.asarray(t) also gives it)")
 
 
 def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
@@ -79,19 +79,18 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     cdef Coordsys dst = as_coordsys(b, "b", kind)
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
-    t._src = coordsys_linked(src)
-    t._dst = coordsys_linked(dst)
+    t.set_ends(src, dst)
     return t
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     memcpy(t.m, m, 16 * sizeof(double))
-    t._src = src
-    t._dst = dst
+    t.set_ends(src, dst)
     return t
 
 
+@cython.freelist(8)
 cdef class Mapping:
     """Base of ``CoordTf`` and ``Bridge``: a transform from ``src`` to ``dst``.
 
@@ -100,38 +99,62 @@ cdef class Mapping:
     """
 
     def __cinit__(self):
-        # ``__new__`` alone skips every constructor: make that object a valid
-        # identity from the world to the world of Rigid3, never a NULL end
-        # dereferenced by the methods.  (Cheap: no allocation.)
-        self._src = _WCS_RIGID3
-        self._dst = _WCS_RIGID3
+        # ``__new__`` alone skips every constructor: that object is a valid
+        # identity from the world to the world of Rigid3 (ends None, kind 0).
         tf_identity(self.m)
+
+    cdef void set_ends(self, Coordsys src, Coordsys dst) noexcept:
+        # Plain handles are made again at first use of ``src``/``dst``, which
+        # most uses never ask for; a subclass handle is copied now, keeping
+        # its type.
+        self._src_node = src.node
+        self._dst_node = dst.node
+        self._kind = src._kind
+        self._src = None if type(src) is Coordsys else src.linked_copy()
+        self._dst = None if type(dst) is Coordsys else dst.linked_copy()
+
+    cdef Coordsys src_handle(self):
+        if self._src is None:
+            self._src = coordsys_from_node(self._src_node, self._kind)
+        return self._src
+
+    cdef Coordsys dst_handle(self):
+        if self._dst is None:
+            self._dst = coordsys_from_node(self._dst_node, self._kind)
+        return self._dst
 
     cdef const double* current(self) except NULL:
         return self.m
 
-    # ``t @ ndarray`` raises rather than letting NumPy multiply raw matrices;
-    # ``np.asarray(t)`` still gives the matrix.
+    # NumPy defers its operators to this class, so ``t @ ndarray`` and
+    # ``ndarray @ t`` reach ``__matmul__``/``__rmatmul__`` below and raise a
+    # message saying what to do; ``np.asarray(t)`` still gives the matrix.
     __array_ufunc__ = None
+
+    def __matmul__(self, other):
+        raise _matmul_error(other)
+
+    def __rmatmul__(self, other):
+        raise _matmul_error(other)
 
     @property
     def tf(self):
         """The transform, as the traits' ``tf_data_type`` (a new array)."""
-        return coordsys_traits(self._src).tf_from_c(self.current(), None)
+        return traits_of_kind(self._kind).tf_from_c(self.current(), None)
 
     @property
     def src(self):
         """The source coordinate system (a linked copy)."""
-        return self._src
+        return self.src_handle()
 
     @property
     def dst(self):
         """The destination coordinate system (a linked copy)."""
-        return self._dst
+        return self.dst_handle()
 
     @property
     def traits(self):
-        return coordsys_traits(self._src)
+        return traits_of_kind(self._kind)
 
     def __array__(self, dtype=None, copy=None):
         a = self.tf
@@ -170,7 +193,35 @@ cdef class Mapping:
             ``x`` has an unsupported dtype, or ``vector=`` was given with a
             value or cloud.
         """
-        return map_through(self.current(), self._src, self._dst, x, vector, out)
+        cdef const double* m = self.current()
+        cdef Traits tr = traits_of_kind(self._kind)
+        # A 2-D array (or a sequence of sequences) is a cloud; anything else is
+        # one quantity (checked without converting it twice).  Values and
+        # clouds map themselves through ``t`` (see ninpos.values): the core
+        # knows only the name of that method.
+        if isinstance(x, np.ndarray):
+            if (<object>x).ndim == 2:
+                return cloud_map(m, self._kind, cloud_input(x, tr.qdim, "x"), vector, out)
+        elif isinstance(x, (list, tuple)):
+            if len(x) > 0 and isinstance(x[0], (list, tuple, np.ndarray)):
+                return cloud_map(m, self._kind, cloud_input(x, tr.qdim, "x"), vector, out)
+        else:
+            mapped_by = getattr(x, "_mapped_by", None)
+            if mapped_by is not None:
+                return mapped_by(self, vector, out)
+            if isinstance(x, Coordsys):
+                raise TypeError("a transform maps quantities and values, not coordinate "
+                                "systems")
+        if out is not None:
+            raise TypeError("out= applies to (N, d) arrays and clouds, not to a single "
+                            "quantity")
+        cdef double p[3]
+        tr.q_to_c(x, p, "x")
+        if vector:
+            tf_apply_vector(p, m, p)
+        else:
+            tf_apply_point(p, m, p)
+        return tr.q_from_c(p)
 
 
 cdef class CoordTf(Mapping):
@@ -187,78 +238,37 @@ cdef class CoordTf(Mapping):
     def inverse(self):
         """The transform from ``dst`` to ``src``."""
         cdef double m[16]
-        if tf_invert(m, self.m, self._src._kind) != POS_OK:
+        if tf_invert(m, self.m, self._kind) != POS_OK:
             raise ValueError("CoordTf.inverse: the transform is singular")
-        return coordtf_new(self._dst, self._src, m)
+        return coordtf_new(self.dst_handle(), self.src_handle(), m)
 
     def __matmul__(self, other):
         """``t_bc @ t_ab`` is the transform from a to c."""
         if not isinstance(other, CoordTf):
-            return NotImplemented
+            raise _matmul_error(other)
         cdef CoordTf ab = <CoordTf>other
-        if not (ab._dst == self._src):
-            raise ValueError(f"cannot compose: the right operand maps to {ab._dst!r}, "
-                             f"the left one maps from {self._src!r}")
-        if ab._src._kind != self._src._kind:
+        if ab._dst_node is not self._src_node:
+            raise ValueError(f"cannot compose: the right operand maps to {ab.dst_handle()!r}, "
+                             f"the left one maps from {self.src_handle()!r}")
+        if ab._kind != self._kind:
             raise TypeError("cannot compose transforms of different traits")
         cdef double m[16]
         tf_compose(m, self.m, ab.m)
-        return coordtf_new(ab._src, self._dst, m)
+        return coordtf_new(ab.src_handle(), self.dst_handle(), m)
+
+    def __rmatmul__(self, other):
+        raise _matmul_error(other)
 
     def __reduce__(self):
-        return (_restore_coordtf, (self._src, self._dst, self.tf))
+        return (_restore_coordtf, (self.src_handle(), self.dst_handle(), self.tf))
 
     def __repr__(self):
-        return f"<CoordTf {self._src!r} -> {self._dst!r}>"
+        return f"<CoordTf {self.src_handle()!r} -> {self.dst_handle()!r}>"
 
 
 def _restore_coordtf(Coordsys src, Coordsys dst, tf):
     cdef double m[16]
-    coordsys_traits(src).tf_to_c(tf, m, "tf")
+    if src._kind != dst._kind:
+        raise ValueError("corrupt pickled CoordTf: ends of different traits")
+    traits_of_kind(src._kind).tf_to_c(tf, m, "tf")
     return coordtf_new(src, dst, m)
-
-
-cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
-                        bint vector, object out=None):
-    """Map a raw quantity, a raw (N, d) array, a CoordValue or a CoordCloud in
-    ``src`` through ``m`` into ``dst``."""
-    from ninpos.values import CoordCloud, CoordValue
-    cdef Traits tr = coordsys_traits(src)
-    cdef double p[3]
-    if isinstance(x, CoordValue):
-        if vector:
-            raise TypeError("vector= applies to raw quantities; a CoordValue carries its "
-                            "own kind")
-        if out is not None:
-            raise TypeError("out= applies to arrays and clouds, not to a CoordValue")
-        if not (x.cs == src):
-            raise ValueError(f"the value is in {x.cs!r}, not in the source {src!r}")
-        tr.q_to_c(x._q, p, "q")
-        if x.is_vector:
-            tf_apply_vector(p, m, p)
-        else:
-            tf_apply_point(p, m, p)
-        return CoordValue._make(dst, tr.q_from_c(p), x.is_vector)
-    if isinstance(x, CoordCloud):
-        if vector:
-            raise TypeError("vector= applies to raw arrays; a CoordCloud carries its own kind")
-        if not (x.cs == src):
-            raise ValueError(f"the cloud is in {x.cs!r}, not in the source {src!r}")
-        return CoordCloud._make(dst, cloud_map(m, src._kind, x._array, x._vector, out),
-                                x._vector)
-    if isinstance(x, (Coordsys, WCS_t)):
-        raise TypeError("a transform maps quantities and values, not coordinate systems")
-    # A 2-D array (or a sequence of sequences) is a cloud; anything else is
-    # checked as one quantity (without converting it twice).
-    if ((isinstance(x, np.ndarray) and (<object>x).ndim == 2)
-            or (isinstance(x, (list, tuple)) and len(x) > 0
-                and isinstance(x[0], (list, tuple, np.ndarray)))):
-        return cloud_map(m, src._kind, cloud_input(x, tr.qdim, "x"), vector, out)
-    if out is not None:
-        raise TypeError("out= applies to (N, d) arrays and clouds, not to a single quantity")
-    tr.q_to_c(x, p, "x")
-    if vector:
-        tf_apply_vector(p, m, p)
-    else:
-        tf_apply_point(p, m, p)
-    return tr.q_from_c(p)

@@ -12,7 +12,7 @@ from numbers import Real
 import numpy as np
 
 from ninpos._cloud import check_cloud_array
-from ninpos._coordsys import Coordsys, WCS_t
+from ninpos._coordsys import Coordsys, _register_value_classes
 from ninpos._transform import mapCS
 
 __all__ = ["CoordCloud", "CoordValue"]
@@ -21,8 +21,6 @@ __all__ = ["CoordCloud", "CoordValue"]
 def _as_cs(cs, what="cs"):
     if isinstance(cs, Coordsys):
         return cs
-    if isinstance(cs, WCS_t):
-        return Coordsys()
     raise TypeError(f"{what} must be a Coordsys or WCS, got {type(cs).__name__}")
 
 
@@ -48,6 +46,17 @@ class _InCs:
     @property
     def traits(self):
         return self._cs.traits
+
+    _noun = "value"
+
+    def _check_mapped_by(self, t, vector):
+        # A mapping ``t`` maps a value or a cloud only from its source.
+        if vector:
+            raise TypeError(f"vector= applies to raw data; a {type(self).__name__} carries "
+                            f"its own kind")
+        if not (self._cs == t.src):
+            raise ValueError(f"the {self._noun} is in {self._cs!r}, not in the source "
+                             f"{t.src!r}")
 
 
 class CoordValue(_InCs):
@@ -103,6 +112,13 @@ class CoordValue(_InCs):
     def q(self):
         """A copy of the raw quantity (float64)."""
         return self._q.copy()
+
+    def _mapped_by(self, t, vector, out):
+        # ``t(value)``: a mapping hands the value to this method.
+        self._check_mapped_by(t, vector)
+        if out is not None:
+            raise TypeError("out= applies to arrays and clouds, not to a CoordValue")
+        return CoordValue._make(t.dst, t(self._q, vector=self._vector), self._vector)
 
     def to(self, other):
         """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed)."""
@@ -225,6 +241,7 @@ class CoordCloud(_InCs):
     """
 
     __slots__ = ("_array",)
+    _noun = "cloud"
 
     def __init__(self, cs, array, *, vector=False):
         cs = _as_cs(cs)
@@ -263,6 +280,12 @@ class CoordCloud(_InCs):
         q = np.array(self._array[index], dtype=np.float64)   # IndexError when out of range
         return CoordValue._make(self._cs, q, self._vector)
 
+    def _mapped_by(self, t, vector, out):
+        # ``t(cloud)``: a mapping hands the cloud to this method.
+        self._check_mapped_by(t, vector)
+        return CoordCloud._make(t.dst, t(self._array, vector=self._vector, out=out),
+                                self._vector)
+
     def to(self, other, *, out=None):
         """The same quantities as a ``CoordCloud`` in ``other`` (``WCS`` allowed).
 
@@ -294,3 +317,13 @@ class CoordCloud(_InCs):
         kind = "vectors" if self._vector else "points"
         return (f"CoordCloud({len(self)} {kind} {self._array.dtype} "
                 f"in {self._cs!r})")
+
+    def __str__(self):
+        # The frame, the count and the dtype, then the rows as NumPy prints
+        # them (long clouds summarised with "...", as print(array) does).
+        kind = "vectors" if self._vector else "points"
+        return (f"CoordCloud of {len(self)} {kind}, {self._array.dtype}, in {self._cs!r}:\n"
+                f"{np.array2string(self._array)}")
+
+
+_register_value_classes(CoordValue, CoordCloud)

@@ -440,7 +440,7 @@ def test_coordtf_misuse(tree):
         ab(WCS)
     with pytest.raises(ValueError, match="cannot compose"):
         ab @ mapCS(tree.side, tree.root)
-    with pytest.raises(TypeError, match="unsupported operand"):
+    with pytest.raises(TypeError, match=r"not a matrix: use t\(x\)"):
         ab @ "x"
     with pytest.raises(TypeError, match="made by mapCS"):
         CoordTf()

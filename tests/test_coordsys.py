@@ -132,7 +132,6 @@ def test_copy_keeps_parent_tf_name_and_is_unlocked(tree):
         assert dup != b
         assert dup.parent == b.parent and dup.name == "b" and not dup.locked
         np.testing.assert_array_equal(dup.tf, b.tf)
-    assert Coordsys(b, name="other").name == "other"
     assert Coordsys(WCS).is_wcs and copy.copy(Coordsys()).is_wcs
 
 
@@ -349,12 +348,14 @@ def test_tf_get_set(tree, rng):
     np.testing.assert_allclose(c.tf_to_WCS(), world_of(c.parent) @ new, atol=1e-12)
 
 
-def test_tf_getter_returns_a_copy(tree):
+def test_tf_getter_returns_a_read_only_array(tree):
     c = tree[2]
     before = c.tf
     got = c.tf
-    got[0, 3] += 100.0
+    with pytest.raises(ValueError, match="read-only"):
+        got[0, 3] += 100.0
     np.testing.assert_array_equal(c.tf, before)
+    assert got is not before and not got.flags.writeable
 
 
 @pytest.mark.parametrize(
