@@ -17,6 +17,10 @@ import numpy as np
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
+# The include root: ``cimport ninpos.x`` and ``#include "ninpos/src/x.h"`` both
+# resolve from here, as they do from ``ninpos.get_include()`` once installed.
+ROOT = os.path.dirname(os.path.abspath(__file__))
+
 DEBUG = os.environ.get("NINPOS_CYTHON_DEBUG", "") not in ("", "0")
 
 hop_limit = os.environ.get("POS_OFFSET_DEFAULT_HOP_LIMIT", "1024")
@@ -53,7 +57,7 @@ extensions = [
     Extension(
         f"ninpos.{name}",
         [f"ninpos/{name}.pyx"],
-        include_dirs=[np.get_include(), "ninpos"],
+        include_dirs=[np.get_include(), ROOT],
         define_macros=macros,
         extra_compile_args=compile_args,
     )

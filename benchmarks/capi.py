@@ -100,7 +100,8 @@ SETUP = textwrap.dedent('''
     from Cython.Build import cythonize
     from setuptools import Extension, setup
     ext = Extension("_ninpos_bench_capi", ["_ninpos_bench_capi.pyx"],
-                    include_dirs=[numpy.get_include()], extra_compile_args=["-O3"])
+                    include_dirs=[numpy.get_include(), ninpos.get_include()],
+                    extra_compile_args=["-O3"])
     setup(ext_modules=cythonize([ext], include_path=[ninpos.get_include()], quiet=True),
           script_args=["build_ext", "--inplace", "-q"])
 ''')

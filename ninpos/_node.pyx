@@ -30,7 +30,6 @@ from libc.stdint cimport uint64_t
 from libc.string cimport memcpy
 
 from ninpos._kernels cimport (
-    POS_ERR_HOP_LIMIT,
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,
     POS_OK,
@@ -44,8 +43,18 @@ from ninpos._kernels cimport (
 import os
 import warnings
 
-# The C walks report their status with these values (see _node.pxd).
-assert POS_WALK_OK == POS_OK and POS_WALK_ERR_HOP_LIMIT == POS_ERR_HOP_LIMIT
+# The walk loops, in C (ninpos/src/pos_walk.h: one copy per SIMD level,
+# returning POS_OK or POS_ERR_HOP_LIMIT); node_walk_to and node_map below
+# dispatch to them.
+cdef extern from "ninpos/src/pos_walk.h":
+    int pos_walk_to_base(const pos_node* n, const pos_node* stop, long hop_limit,
+                         double* out, bint* in_world) noexcept nogil
+    int pos_walk_to_avx(const pos_node* n, const pos_node* stop, long hop_limit,
+                        double* out, bint* in_world) noexcept nogil
+    int pos_map_climb_base(const pos_node* src, const pos_node* dst, Py_ssize_t da,
+                           Py_ssize_t db, long hop_limit, double* ma, double* mb) noexcept nogil
+    int pos_map_climb_avx(const pos_node* src, const pos_node* dst, Py_ssize_t da,
+                          Py_ssize_t db, long hop_limit, double* ma, double* mb) noexcept nogil
 
 _SIMD_NAMES = ("portable", "avx")
 cdef int _cpu_simd = pos_cpu_simd()
@@ -185,8 +194,8 @@ cdef int node_walk_to(const pos_node* n, const pos_node* stop, long hop_limit,
     would need more than ``hop_limit`` hops returns ``POS_ERR_HOP_LIMIT``.  A
     locked node ends the walk at its cached world transform; ``in_world`` then
     says that ``out`` maps to the world rather than to ``stop``.  ``out`` is
-    unchanged after an error.  (The loop is C in ``_node.pxd``, one copy per
-    SIMD level; each hop costs the latency of one 3x4 product.)
+    unchanged after an error.  (The loop is C in ``ninpos/src/pos_walk.h``, one
+    copy per SIMD level; each hop costs the latency of one 3x4 product.)
     """
     if _simd >= 1:
         return pos_walk_to_avx(n, stop, hop_limit, out, in_world)

@@ -1,0 +1,29 @@
+/* ninpos: the backend node of a coordinate system.
+ *
+ * A node stores its local transform (node -> parent, the pose of the node in
+ * its parent) as a row-major double[16], a C pointer to its parent node (NULL
+ * when its parent is the world), the lock flag with the cached node -> world
+ * transform, a version stamp and the id of its traits.  Owned by
+ * ninpos._node.Node (which keeps the parent node alive); declared field for
+ * field for Cython in ninpos/_node.pxd.  Downstream code that must not depend
+ * on this layout uses the opaque handle of ninpos/capi.pxd instead.
+ */
+#ifndef NINPOS_POS_NODE_H
+#define NINPOS_POS_NODE_H
+
+#include <Python.h>   /* Py_ssize_t (already included by every Cython module) */
+#include <stdint.h>
+
+typedef struct pos_node {
+    double local[16];        /* node -> parent */
+    double* cache;           /* node -> world, valid while locked (a double[16]
+                                allocated by the first lock, freed with the node) */
+    struct pos_node* parent; /* NULL: the parent is the world */
+    uint64_t version;        /* epoch stamp of the last mutation of this node */
+    uint64_t depth_stamp;    /* topology epoch at which depth was cached */
+    Py_ssize_t depth;        /* nodes from here up to the world (node_depth) */
+    int locked;              /* the cached flag: walks stop here while set */
+    int kind;                /* traits id (enum pos_kind: POS_RIGID3, ...) */
+} pos_node;
+
+#endif /* NINPOS_POS_NODE_H */

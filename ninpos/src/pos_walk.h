@@ -1,0 +1,71 @@
+/* ninpos: the walks over the node tree, one copy per accumulator.
+ *
+ * The walk functions are written once, in pos_walk_impl.h, over an
+ * accumulator type and its load / left-multiply / store functions, and
+ * compiled twice from here:
+ *
+ *   *_base  with pos_acc (SSE2 or scalar pairs, any CPU);
+ *   *_avx   with pos_acc4, inside functions compiled for AVX, so that the
+ *           per-hop product is inlined into a loop for the same target and
+ *           the dispatch (in ninpos/_node.pyx) costs one branch per walk.
+ *
+ * Where the AVX dispatch is not compiled, the *_avx names are the *_base
+ * functions.  Both copies give the same bits (see pos_acc.h).  The
+ * accumulators live in registers, never in memory that might alias a node.
+ * The walks return POS_OK or POS_ERR_HOP_LIMIT (pos_status.h).
+ *
+ *   pos_walk_to_X(n, stop, hop_limit, out, in_world)
+ *       out = transform from n to its ancestor stop (NULL: the world); a
+ *       locked node ends the walk at its cached world transform, and
+ *       *in_world then says that out maps to the world, not to stop.
+ *   pos_map_climb_X(src, dst, da, db, hop_limit, ma, mb)
+ *       both sides up to the lowest common ancestor (da, db: the depths of
+ *       src and dst): ma = src -> ancestor, mb = dst -> ancestor, or both to
+ *       the world when either side ended there.
+ *
+ * Each node whose local transform is multiplied in is one hop; a walk that
+ * would need more than hop_limit hops returns POS_ERR_HOP_LIMIT.  Outputs
+ * are unchanged after an error.  Declared for Cython in ninpos/_node.pyx.
+ */
+#ifndef NINPOS_POS_WALK_H
+#define NINPOS_POS_WALK_H
+
+#include <string.h>
+
+#include "pos_status.h"
+#include "pos_acc.h"
+#include "pos_node.h"
+
+static inline void pos_walk_identity(double* m) {
+    int i;
+    for (i = 0; i < 16; i++) m[i] = 0.0;
+    m[0] = m[5] = m[10] = m[15] = 1.0;
+}
+
+#define POS_WALK_CAT2(a, b) a##_##b
+#define POS_WALK_CAT(a, b) POS_WALK_CAT2(a, b)
+/* POS_WALK_FN(pos_walk_to) is pos_walk_to_base or pos_walk_to_avx. */
+#define POS_WALK_FN(name) POS_WALK_CAT(name, POS_WALK_SUFFIX)
+
+#define POS_WALK_SUFFIX base
+#define POS_WALK_TARGET
+#define POS_WALK_ACC pos_acc
+#define POS_WALK_LOAD pos_acc_load
+#define POS_WALK_LMUL pos_acc_lmul
+#define POS_WALK_STORE pos_acc_store
+#include "pos_walk_impl.h"
+
+#if POS_HAVE_AVX_DISPATCH
+#define POS_WALK_SUFFIX avx
+#define POS_WALK_TARGET POS_TARGET_AVX
+#define POS_WALK_ACC pos_acc4
+#define POS_WALK_LOAD pos_acc4_load
+#define POS_WALK_LMUL pos_acc4_lmul
+#define POS_WALK_STORE pos_acc4_store
+#include "pos_walk_impl.h"
+#else
+#define pos_walk_to_avx pos_walk_to_base
+#define pos_map_climb_avx pos_map_climb_base
+#endif
+
+#endif /* NINPOS_POS_WALK_H */
