@@ -7,7 +7,8 @@ Environment switches read at build time:
     ``ninpos.pos_offset_default_hop_limit`` (default 1024).
 ``NINPOS_CYTHON_DEBUG=1``
     Turns bounds checks, wraparound, initialised-checks and line tracing back
-    on, and builds without optimisation, for debugging and valgrind runs.
+    on, and builds without optimisation and with debug symbols, for debugging
+    and valgrind runs (release builds are stripped).
 """
 
 import os
@@ -42,14 +43,22 @@ macros = [
     ("POS_OFFSET_DEFAULT_HOP_LIMIT", hop_limit),
     ("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"),
 ]
+link_args = []
 if DEBUG:
     directives["linetrace"] = True
     macros.append(("CYTHON_TRACE_NOGIL", "1"))
     compile_args = ["-O0", "-g", "-ffp-contract=off"]
+elif sys.platform == "win32":
+    compile_args = []
 else:
     # -ffp-contract=off: no fused multiply-adds behind our back, so that the
     # portable and SIMD kernels give the same bits on every architecture.
-    compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
+    # -g0 (after Python's own -g): release builds carry no debug information,
+    # and on Linux the linker drops the static symbol table too (the modules
+    # export only PyInit_*): about 5x smaller modules.
+    compile_args = ["-O3", "-g0", "-ffp-contract=off"]
+    if sys.platform.startswith("linux"):
+        link_args = ["-Wl,--strip-all"]
 
 MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
 
@@ -60,6 +69,7 @@ extensions = [
         include_dirs=[np.get_include(), ROOT],
         define_macros=macros,
         extra_compile_args=compile_args,
+        extra_link_args=link_args,
     )
     for name in MODULES
 ]
