@@ -7,7 +7,8 @@ Environment switches read at build time:
     ``ninpos.pos_offset_default_hop_limit`` (default 1024).
 ``NINPOS_CYTHON_DEBUG=1``
     Turns bounds checks, wraparound, initialised-checks and line tracing back
-    on, and builds without optimisation, for debugging and valgrind runs.
+    on, and builds without optimisation and with debug symbols, for debugging
+    and valgrind runs (release builds are stripped).
 """
 
 import os
@@ -16,6 +17,10 @@ import sys
 import numpy as np
 from Cython.Build import cythonize
 from setuptools import Extension, setup
+
+# The include root: ``cimport ninpos.x`` and ``#include "ninpos/src/x.h"`` both
+# resolve from here, as they do from ``ninpos.get_include()`` once installed.
+ROOT = os.path.dirname(os.path.abspath(__file__))
 
 DEBUG = os.environ.get("NINPOS_CYTHON_DEBUG", "") not in ("", "0")
 
@@ -38,14 +43,22 @@ directives = {
 macros = [("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")]
 if hop_limit is not None:
     macros.append(("POS_OFFSET_DEFAULT_HOP_LIMIT", hop_limit))
+link_args = []
 if DEBUG:
     directives["linetrace"] = True
     macros.append(("CYTHON_TRACE_NOGIL", "1"))
     compile_args = ["-O0", "-g", "-ffp-contract=off"]
+elif sys.platform == "win32":
+    compile_args = []
 else:
     # -ffp-contract=off: no fused multiply-adds behind our back, so that the
     # portable and SIMD kernels give the same bits on every architecture.
-    compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
+    # -g0 (after Python's own -g): release builds carry no debug information,
+    # and on Linux the linker drops the static symbol table too (the modules
+    # export only PyInit_*): about 5x smaller modules.
+    compile_args = ["-O3", "-g0", "-ffp-contract=off"]
+    if sys.platform.startswith("linux"):
+        link_args = ["-Wl,--strip-all"]
 
 MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
 
@@ -53,11 +66,10 @@ extensions = [
     Extension(
         f"ninpos.{name}",
         [f"ninpos/{name}.pyx"],
-        # "." is the include root of the C headers ("ninpos/src/*.h"), as
-        # ninpos.get_include() is for an installed package.
-        include_dirs=[np.get_include(), ".", "ninpos"],
+        include_dirs=[np.get_include(), ROOT],
         define_macros=macros,
         extra_compile_args=compile_args,
+        extra_link_args=link_args,
     )
     for name in MODULES
 ]

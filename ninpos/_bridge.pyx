@@ -45,7 +45,7 @@ from ninpos._coordsys cimport (
     coordsys_traits,
     ends_kind,
 )
-from ninpos._node cimport node_depth, pos_epoch, pos_node
+from ninpos._node cimport node_depth, pos_common_ancestor, pos_epoch, pos_node
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
 from ninpos._transform cimport Mapping, coordtf_new
 
@@ -67,21 +67,6 @@ cdef enum:
     _SAME = 0         # nothing the result depends on changed
     _VALUES = 1       # a node on the path moved; the path itself is the same
     _PATH = 2         # the path changed (re-parenting, a lock or an unlock)
-
-
-cdef const pos_node* _common_ancestor(pos_node* a, pos_node* b) noexcept nogil:
-    """Lowest common ancestor of ``a`` and ``b`` (NULL: the world)."""
-    cdef Py_ssize_t da = node_depth(a), db = node_depth(b)
-    while da > db:
-        a = a.parent
-        da -= 1
-    while db > da:
-        b = b.parent
-        db -= 1
-    while a != b:
-        a = a.parent
-        b = b.parent
-    return a
 
 
 @cython.final
@@ -263,8 +248,9 @@ cdef class Bridge(Mapping):
         # walk to the world: at most depth(a) + depth(b) entries in all.
         cdef pos_node* a = &self._src_node.c if self._src_node is not None else NULL
         cdef pos_node* b = &self._dst_node.c if self._dst_node is not None else NULL
-        self._reserve(node_depth(a) + node_depth(b) + 1)
-        cdef const pos_node* lca = _common_ancestor(a, b)
+        cdef Py_ssize_t da = node_depth(a), db = node_depth(b)
+        self._reserve(da + db + 1)
+        cdef const pos_node* lca = pos_common_ancestor(a, da, b, db)
         self._n = 0
         cdef bint a_world = self._record_side(a, lca)
         self._na = self._n

@@ -24,7 +24,9 @@ from cpython.long cimport PyLong_AsLongAndOverflow
 import operator
 
 from ninpos._kernels cimport (
+    POS_ERR_ARG,
     POS_ERR_HOP_LIMIT,
+    POS_ERR_KIND,
     POS_ERR_LAST_ROW,
     POS_ERR_NOMEM,
     POS_ERR_NONFINITE,
@@ -37,12 +39,6 @@ from ninpos._kernels cimport (
 )
 
 from ninpos.errors import HopLimitExceededError
-
-# The C API's own argument checks (values fixed by ninpos/capi.pxd).
-cdef enum:
-    _ERR_KIND = 32
-    _ERR_ARG = 33
-
 
 cdef str status_message(int rc):
     """What a transform check found, as the end of a sentence."""
@@ -81,9 +77,9 @@ cdef int raise_status(int rc, long hop_limit, str what, const double* m=NULL) ex
         raise ValueError(f"{what} {status_message(rc)}")
     if rc == POS_ERR_NOMEM:
         raise MemoryError(what)
-    if rc == _ERR_KIND:
+    if rc == POS_ERR_KIND:
         raise TypeError(f"{what}: mismatched traits or unknown kind")
-    if rc == _ERR_ARG:
+    if rc == POS_ERR_ARG:
         raise ValueError(f"{what}: bad argument (NULL pointer, negative count or "
                          f"hop_limit={hop_limit})")
     raise RuntimeError(f"{what} {status_message(rc)}")
