@@ -50,6 +50,8 @@ from ninpos._coordsys cimport (
 from ninpos._node cimport node_depth, pos_epoch, pos_node
 from ninpos._transform cimport Mapping, coordtf_new
 
+from copy import deepcopy
+
 __all__ = ["Bridge"]
 
 cdef extern from *:
@@ -109,6 +111,11 @@ cdef class Bridge(Mapping):
     using a bridge when nothing on its path moved costs a few integer
     compares.  A computation that fails (``HopLimitExceededError``) raises at
     that use and is tried again at the next.
+
+    A pickled bridge unpickles as its snapshot, a ``CoordTf`` of the matrix
+    when pickled (with detached ends, as any unpickled ``CoordTf``): that is
+    what a dask worker maps blocks with.  ``copy.copy`` gives a new bridge on
+    the same trees, ``copy.deepcopy`` a bridge on cloned trees.
 
     Examples
     --------
@@ -319,9 +326,17 @@ cdef class Bridge(Mapping):
         return Bridge(self._dst, self._src, self._hop_limit)
 
     def __reduce__(self):
-        # The handles pickle their node chains through the pickle memo, so a
-        # bridge pickled with its trees comes back linked to them.
-        return (Bridge, (self._src, self._dst, self._hop_limit))
+        # A pickled bridge is its snapshot: a CoordTf of the current matrix,
+        # with detached ends, never the trees (a process that unpickles it
+        # cannot see the trees move anyway).
+        return self.snapshot().__reduce__()
+
+    def __copy__(self):
+        return Bridge(self._src, self._dst, self._hop_limit)
+
+    def __deepcopy__(self, memo):
+        # A live bridge on the cloned trees (memo-aware: cloned with them).
+        return Bridge(deepcopy(self._src, memo), deepcopy(self._dst, memo), self._hop_limit)
 
     def __repr__(self):
         return f"<Bridge {self._src!r} -> {self._dst!r} hop_limit={self._hop_limit}>"

@@ -23,9 +23,12 @@ from ninpos._kernels cimport (
     tf_invert,
 )
 from ninpos._cloud cimport cloud_input, cloud_map
-from ninpos.traits cimport Traits
+from ninpos.traits cimport Traits, traits_of_kind
 
-from ninpos._coordsys import WCS_t
+from copy import deepcopy
+
+from ninpos._coordsys import WCS, WCS_t
+from ninpos._dask import is_dask, map_dask
 
 __all__ = ["mapCS", "CoordTf", "Mapping"]
 
@@ -146,7 +149,9 @@ cdef class Mapping:
             A raw quantity of the traits' ``quantity_shape``, a raw ``(N, d)``
             array of them (float32 or float64, any strides; integers are
             converted to float64), or a ``CoordValue`` or ``CoordCloud`` in
-            ``src`` (which carries its own kind).
+            ``src`` (which carries its own kind).  A ``dask.array.Array`` of
+            shape ``(N, d)`` (or a cloud holding one) maps lazily: see
+            ``ninpos._dask``.
         vector : bool, optional
             For raw input: map free vectors (rotation only, no translation).
         out : ndarray, optional
@@ -179,6 +184,16 @@ cdef class CoordTf(Mapping):
     ``t(x)`` maps a raw quantity, a raw ``(N, d)`` array, or a ``CoordValue``
     or ``CoordCloud`` in ``src``, to ``dst``;
     ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
+
+    A ``CoordTf`` pickles to its matrix and two stand-ins for its ends, never
+    their trees, so a snapshot of a 10,000-deep chain pickles to a few hundred
+    bytes.  An unpickled ``CoordTf`` maps exactly as the original; its ends
+    are detached stand-ins: each a new coordinate system directly under the
+    world, at the end's world pose when pickled, with its name and traits
+    (``WCS`` stays ``WCS``).  They belong to that transform alone, so two
+    transforms unpickled together no longer compose by their ends (compose
+    first, then pickle).  ``copy.deepcopy`` keeps the ends linked to the
+    cloned trees instead.
     """
 
     def __init__(self, *args, **kwargs):
@@ -206,16 +221,54 @@ cdef class CoordTf(Mapping):
         return coordtf_new(ab._src, self._dst, m)
 
     def __reduce__(self):
-        return (_restore_coordtf, (self._src, self._dst, self.tf))
+        # The matrix and two small stand-ins for the ends, never their trees:
+        # see _restore_coordtf.
+        return (_restore_coordtf, (self._src._kind, self.tf, _standin(self._src),
+                                   _standin(self._dst)))
+
+    def __copy__(self):
+        return self    # immutable
+
+    def __deepcopy__(self, memo):
+        # The ends' trees are cloned (memo-aware), as Coordsys deep copies are.
+        return coordtf_new(deepcopy(self._src, memo), deepcopy(self._dst, memo), self.m)
 
     def __repr__(self):
         return f"<CoordTf {self._src!r} -> {self._dst!r}>"
 
 
-def _restore_coordtf(Coordsys src, Coordsys dst, tf):
+def _standin(Coordsys cs):
+    # An end as (name, world pose now), or None for the world.
+    if cs.node is None:
+        return None
+    return (cs.name, cs.tf_to_WCS(hop_limit=2**62))
+
+
+def _restore_coordtf(int kind, tf, src, dst):
+    """Unpickle a snapshot: its matrix, and detached ends.
+
+    Each end comes back as a new coordinate system directly under the world,
+    at the end's world pose when it was pickled, with its name and traits (the
+    world stays the world).  Only the matrix maps: a worker mapping blocks
+    needs nothing else, and the pickle stays a few hundred bytes however deep
+    the trees.  The stand-ins belong to this transform alone.
+    """
+    if kind < 0 or kind > 3:
+        raise ValueError("corrupt pickled ninpos CoordTf")
+    cdef Traits tr = traits_of_kind(kind)
+    ends = [Coordsys(WCS, e[1], traits=tr, name=e[0]) if e is not None
+            else Coordsys(WCS, traits=tr) for e in (src, dst)]
     cdef double m[16]
-    coordsys_traits(src).tf_to_c(tf, m, "tf")
-    return coordtf_new(src, dst, m)
+    tr.tf_to_c(tf, m, "tf")
+    return coordtf_new(ends[0], ends[1], m)
+
+
+cdef object map_rows(const double* m, Coordsys src, Coordsys dst, object a, bint vector,
+                     object out):
+    # A dask array maps lazily, block by block, through a snapshot taken now.
+    if not isinstance(a, np.ndarray) and is_dask(a):
+        return map_dask(coordtf_new(src, dst, m), a, vector, out)
+    return cloud_map(m, src._kind, a, vector, out)
 
 
 cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
@@ -244,7 +297,7 @@ cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
             raise TypeError("vector= applies to raw arrays; a CoordCloud carries its own kind")
         if not (x.cs == src):
             raise ValueError(f"the cloud is in {x.cs!r}, not in the source {src!r}")
-        return CoordCloud._make(dst, cloud_map(m, src._kind, x._array, x._vector, out),
+        return CoordCloud._make(dst, map_rows(m, src, dst, x._array, x._vector, out),
                                 x._vector)
     if isinstance(x, (Coordsys, WCS_t)):
         raise TypeError("a transform maps quantities and values, not coordinate systems")
@@ -254,6 +307,8 @@ cdef object map_through(const double* m, Coordsys src, Coordsys dst, object x,
             or (isinstance(x, (list, tuple)) and len(x) > 0
                 and isinstance(x[0], (list, tuple, np.ndarray)))):
         return cloud_map(m, src._kind, cloud_input(x, tr.qdim, "x"), vector, out)
+    if not isinstance(x, (np.ndarray, list, tuple)) and is_dask(x):
+        return map_rows(m, src, dst, x, vector, out)
     if out is not None:
         raise TypeError("out= applies to (N, d) arrays and clouds, not to a single quantity")
     tr.q_to_c(x, p, "x")

@@ -13,6 +13,7 @@ import numpy as np
 
 from ninpos._cloud import check_cloud_array
 from ninpos._coordsys import Coordsys, WCS_t
+from ninpos._dask import check_rows, is_dask
 from ninpos._transform import mapCS
 
 __all__ = ["CoordCloud", "CoordValue"]
@@ -198,7 +199,8 @@ class CoordCloud(_InCs):
         sequences are converted to a new float64 array.  Other dtypes
         (float16, long double, complex, bool, object, non-native byte order)
         raise ``TypeError``; a wrong shape raises ``ValueError``.  NaN is
-        allowed (it is mapped like any number).
+        allowed (it is mapped like any number).  A ``dask.array.Array``
+        chunked by rows only is kept as it is, lazily (see ``ninpos._dask``).
     vector : bool, optional
         Free vectors: mapped by the linear part only, never translated.
 
@@ -228,7 +230,9 @@ class CoordCloud(_InCs):
 
     def __init__(self, cs, array, *, vector=False):
         cs = _as_cs(cs)
-        self._array = check_cloud_array(array, cs.traits.quantity_shape[0], "array")
+        d = cs.traits.quantity_shape[0]
+        self._array = (check_rows(array, d, "array") if is_dask(array)
+                       else check_cloud_array(array, d, "array"))
         self._cs = cs.linked_copy()
         self._vector = bool(vector)
 
@@ -272,6 +276,10 @@ class CoordCloud(_InCs):
         out : ndarray, optional
             Writeable ``(N, d)`` array of this cloud's dtype to fill (any
             strides; it may be ``self.array`` itself, for an in-place map).
+
+        A cloud holding a dask array maps lazily: the result holds a dask
+        array of the same chunks and dtype (``out=`` raises ``ValueError``);
+        see ``ninpos._dask``.
         """
         return mapCS(self._cs, other)(self, out=out)
 
@@ -280,7 +288,7 @@ class CoordCloud(_InCs):
         return mapCS(self._cs, other)(self, out=out)._array
 
     def __array__(self, dtype=None, copy=None):
-        a = self._array
+        a = np.asarray(self._array)    # a dask array is computed here
         if dtype is not None and np.dtype(dtype) != a.dtype:
             return a.astype(dtype)
         return a.copy() if copy else a

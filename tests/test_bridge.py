@@ -285,18 +285,40 @@ def test_bridge_survives_freed_intermediate_nodes():
     np.testing.assert_allclose(br.tf, leaf.tf, atol=1e-12)
 
 
-def test_bridge_pickle_and_deepcopy_keep_links():
+def test_bridge_deepcopy_keeps_links_copy_shares_trees():
     rng = np.random.default_rng(7)
     a = Coordsys(WCS, rigid(rng))
     b = Coordsys(a, rigid(rng))
     br = Bridge(b, a, hop_limit=7)
-    for a2, br2 in (pickle.loads(pickle.dumps((a, br))), copy.deepcopy((a, br))):
-        assert br2.hop_limit == 7 and br2.dst == a2 and not (br2.dst == a)
-        np.testing.assert_allclose(br2.tf, br.tf, atol=1e-12)
-        a2.tf = rigid(rng)                     # not on the path of b -> a
-        br2.src.tf = shift(1.0)
-        np.testing.assert_allclose(br2.tf, shift(1.0), atol=1e-12)
-        assert not np.allclose(br.tf, shift(1.0))
+    a2, br2 = copy.deepcopy((a, br))
+    assert isinstance(br2, Bridge)
+    assert br2.hop_limit == 7 and br2.dst == a2 and not (br2.dst == a)
+    np.testing.assert_allclose(br2.tf, br.tf, atol=1e-12)
+    a2.tf = rigid(rng)                         # not on the path of b -> a
+    br2.src.tf = shift(1.0)
+    np.testing.assert_allclose(br2.tf, shift(1.0), atol=1e-12)
+    assert not np.allclose(br.tf, shift(1.0))
+    br3 = copy.copy(br)
+    assert isinstance(br3, Bridge) and br3 is not br and br3.hop_limit == 7
+    assert br3.src == b and br3.dst == a
+    b.tf = shift(2.0)
+    np.testing.assert_allclose(br3.tf, shift(2.0), atol=1e-12)
+
+
+def test_bridge_pickles_as_its_snapshot():
+    # A pickled bridge is its current matrix (a CoordTf with detached ends):
+    # the unpickling process cannot see the trees move (docs/design.md,
+    # "Chunked clouds and interop").
+    rng = np.random.default_rng(8)
+    a = Coordsys(WCS, rigid(rng), name="a")
+    b = Coordsys(a, rigid(rng), name="b")
+    br = Bridge(b, WCS)
+    t = pickle.loads(pickle.dumps(br))
+    assert isinstance(t, CoordTf) and not isinstance(t, Bridge)
+    np.testing.assert_array_equal(t.tf, br.tf)
+    assert t.src.name == "b" and t.dst == WCS
+    a.tf = rigid(rng)
+    assert not np.allclose(br.tf, t.tf)        # the bridge follows, the snapshot does not
 
 
 # -- random trees, moves, re-parentings and locks, against a fresh mapCS ---------------

@@ -1,5 +1,6 @@
 """SPEC section 5 for single quantities: ``mapCS`` and ``CoordTf``."""
 
+import copy
 import pickle
 
 import numpy as np
@@ -179,9 +180,21 @@ def test_other_traits(rng):
     np.testing.assert_array_equal(mapCS(o, p).tf, [1.0, 2.0, 2.0])
 
 
-def test_pickle_coordtf_keeps_ends_linked(tree):
+def test_pickle_coordtf_detaches_ends_deepcopy_keeps_links(tree):
+    # A snapshot pickles to its matrix and detached stand-ins of its ends,
+    # never their trees (docs/design.md, "Chunked clouds and interop").
     r, a1, a2, b1 = tree
-    t2, a2_copy = pickle.loads(pickle.dumps((mapCS(a2, b1), a2)))
-    assert t2.src == a2_copy
-    np.testing.assert_array_equal(t2.tf, mapCS(a2, b1).tf)
+    t = mapCS(a2, b1)
+    t2, a2_copy = pickle.loads(pickle.dumps((t, a2)))
+    np.testing.assert_array_equal(t2.tf, t.tf)
+    assert not (t2.src == a2_copy) and t2.src.parent == WCS and t2.dst.parent == WCS
+    assert (t2.src.name, t2.dst.name) == ("a2", "b1")
+    np.testing.assert_allclose(t2.src.tf, a2.tf_to_WCS(), atol=1e-12)
+    np.testing.assert_allclose(t2.dst.tf, b1.tf_to_WCS(), atol=1e-12)
+    a2_copy.tf = np.eye(4)                       # the pickled tree moves; t2 does not
+    np.testing.assert_array_equal(t2.tf, t.tf)
     assert "CoordTf" in repr(t2)
+    t3, a2_deep = copy.deepcopy((t, a2))
+    assert t3.src == a2_deep and not (t3.src == a2)
+    np.testing.assert_array_equal(t3.tf, t.tf)
+    assert copy.copy(t) is t                     # immutable
