@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ninpos._cloud import check_cloud_array
+from ninpos._cloud import check_cloud_array  # type: ignore[import-not-found]
 
 __all__ = ["check_rows", "is_dask", "map_dask"]
 
