@@ -756,3 +756,7 @@ def translation_part(tf: Any) -> np.ndarray:
     arr = _homogeneous_arg(tf, "tf", planar=True)
     n = arr.shape[0] - 1
     return arr[:n, n].copy()
+
+from ninpos._interop import from_ros, from_scipy, to_ros, to_scipy  # noqa: E402
+
+__all__ += ["from_ros", "from_scipy", "to_ros", "to_scipy"]
