@@ -252,3 +252,30 @@ def test_local_cluster_two_processes(client, frames):
     # The blocks ran in the worker processes.
     pids = client.run(os.getpid)
     assert len(pids) == 2 and os.getpid() not in pids.values()
+
+
+def _run(args, cwd):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in (ROOT, os.environ.get("PYTHONPATH")) if p))
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_example_runs_small(tmp_path):
+    # The gallery example, on a 2-process cluster, with its own spot check;
+    # the stores it leaves hold the mapped cloud.
+    r = _run([str(Path(ROOT) / "examples" / "chunked_cloud.py"), "--points", "20000",
+              "--chunk", "3001", "--store", str(tmp_path)], ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "identical to the in-memory map" in r.stdout
+    src, dst = zarr.open_array(str(tmp_path / "lidar.zarr"), mode="r"), zarr.open_array(
+        str(tmp_path / "map.zarr"), mode="r")
+    assert src.shape == dst.shape == (20000, 3) and dst.dtype == np.float32
+    assert not np.array_equal(src[...], dst[...])
+
+
+def test_benchmark_runs_small():
+    r = _run(["-m", "benchmarks.dask_clouds", "--points", "20000", "--chunk", "3001",
+              "--repeat", "1", "--no-cluster"], ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "threads=2 vs threads=1 speed-up" in r.stdout and "in-memory" in r.stdout
