@@ -119,6 +119,13 @@ def to_scipy(tf: Any) -> Any:
         row, rotation block), naming which one.
     TypeError
         A non-numeric ``tf``.
+
+    Examples
+    --------
+    >>> from ninpos import transforms
+    >>> rt = transforms.to_scipy(transforms.translation([1.0, 2.0, 3.0]))
+    >>> rt.apply([0.0, 0.0, 0.0])
+    array([1., 2., 3.])
     """
     from scipy.spatial.transform import (  # type: ignore[import-untyped, unused-ignore]
         RigidTransform,

@@ -248,3 +248,12 @@ def test_from_ros_refuses_non_messages():
             transforms.from_ros(bad)
     with pytest.raises(ValueError, match="no field transform.translation"):
         transforms.from_ros({"transform": None})
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    import ninpos._interop
+
+    result = doctest.testmod(ninpos._interop, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
