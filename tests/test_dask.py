@@ -198,6 +198,39 @@ def test_pickles_stay_small():
     assert added < 10 * 1024
 
 
+@pytest.mark.parametrize("tr", [ninpos.Rigid3, ninpos.Affine3, ninpos.Offset3, Rigid2])
+def test_unpickled_ends_are_detached_stand_ins(tr):
+    rng = np.random.default_rng(9)
+    good = {Rigid2: planar(rng), ninpos.Offset3: np.array([1.0, 2.0, 3.0])}
+    a = Coordsys(WCS, good.get(tr, rigid(rng)), traits=tr, name="a")
+    b = Coordsys(a, good.get(tr, rigid(rng)), name="b")
+    c = Coordsys(a, good.get(tr, rigid(rng)))
+    t = mapCS(b, c)
+    for back in (pickle.loads(pickle.dumps(t)), pickle.loads(pickle.dumps(mapCS(b, WCS)))):
+        assert back.traits is tr and back.src.traits is tr
+        assert back.src.parent == WCS and back.src.name == "b"
+        np.testing.assert_allclose(back.src.tf, b.tf_to_WCS(), atol=1e-12)
+    back = pickle.loads(pickle.dumps(t))
+    np.testing.assert_array_equal(back.tf, t.tf)
+    assert back.dst.name is None and not (back.dst == c)
+    np.testing.assert_allclose(back.dst.tf, c.tf_to_WCS(), atol=1e-12)
+    assert pickle.loads(pickle.dumps(mapCS(b, WCS))).dst == WCS
+    # The ends belong to each transform: unpickled together they do not compose.
+    t_ab, t_bc = pickle.loads(pickle.dumps((mapCS(a, b), mapCS(b, c))))
+    with pytest.raises(ValueError, match="cannot compose"):
+        t_bc @ t_ab
+
+
+def test_corrupt_pickled_coordtf_raises():
+    from ninpos._transform import _restore_coordtf
+
+    for kind in (-1, 4, 99):
+        with pytest.raises(ValueError, match="corrupt pickled ninpos CoordTf"):
+            _restore_coordtf(kind, np.eye(4), None, None)
+    with pytest.raises(ValueError):
+        _restore_coordtf(0, np.eye(3), None, None)
+
+
 def test_threaded_scheduler_on_a_bigger_cloud(frames):
     _, lidar, cam = frames
     a = _points(200_003, np.float32, seed=5)
