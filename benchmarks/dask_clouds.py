@@ -6,7 +6,8 @@
 Measured (best of ``--repeat`` runs each, the same data for all):
 
 * ``in-memory``: one ``CoordTf`` call over the whole ``(N, 3)`` array (a new
-  output array);
+  output array, whose pages the kernel faults in), and the same call with
+  ``out=`` a preallocated array;
 * ``threads=1`` and ``threads=2``: the same array as a dask array of
   ``--chunk`` rows (``da.from_array``: views, no copy), mapped by the threaded
   scheduler, each mapped block discarded (``da.store`` into a sink that keeps
@@ -119,15 +120,20 @@ def run_threads(n, chunk, repeat):
     x = da.from_array(a, chunks=(chunk, 3))
     res = {}
     res["in-memory"] = _best(lambda: t(a), repeat)
+    target = np.empty_like(a)
+    res["in-memory, out= (no new pages)"] = _best(lambda: t(a, out=target), repeat)
     for k in (1, 2):
         with dask.config.set(scheduler="threads", num_workers=k):
             res[f"threads={k}"] = _best(
                 lambda: da.store(t(x), _Sink(), lock=False), repeat)
-    target = np.empty_like(a)
+    target[:] = 0
     with dask.config.set(scheduler="threads", num_workers=2):
         res["threads=2, into array"] = _best(
             lambda: da.store(t(x), target, lock=False), repeat)
-    np.testing.assert_array_equal(target, t(a))        # the runs computed the map
+    # The runs computed the map (checked on a sample of rows: a full check
+    # would hold two more copies of the cloud).
+    rows = slice(None, None, 997)
+    np.testing.assert_array_equal(target[rows], t(np.ascontiguousarray(a[rows])))
     return res
 
 
