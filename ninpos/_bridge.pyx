@@ -49,6 +49,8 @@ from ninpos._node cimport node_depth, pos_common_ancestor, pos_epoch, pos_node
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
 from ninpos._transform cimport Mapping, coordtf_new
 
+from copy import deepcopy
+
 __all__ = ["Bridge"]
 
 cdef enum:
@@ -90,6 +92,11 @@ cdef class Bridge(Mapping):
     using a bridge when nothing on its path moved costs a few integer
     compares.  A computation that fails (``HopLimitExceededError``) raises at
     that use and is tried again at the next.
+
+    A pickled bridge unpickles as its snapshot, a ``CoordTf`` of the matrix
+    when pickled (with detached ends, as any unpickled ``CoordTf``): that is
+    what a dask worker maps blocks with.  ``copy.copy`` gives a new bridge on
+    the same trees, ``copy.deepcopy`` a bridge on cloned trees.
 
     Examples
     --------
@@ -295,9 +302,18 @@ cdef class Bridge(Mapping):
         return Bridge(self.dst_handle(), self.src_handle(), self._hop_limit)
 
     def __reduce__(self):
-        # The handles pickle their node chains through the pickle memo, so a
-        # bridge pickled with its trees comes back linked to them.
-        return (Bridge, (self.src_handle(), self.dst_handle(), self._hop_limit))
+        # A pickled bridge is its snapshot: a CoordTf of the current matrix,
+        # with detached ends, never the trees (a process that unpickles it
+        # cannot see the trees move anyway).
+        return self.snapshot().__reduce__()
+
+    def __copy__(self):
+        return Bridge(self.src_handle(), self.dst_handle(), self._hop_limit)
+
+    def __deepcopy__(self, memo):
+        # A live bridge on the cloned trees (memo-aware: cloned with them).
+        return Bridge(deepcopy(self.src_handle(), memo), deepcopy(self.dst_handle(), memo),
+                      self._hop_limit)
 
     def __repr__(self):
         return (f"<Bridge {self.src_handle()!r} -> {self.dst_handle()!r} "

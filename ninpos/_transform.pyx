@@ -25,6 +25,11 @@ from ninpos._cloud cimport cloud_input, cloud_map
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
 from ninpos.traits cimport Traits, traits_of_kind
 
+from copy import deepcopy
+
+from ninpos._coordsys import WCS
+from ninpos._dask import is_dask, map_dask
+
 __all__ = ["mapCS", "CoordTf", "Mapping"]
 
 cdef object _matmul_error(object other):
@@ -169,7 +174,9 @@ cdef class Mapping:
             A raw quantity of the traits' ``quantity_shape``, a raw ``(N, d)``
             array of them (float32 or float64, any strides; integers are
             converted to float64), or a ``CoordValue`` or ``CoordCloud`` in
-            ``src`` (which carries its own kind).
+            ``src`` (which carries its own kind).  A ``dask.array.Array`` of
+            shape ``(N, d)`` (or a cloud holding one) maps lazily: see
+            ``ninpos._dask``.
         vector : bool, optional
             For raw input: map free vectors (rotation only, no translation).
         out : ndarray, optional
@@ -205,6 +212,10 @@ cdef class Mapping:
         elif isinstance(x, (list, tuple)):
             if len(x) > 0 and isinstance(x[0], (list, tuple, np.ndarray)):
                 return cloud_map(m, self._kind, cloud_input(x, tr.qdim, "x"), vector, out)
+        elif is_dask(x):
+            # Lazily, block by block, through a snapshot taken now.
+            return map_dask(coordtf_new(self.src_handle(), self.dst_handle(), m), x,
+                            vector, out)
         else:
             mapped_by = getattr(x, "_mapped_by", None)
             if mapped_by is not None:
@@ -230,6 +241,16 @@ cdef class CoordTf(Mapping):
     ``t(x)`` maps a raw quantity, a raw ``(N, d)`` array, or a ``CoordValue``
     or ``CoordCloud`` in ``src``, to ``dst``;
     ``t.inverse()`` maps back; ``t_bc @ t_ab`` composes.
+
+    A ``CoordTf`` pickles to its matrix and two stand-ins for its ends, never
+    their trees, so a snapshot of a 10,000-deep chain pickles to a few hundred
+    bytes.  An unpickled ``CoordTf`` maps exactly as the original; its ends
+    are detached stand-ins: each a new coordinate system directly under the
+    world, at the end's world pose when pickled, with its name and traits
+    (``WCS`` stays ``WCS``).  They belong to that transform alone, so two
+    transforms unpickled together no longer compose by their ends (compose
+    first, then pickle).  ``copy.deepcopy`` keeps the ends linked to the
+    cloned trees instead.
     """
 
     def __init__(self, *args, **kwargs):
@@ -260,15 +281,44 @@ cdef class CoordTf(Mapping):
         raise _matmul_error(other)
 
     def __reduce__(self):
-        return (_restore_coordtf, (self.src_handle(), self.dst_handle(), self.tf))
+        # The matrix and two small stand-ins for the ends, never their trees:
+        # see _restore_coordtf.
+        return (_restore_coordtf, (self._kind, self.tf, _standin(self.src_handle()),
+                                   _standin(self.dst_handle())))
+
+    def __copy__(self):
+        return self    # immutable
+
+    def __deepcopy__(self, memo):
+        # The ends' trees are cloned (memo-aware), as Coordsys deep copies are.
+        return coordtf_new(deepcopy(self.src_handle(), memo),
+                           deepcopy(self.dst_handle(), memo), self.m)
 
     def __repr__(self):
         return f"<CoordTf {self.src_handle()!r} -> {self.dst_handle()!r}>"
 
 
-def _restore_coordtf(Coordsys src, Coordsys dst, tf):
+def _standin(Coordsys cs):
+    # An end as (name, world pose now), or None for the world.
+    if cs.node is None:
+        return None
+    return (cs.name, cs.tf_to_WCS(hop_limit=2**62))
+
+
+def _restore_coordtf(int kind, tf, src, dst):
+    """Unpickle a snapshot: its matrix, and detached ends.
+
+    Each end comes back as a new coordinate system directly under the world,
+    at the end's world pose when it was pickled, with its name and traits (the
+    world stays the world).  Only the matrix maps: a worker mapping blocks
+    needs nothing else, and the pickle stays a few hundred bytes however deep
+    the trees.  The stand-ins belong to this transform alone.
+    """
+    if kind < 0 or kind > 3:
+        raise ValueError("corrupt pickled ninpos CoordTf")
+    cdef Traits tr = traits_of_kind(kind)
+    ends = [Coordsys(WCS, e[1], traits=tr, name=e[0]) if e is not None
+            else Coordsys(WCS, traits=tr) for e in (src, dst)]
     cdef double m[16]
-    if src._kind != dst._kind:
-        raise ValueError("corrupt pickled CoordTf: ends of different traits")
-    traits_of_kind(src._kind).tf_to_c(tf, m, "tf")
-    return coordtf_new(src, dst, m)
+    tr.tf_to_c(tf, m, "tf")
+    return coordtf_new(ends[0], ends[1], m)
