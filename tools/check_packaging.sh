@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Packaging check: build the sdist and the wheel, inspect them, install the
-# wheel into a fresh virtual environment and use it from outside the source
-# tree (import, demo, the Cython consumer test, stubtest, mypy --strict), then
+# Packaging check: build the sdist and the wheel, inspect them (interface
+# files, C headers, license; the size of the wheel and of each compiled
+# module, which must carry no debug information), install the wheel into a
+# fresh virtual environment and use it from outside the source tree (import,
+# demo, the Cython consumer and header tests, stubtest, mypy --strict), then
 # rebuild with POS_OFFSET_DEFAULT_HOP_LIMIT=16 and check the limit took.
 #
 # Usage: tools/check_packaging.sh   (from anywhere; ~4-6 min on 2 cores)
@@ -22,12 +24,16 @@ sdist=$(ls "$work"/dist/ninpos-*.tar.gz)
 wheel=$(ls "$work"/dist/ninpos-*.whl)
 
 step "contents of $(basename "$sdist") and $(basename "$wheel")"
-"$py" - "$sdist" "$wheel" <<'PY'
-import sys, tarfile, zipfile
-sdist, wheel = sys.argv[1:]
+"$py" - "$sdist" "$wheel" "$root" <<'PY'
+import os, sys, tarfile, zipfile
+sdist, wheel, root = sys.argv[1:]
 s = {n.split("/", 1)[1] for n in tarfile.open(sdist).getnames() if "/" in n}
 w = set(zipfile.ZipFile(wheel).namelist())
-need_s = ["README.md", "MANIFEST.in", "setup.py", "pyproject.toml", "ninpos/py.typed",
+# The C headers, installed where ninpos.get_include() points.
+headers = sorted(f"ninpos/src/{h}" for h in os.listdir(os.path.join(root, "ninpos", "src"))
+                 if h.endswith(".h"))
+assert headers, "no C headers in the source tree"
+need_s = ["README.md", "LICENSE", "MANIFEST.in", "setup.py", "pyproject.toml", "ninpos/py.typed",
           "ninpos/capi.pxd", "ninpos/capi.pyx", "ninpos/_node.pxd", "ninpos/_kernels.pxd",
           "ninpos/_coordsys.pyi", "tests/test_cython_api.py", "tests/capi_abi.json",
           "tests/consumer/ninpos_consumer.pyx", "benchmarks/README.md"]
@@ -41,6 +47,8 @@ need_s += [n for n in s if n.startswith("ninpos/") and n.endswith((".pxd", ".pyi
 need_w += [n.replace(".pyx", ".pxd") for n in s
            if n.startswith("ninpos/") and n.endswith(".pyx")
            and n.replace(".pyx", ".pxd") in s]
+need_s += headers
+need_w += headers + ["ninpos-0.1.0.dist-info/licenses/LICENSE"]
 missing = [f"sdist: {n}" for n in need_s if n not in s] + [f"wheel: {n}" for n in need_w if n not in w]
 mods = [n[len("ninpos/"):-4] for n in s if n.startswith("ninpos/") and n.endswith(".pyx")]
 for m in mods:
@@ -49,7 +57,24 @@ for m in mods:
 stray = [n for n in s if n.endswith((".so", ".c")) and n.startswith("ninpos/")]
 if missing or stray:
     sys.exit("missing:\n  " + "\n  ".join(missing) + "\nstray:\n  " + "\n  ".join(stray))
-print(f"sdist {len(s)} files, wheel {len(w)} files: all interface files present")
+print(f"sdist {len(s)} files, wheel {len(w)} files: all interface files and headers present")
+meta = zipfile.ZipFile(wheel).read("ninpos-0.1.0.dist-info/METADATA").decode()
+assert "License-Expression: MIT" in meta, "wheel METADATA has no License-Expression: MIT"
+PY
+
+step "sizes (release builds carry no debug information)"
+"$py" - "$wheel" <<'PY'
+import os, sys, zipfile
+wheel = sys.argv[1]
+z = zipfile.ZipFile(wheel)
+mods = [i for i in z.infolist() if i.filename.endswith((".so", ".pyd"))]
+print(f"{os.path.basename(wheel)}: {os.path.getsize(wheel) / 1024:.1f} KiB")
+for i in sorted(mods, key=lambda i: i.filename):
+    print(f"  {i.file_size / 1024:8.1f} KiB ({i.compress_size / 1024:7.1f} KiB zipped)  {i.filename}")
+print(f"  {sum(i.file_size for i in mods) / 1024:8.1f} KiB in {len(mods)} compiled modules")
+debug = [i.filename for i in mods if b".debug_info" in z.read(i.filename)]
+if debug:
+    sys.exit("compiled modules with debug information:\n  " + "\n  ".join(debug))
 PY
 
 step "fresh virtual environment with the wheel"
@@ -73,9 +98,10 @@ else
     "$vpy" "$root/tests/typed_example.py"
 fi
 
-step "the Cython consumer and ABI tests against the wheel"
+step "the Cython consumer, header and ABI tests against the wheel"
 "$vpy" -m pytest -q -p no:cacheprovider --rootdir "$root" \
-    "$root/tests/test_cython_api.py" "$root/tests/test_capi_abi.py"
+    "$root/tests/test_cython_api.py" "$root/tests/test_headers.py" \
+    "$root/tests/test_capi_abi.py"
 
 step "stubtest and mypy --strict against the wheel"
 "$vpy" "$root/tools/check_typing.py"
