@@ -19,8 +19,10 @@ from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 # The include root: ``cimport ninpos.x`` and ``#include "ninpos/src/x.h"`` both
-# resolve from here, as they do from ``ninpos.get_include()`` once installed.
-ROOT = os.path.dirname(os.path.abspath(__file__))
+# resolve from the project root, where setup.py runs (relative, so that the
+# headers Cython lists as dependencies stay relative paths), as they do from
+# ``ninpos.get_include()`` once installed.
+ROOT = "."
 
 DEBUG = os.environ.get("NINPOS_CYTHON_DEBUG", "") not in ("", "0")
 
@@ -74,9 +76,19 @@ extensions = [
     for name in MODULES
 ]
 
+# Cython's runtime (type-checks, buffer and memoryview support, ...) is
+# compiled once into this module, which the others import, instead of once
+# into each of them.
+SHARED_UTILITY = "ninpos._cyutility"
+extensions.append(
+    Extension(SHARED_UTILITY, [], define_macros=macros, extra_compile_args=compile_args,
+              extra_link_args=link_args)
+)
+
 setup(
     ext_modules=cythonize(
         extensions,
         compiler_directives=directives,
+        shared_utility_qualified_name=SHARED_UTILITY,
     ),
 )
