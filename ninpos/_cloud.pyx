@@ -51,7 +51,6 @@ cnp.import_array()
 # Contiguous (N, 3) clouds on CPUs with AVX (chosen per call from the level
 # _node picked at import; see there for NINPOS_SIMD): the kernels are C, in
 # ninpos/src/pos_cloud.h, and give the bits of the portable loop below.
-# ``c`` holds the coefficients in the dtype, row-major 3x4 (t zero for vectors).
 cdef extern from "ninpos/src/pos_cloud.h":
     void pos_cloud3_d_avx(const double* s, double* o, Py_ssize_t n,
                           const double* c) noexcept nogil

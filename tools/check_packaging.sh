@@ -47,8 +47,9 @@ need_s += [n for n in s if n.startswith("ninpos/") and n.endswith((".pxd", ".pyi
 need_w += [n.replace(".pyx", ".pxd") for n in s
            if n.startswith("ninpos/") and n.endswith(".pyx")
            and n.replace(".pyx", ".pxd") in s]
+dist_info = next(n.split("/")[0] for n in w if n.split("/")[0].endswith(".dist-info"))
 need_s += headers
-need_w += headers + ["ninpos-0.1.0.dist-info/licenses/LICENSE"]
+need_w += headers + [f"{dist_info}/licenses/LICENSE"]
 missing = [f"sdist: {n}" for n in need_s if n not in s] + [f"wheel: {n}" for n in need_w if n not in w]
 mods = [n[len("ninpos/"):-4] for n in s if n.startswith("ninpos/") and n.endswith(".pyx")]
 for m in mods:
@@ -58,7 +59,7 @@ stray = [n for n in s if n.endswith((".so", ".c")) and n.startswith("ninpos/")]
 if missing or stray:
     sys.exit("missing:\n  " + "\n  ".join(missing) + "\nstray:\n  " + "\n  ".join(stray))
 print(f"sdist {len(s)} files, wheel {len(w)} files: all interface files and headers present")
-meta = zipfile.ZipFile(wheel).read("ninpos-0.1.0.dist-info/METADATA").decode()
+meta = zipfile.ZipFile(wheel).read(f"{dist_info}/METADATA").decode()
 assert "License-Expression: MIT" in meta, "wheel METADATA has no License-Expression: MIT"
 PY
 
