@@ -7,7 +7,8 @@ Environment switches read at build time:
     ``ninpos.pos_offset_default_hop_limit`` (default 1024).
 ``NINPOS_CYTHON_DEBUG=1``
     Turns bounds checks, wraparound, initialised-checks and line tracing back
-    on, and builds without optimisation, for debugging and valgrind runs.
+    on, and builds without optimisation and with debug symbols, for debugging
+    and valgrind runs (release builds are stripped).
 """
 
 import os
@@ -17,10 +18,17 @@ import numpy as np
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
+# The include root: ``cimport ninpos.x`` and ``#include "ninpos/src/x.h"`` both
+# resolve from the project root, where setup.py runs (relative, so that the
+# headers Cython lists as dependencies stay relative paths), as they do from
+# ``ninpos.get_include()`` once installed.
+ROOT = "."
+
 DEBUG = os.environ.get("NINPOS_CYTHON_DEBUG", "") not in ("", "0")
 
-hop_limit = os.environ.get("POS_OFFSET_DEFAULT_HOP_LIMIT", "1024")
-if not hop_limit.isdigit():
+# The default itself (1024) is written once, in ninpos/src/pos_defaults.h.
+hop_limit = os.environ.get("POS_OFFSET_DEFAULT_HOP_LIMIT")
+if hop_limit is not None and not hop_limit.isdigit():
     raise SystemExit(
         f"POS_OFFSET_DEFAULT_HOP_LIMIT must be a non-negative integer, got {hop_limit!r}"
     )
@@ -34,35 +42,54 @@ directives = {
     "embedsignature": True,
     "binding": True,
 }
-macros = [
-    ("POS_OFFSET_DEFAULT_HOP_LIMIT", hop_limit),
-    ("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"),
-]
+macros = [("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")]
+if hop_limit is not None:
+    macros.append(("POS_OFFSET_DEFAULT_HOP_LIMIT", hop_limit))
+link_args = []
 if DEBUG:
     directives["linetrace"] = True
     macros.append(("CYTHON_TRACE_NOGIL", "1"))
     compile_args = ["-O0", "-g", "-ffp-contract=off"]
+elif sys.platform == "win32":
+    compile_args = []
 else:
     # -ffp-contract=off: no fused multiply-adds behind our back, so that the
     # portable and SIMD kernels give the same bits on every architecture.
-    compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
+    # -g0 (after Python's own -g): release builds carry no debug information,
+    # and on Linux the linker drops the static symbol table too (the modules
+    # export only PyInit_*): about 5x smaller modules.
+    compile_args = ["-O3", "-g0", "-ffp-contract=off"]
+    if sys.platform.startswith("linux"):
+        link_args = ["-Wl,--strip-all"]
 
-MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi", "_poses"]
+MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi",
+           "_poses"]
 
 extensions = [
     Extension(
         f"ninpos.{name}",
         [f"ninpos/{name}.pyx"],
-        include_dirs=[np.get_include(), "ninpos"],
+        include_dirs=[np.get_include(), ROOT],
         define_macros=macros,
         extra_compile_args=compile_args,
+        extra_link_args=link_args,
     )
     for name in MODULES
 ]
+
+# Cython's runtime (type-checks, buffer and memoryview support, ...) is
+# compiled once into this module, which the others import, instead of once
+# into each of them.
+SHARED_UTILITY = "ninpos._cyutility"
+extensions.append(
+    Extension(SHARED_UTILITY, [], define_macros=macros, extra_compile_args=compile_args,
+              extra_link_args=link_args)
+)
 
 setup(
     ext_modules=cythonize(
         extensions,
         compiler_directives=directives,
+        shared_utility_qualified_name=SHARED_UTILITY,
     ),
 )

@@ -30,7 +30,7 @@ import numpy as np
 
 cnp.import_array()
 
-cdef extern from "src/pos_rotations.h":
+cdef extern from "ninpos/src/pos_rotations.h":
     void pos_about_axis(double* out16, const double* unit_axis3, double angle) noexcept nogil
     void pos_translation(double* out16, const double* t3) noexcept nogil
 
