@@ -290,8 +290,6 @@ class Frames:
                     raise ConnectivityError(
                         f"cannot look up {target!r} <- {source!r}: frame {name!r} is "
                         f"unconnected (it was named as a parent but never set)")
-        if not common:
-            raise ConnectivityError(f"frames {target!r} and {source!r} are in different trees")
 
     def poses(self, *, names: Iterable[str] | None = None,
               out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
