@@ -1,15 +1,15 @@
 """An independent, pure-NumPy model of a tree of coordinate systems.
 
 Used by the stateful, thread and deep tests as the oracle: it knows nothing of
-ninpos beyond the SPEC's semantics (local transform = pose of the node in its
-parent, ``world(child) = world(parent) @ local(child)``, a locked node answers
-its cached world transform until unlocked, ``map(a, b) = world(b)^-1 @
-world(a)``).  Transforms are 4x4 float64 arrays; the traits' raw forms are
-embedded here with plain NumPy, not with ninpos.
+ninpos beyond the semantics of docs/design.md, "The convention" (local
+transform = pose of the node in its parent, ``world(child) = world(parent) @
+local(child)``, a locked node answers its cached world transform until
+unlocked, ``map(a, b) = world(b)^-1 @ world(a)``).  Transforms are 4x4 float64
+arrays; the traits' raw forms are embedded here with plain NumPy, not with
+ninpos.
 """
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 KINDS = ("Rigid3", "Affine3", "Offset3", "Rigid2")
 
@@ -31,25 +31,6 @@ def embed(kind, tf):
 def embed_q(kind, q):
     q = np.asarray(q, dtype=float)
     return np.array([q[0], q[1], 0.0]) if kind == "Rigid2" else q.copy()
-
-
-def random_tf(kind, rng, scale=3.0):
-    """A random valid transform of ``kind`` in its raw tf_data_type."""
-    t = rng.uniform(-scale, scale, 3)
-    if kind == "Offset3":
-        return t
-    if kind == "Rigid2":
-        a = rng.uniform(-np.pi, np.pi)
-        c, s = np.cos(a), np.sin(a)
-        return np.array([[c, -s, t[0]], [s, c, t[1]], [0.0, 0.0, 1.0]])
-    m = np.eye(4)
-    r = Rotation.random(random_state=rng).as_matrix()
-    if kind == "Affine3":
-        # Mild scale and shear: products of tens of them stay well conditioned.
-        r = r @ np.diag(rng.uniform(0.8, 1.25, 3)) @ Rotation.random(random_state=rng).as_matrix()
-    m[:3, :3] = r
-    m[:3, 3] = t
-    return m
 
 
 class Model:

@@ -1,4 +1,9 @@
-"""Shared test helpers: random transforms and a plain-NumPy reference model."""
+"""Shared test helpers: the random transform builder and a NumPy reference walk.
+
+``random_tf`` is the one builder of random transforms for every test (the
+model oracle in ``frame_model`` included); ``rigid`` and ``affine`` are its
+two most used calls under short names.
+"""
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -6,27 +11,45 @@ from scipy.spatial.transform import Rotation
 from ninpos import WCS, Coordsys
 
 
+def random_tf(kind, rng, *, scale=1.0):
+    """A random valid transform of ``kind`` in its raw tf_data_type.
+
+    ``kind`` is a traits object or its name; ``rng`` a NumPy ``Generator`` or
+    an integer seed.  Translations are normal with standard deviation
+    ``scale``; rotations are uniform (SciPy's ``Rotation.random``).  An
+    ``Affine3`` transform is a rotation, an axis scale in [0.8, 1.25] and a
+    second rotation (scale and shear, yet products of tens of them stay well
+    conditioned).
+    """
+    kind = getattr(kind, "name", kind)
+    if not isinstance(rng, np.random.Generator):
+        rng = np.random.default_rng(rng)
+    t = rng.normal(scale=scale, size=3)
+    if kind == "Offset3":
+        return t
+    if kind == "Rigid2":
+        a = rng.uniform(-np.pi, np.pi)
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[c, -s, t[0]], [s, c, t[1]], [0.0, 0.0, 1.0]])
+    if kind not in ("Rigid3", "Affine3"):
+        raise ValueError(f"unknown traits {kind!r}")
+    m = np.eye(4)
+    r = Rotation.random(random_state=rng).as_matrix()
+    if kind == "Affine3":
+        r = r @ np.diag(rng.uniform(0.8, 1.25, 3)) @ Rotation.random(random_state=rng).as_matrix()
+    m[:3, :3] = r
+    m[:3, 3] = t
+    return m
+
+
 def rigid(rng, scale=1.0):
-    """A random rigid 4x4 transform (SciPy rotation, normal translation)."""
-    tf = np.eye(4)
-    tf[:3, :3] = Rotation.random(random_state=rng).as_matrix()
-    tf[:3, 3] = rng.normal(scale=scale, size=3)
-    return tf
+    """``random_tf("Rigid3", rng, scale=scale)``."""
+    return random_tf("Rigid3", rng, scale=scale)
 
 
 def affine(rng):
-    """A random, well-conditioned invertible affine 4x4 transform."""
-    tf = rigid(rng)
-    tf[:3, :3] = tf[:3, :3] @ np.diag(rng.uniform(0.5, 2.0, size=3))
-    tf[0, 1] += 0.3  # shear
-    return tf
-
-
-def planar(rng):
-    """A random planar rigid transform (3x3)."""
-    a = rng.uniform(-np.pi, np.pi)
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, rng.normal()], [s, c, rng.normal()], [0.0, 0.0, 1.0]])
+    """``random_tf("Affine3", rng)``."""
+    return random_tf("Affine3", rng)
 
 
 def chain(depth, tf=None, parent=WCS, **kw):
@@ -46,3 +69,8 @@ def world_of(cs):
         m = cs.tf @ m
         cs = cs.parent
     return m
+
+
+def planar(rng):
+    """``random_tf("Rigid2", rng)``."""
+    return random_tf("Rigid2", rng)

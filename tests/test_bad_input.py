@@ -1,4 +1,4 @@
-"""Bad input for every public call (SPEC section 8).
+"""Bad input for every public call (docs/design.md, "Errors and status codes").
 
 Each case checks the exception type, that the message names the problem, and
 that nothing changed: local ``tf``, parent, world transform, depth and lock
@@ -23,7 +23,6 @@ import pickle
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from ninpos import (
     WCS,
@@ -37,25 +36,10 @@ from ninpos import (
 )
 
 from frame_model import embed
+from helpers import random_tf
 
 TRAITS = [traits.Rigid3, traits.Affine3, traits.Offset3, traits.Rigid2]
 IDS = [t.name for t in TRAITS]
-
-
-def good_tf(tr, seed=0):
-    rng = np.random.default_rng(seed)
-    if tr is traits.Offset3:
-        return rng.uniform(-1, 1, 3)
-    if tr is traits.Rigid2:
-        a = rng.uniform(-3, 3)
-        return np.array([[np.cos(a), -np.sin(a), 0.5], [np.sin(a), np.cos(a), -0.25],
-                         [0, 0, 1.0]])
-    m = np.eye(4)
-    m[:3, :3] = Rotation.random(random_state=rng).as_matrix()
-    if tr is traits.Affine3:
-        m[:3, :3] = m[:3, :3] @ np.diag([2.0, 0.5, 1.5])
-    m[:3, 3] = rng.uniform(-1, 1, 3)
-    return m
 
 
 class Tree:
@@ -63,10 +47,10 @@ class Tree:
 
     def __init__(self, tr):
         self.tr = tr
-        self.root = Coordsys(WCS, good_tf(tr, 1), traits=tr, name="root")
-        self.mid = Coordsys(self.root, good_tf(tr, 2), name="mid")
-        self.leaf = Coordsys(self.mid, good_tf(tr, 3), name="leaf")
-        self.side = Coordsys(self.root, good_tf(tr, 4), name="side")
+        self.root = Coordsys(WCS, random_tf(tr, 1), traits=tr, name="root")
+        self.mid = Coordsys(self.root, random_tf(tr, 2), name="mid")
+        self.leaf = Coordsys(self.mid, random_tf(tr, 3), name="leaf")
+        self.side = Coordsys(self.root, random_tf(tr, 4), name="side")
         self.side.lock()
         self.all = [self.root, self.mid, self.leaf, self.side]
 
@@ -86,7 +70,7 @@ def tree(request):
 def bad_tfs(tr):
     """(value, exception, match) for the tf setter and constructor of ``tr``."""
     shape = tr.tf_shape
-    ok = good_tf(tr)
+    ok = random_tf(tr, 0)
     wrong_shape = np.eye(3) if shape == (4, 4) else np.eye(4)
     cases = [
         (wrong_shape, ValueError, r"must have shape"),
@@ -161,9 +145,9 @@ def test_bad_tf_everywhere(tr, value, exc, match):
     with pytest.raises(exc, match=match):
         tr.invert_tf(value)
     with pytest.raises(exc, match=match):
-        tr.compose(value, good_tf(tr))
+        tr.compose(value, random_tf(tr, 0))
     with pytest.raises(exc, match=match):
-        tr.compose(good_tf(tr), value)
+        tr.compose(random_tf(tr, 0), value)
     with pytest.raises(exc, match=match):
         tr.apply(value, tr.zero())
     assert t.state() == before
@@ -194,7 +178,7 @@ def test_real_dtypes_are_converted_exactly(tr, dtype):
 
 def test_non_contiguous_input_is_read_correctly():
     big = np.zeros((8, 8))
-    m = good_tf(traits.Rigid3)
+    m = random_tf(traits.Rigid3, 0)
     big[::2, ::2] = m
     cs = Coordsys(WCS, big[::2, ::2])
     np.testing.assert_array_equal(cs.tf, m)
@@ -328,7 +312,7 @@ def test_set_parent_wrong_type(tree, bad):
 
 def test_set_parent_across_traits(tree):
     other = next(t for t in TRAITS if t is not tree.tr)
-    foreign = Coordsys(WCS, good_tf(other), traits=other)
+    foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
     for p in (foreign, Coordsys(traits=other)):
         for keep in (False, True):
             with pytest.raises(TypeError, match="cannot re-parent"):
@@ -338,7 +322,7 @@ def test_set_parent_across_traits(tree):
 def test_wcs_handle_cannot_move_or_reparent(tree):
     w = Coordsys(traits=tree.tr)
     with pytest.raises(ValueError, match="WCS handle"):
-        w.tf = good_tf(tree.tr)
+        w.tf = random_tf(tree.tr, 0)
     with pytest.raises(ValueError, match="WCS handle"):
         w.set_parent(tree.root)
     with pytest.raises(ValueError, match="WCS handle"):
@@ -349,7 +333,7 @@ def test_wcs_handle_cannot_move_or_reparent(tree):
 # -- constructor ----------------------------------------------------------------------
 
 def test_constructor_bad_arguments(tree):
-    tf = good_tf(tree.tr)
+    tf = random_tf(tree.tr, 0)
     other = next(t for t in TRAITS if t is not tree.tr)
     with pytest.raises(TypeError, match="parent must be a Coordsys or WCS, got str"):
         Coordsys("root", tf)
@@ -384,7 +368,7 @@ def test_mapcs_wrong_types(tree, bad):
 
 def test_mapcs_across_traits(tree):
     other = next(t for t in TRAITS if t is not tree.tr)
-    foreign = Coordsys(WCS, good_tf(other), traits=other)
+    foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
     with pytest.raises(TypeError, match="cannot map between traits"):
         mapCS(tree.leaf, foreign)
     with pytest.raises(TypeError, match="cannot map between traits"):
@@ -447,14 +431,14 @@ def test_coordtf_misuse(tree):
     np.testing.assert_allclose((ab @ ca).tf, mapCS(tree.root, tree.side).tf, atol=1e-12)
     # World handles of two traits are equal to each other, but not composable.
     other = next(t for t in TRAITS if t is not tree.tr)
-    foreign = Coordsys(WCS, good_tf(other), traits=other)
+    foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
     with pytest.raises(TypeError, match="different traits"):
         mapCS(Coordsys(traits=tree.tr), tree.leaf) @ mapCS(foreign, WCS)
 
 
 def test_coordvalue_misuse(tree):
     other = next(t for t in TRAITS if t is not tree.tr)
-    foreign = Coordsys(WCS, good_tf(other), traits=other)
+    foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
     p = tree.leaf.point()
     with pytest.raises(TypeError, match="must be a Coordsys or WCS, got str"):
         CoordValue("leaf")
@@ -497,7 +481,7 @@ def test_corrupt_pickles_raise():
     from ninpos._coordsys import _restore_handle
     from ninpos._node import _restore_node
 
-    good = Coordsys(WCS, good_tf(traits.Rigid3))
+    good = Coordsys(WCS, random_tf(traits.Rigid3, 0))
     node_args = good.__reduce__()[1][2][0].__reduce__()[1]
     # Regression: an out-of-range traits id was used as an unchecked index.
     for kind in (-1, 4, 99, 2**31 - 1):

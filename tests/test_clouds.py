@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
 
 from ninpos import (
     WCS,
@@ -24,37 +23,27 @@ from ninpos import (
     mapCS,
 )
 
+from frame_model import embed
+from helpers import random_tf
+
 TRAITS = [Rigid3, Affine3, Offset3, Rigid2]
 LAYOUTS = ["C", "F", "step", "negative", "negative_cols", "wide_slice"]
 
 
-def random_tf(traits, rng):
+def random_tf_hom(traits, rng):
     """A random valid transform of ``traits`` (its tf_data_type) and its
-    homogeneous matrix (the independent NumPy model)."""
-    if traits is Rigid2:
-        a = rng.uniform(-np.pi, np.pi)
-        m = np.array([[np.cos(a), -np.sin(a), rng.normal()],
-                      [np.sin(a), np.cos(a), rng.normal()],
-                      [0.0, 0.0, 1.0]])
-        return m, m
-    m = np.eye(4)
-    m[:3, 3] = rng.normal(size=3) * 3
-    if traits is Offset3:
-        return m[:3, 3].copy(), m
-    if traits is Rigid3:
-        m[:3, :3] = Rotation.random(random_state=rng.integers(1 << 31)).as_matrix()
-    else:
-        m[:3, :3] = rng.normal(size=(3, 3)) + 2 * np.eye(3)
-    return m, m
+    homogeneous 4x4 (the independent NumPy model)."""
+    tf = random_tf(traits, rng, scale=3.0)
+    return tf, embed(traits.name, tf)
 
 
 def model(hom, pts, vector):
     """Plain NumPy: each row through the homogeneous matrix."""
-    d = hom.shape[0] - 1
     pts = np.asarray(pts, dtype=np.float64)
+    d = pts.shape[-1]
     out = pts @ hom[:d, :d].T
     if not vector:
-        out = out + hom[:d, d]
+        out = out + hom[:d, 3]
     return out
 
 
@@ -79,8 +68,8 @@ def layout(base, kind):
 
 
 def tree(traits, rng):
-    tf1, h1 = random_tf(traits, rng)
-    tf2, h2 = random_tf(traits, rng)
+    tf1, h1 = random_tf_hom(traits, rng)
+    tf2, h2 = random_tf_hom(traits, rng)
     a = Coordsys(WCS, tf1, traits=traits)
     b = Coordsys(a, tf2)
     return b, h1 @ h2
@@ -298,7 +287,7 @@ def test_coordcloud_moves_with_cs():
 def test_coordcloud_to_other_cs_and_out():
     rng = np.random.default_rng(9)
     a, ha = tree(Rigid3, rng)
-    b = Coordsys(a.parent, random_tf(Rigid3, rng)[0])
+    b = Coordsys(a.parent, random_tf_hom(Rigid3, rng)[0])
     pts = rng.normal(size=(20, 3))
     c = a.cloud(pts)
     out = np.empty((20, 3))
@@ -341,8 +330,12 @@ def test_coordcloud_pickle_and_deepcopy_keep_links():
 # -- the kernel's promises --------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_gil_released_while_mapping():
     """A second Python thread keeps running *during* one large mapping call.
+
+    Slow (six-million-point calls, several seconds on a loaded machine):
+    ``python -m pytest -m slow`` runs it.
 
     The spinner stamps the time as fast as it can; only stamps well inside a
     call (from its start plus 10% to 90% of its duration measured alone) are
@@ -441,7 +434,7 @@ def test_cloud_mapping_against_pytransform3d(seed):
     names = ["world"]
     for i in range(8):
         parent = names[rng.integers(len(names))]
-        tf, _ = random_tf(Rigid3, rng)
+        tf, _ = random_tf_hom(Rigid3, rng)
         name = f"f{i}"
         nodes[name] = Coordsys(nodes[parent], tf)
         tm.add_transform(name, parent, tf)        # pose of child in parent: child -> parent

@@ -1,4 +1,4 @@
-"""Every row of SPEC section 3 (``Coordsys``), with its error cases."""
+"""Every call of ``Coordsys`` (docs/design.md, "The model"), with its error cases."""
 
 import copy
 import gc
@@ -20,11 +20,6 @@ from ninpos import (
 )
 
 from helpers import chain, planar, rigid, world_of
-
-
-@pytest.fixture
-def rng():
-    return np.random.default_rng(99)
 
 
 @pytest.fixture

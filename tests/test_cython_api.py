@@ -19,10 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 import ninpos
 from ninpos import WCS, Affine3, Coordsys, HopLimitExceededError, Rigid2, mapCS
+
+from helpers import rigid
 
 HERE = Path(__file__).parent
 
@@ -67,19 +68,12 @@ def consumer(tmp_path_factory):
     return mod
 
 
-def _rigid(rng):
-    m = np.eye(4)
-    m[:3, :3] = Rotation.random(random_state=rng).as_matrix()
-    m[:3, 3] = rng.normal(size=3)
-    return m
-
-
 def _chain(depth, rng, parent=WCS):
     """A chain of ``depth`` random rigid nodes under ``parent``: (leaf, locals)."""
     locs = []
     cs = parent
     for _ in range(depth):
-        m = _rigid(rng)
+        m = rigid(rng)
         cs = Coordsys(cs, m)
         locs.append(m)
     return cs, locs
@@ -150,7 +144,7 @@ def test_walk_stops_at_locked_ancestor(consumer):
     leaf, _ = _chain(2, rng, mid)
     mid.lock()
     before = np.asarray(consumer.walk(leaf)[1])
-    mid.parent.tf = _rigid(rng)           # moves above the lock are not seen
+    mid.parent.tf = rigid(rng)           # moves above the lock are not seen
     np.testing.assert_array_equal(consumer.walk(leaf)[1], before)
     np.testing.assert_array_equal(consumer.walk(leaf)[1], leaf.tf_to_WCS())
     assert consumer.walk(leaf, 2)[0] == 0  # 2 hops to the locked node
@@ -247,7 +241,7 @@ def test_map_points_negative_count_is_arg_error(consumer):
 
 def test_compose_invert_check_against_numpy(consumer):
     rng = np.random.default_rng(7)
-    a, b = _rigid(rng), _rigid(rng)
+    a, b = rigid(rng), rigid(rng)
     np.testing.assert_allclose(consumer.compose(a, b), a @ b, atol=1e-14)
     rc, inv = consumer.invert(a, 0)
     assert rc == 0
@@ -275,7 +269,7 @@ def test_compose_invert_check_against_numpy(consumer):
 def test_set_local_validates_moves_and_bumps_version(consumer):
     rng = np.random.default_rng(8)
     parent, _ = _chain(2, rng)
-    cs = Coordsys(parent, _rigid(rng))
+    cs = Coordsys(parent, rigid(rng))
     old = cs.tf
     v0 = consumer.state(cs)["version"]
     scaled = old.copy()
@@ -283,7 +277,7 @@ def test_set_local_validates_moves_and_bumps_version(consumer):
     assert consumer.set_local(cs, scaled) == 5      # not a rotation: rejected
     np.testing.assert_array_equal(cs.tf, old)
     assert consumer.state(cs)["version"] == v0
-    new = _rigid(rng)
+    new = rigid(rng)
     assert consumer.set_local(cs, new) == 0
     np.testing.assert_array_equal(cs.tf, new)
     np.testing.assert_allclose(cs.tf_to_WCS(), parent.tf_to_WCS() @ new, atol=1e-12)
@@ -300,7 +294,7 @@ def test_lock_unlock_through_capi(consumer):
     assert consumer.lock(cs, 3) == 1 and not cs.locked     # needs 4 hops
     assert consumer.lock(cs, 4) == 0 and cs.locked
     cached = cs.tf_to_WCS()
-    cs.tf = _rigid(rng)
+    cs.tf = rigid(rng)
     np.testing.assert_array_equal(cs.tf_to_WCS(), cached)
     assert consumer.state(cs)["locked"] == 1
     v = consumer.state(cs)["version"]

@@ -4,17 +4,10 @@ arrays in ``tf`` validation, the register-held walk accumulators, and
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from ninpos import WCS, Coordsys, Rigid2, Rigid3, mapCS
 
-
-def rigid(seed):
-    rng = np.random.default_rng(seed)
-    t = np.eye(4)
-    t[:3, :3] = Rotation.random(random_state=rng).as_matrix()
-    t[:3, 3] = rng.normal(size=3)
-    return t
+from helpers import rigid
 
 
 @pytest.mark.parametrize(("bad", "match"), [

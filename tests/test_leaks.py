@@ -18,7 +18,7 @@ import pytest
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
 
-from frame_model import random_tf
+from helpers import random_tf
 
 TRAITS = [traits.Rigid3, traits.Affine3, traits.Offset3, traits.Rigid2]
 RNG = np.random.default_rng(0)
@@ -65,12 +65,10 @@ def one_cycle(i):
         pass
     if i % 16 == 0:
         pickle.loads(pickle.dumps([b, link, v, t]))
-    if hasattr(ninpos, "CoordCloud"):
-        cl = ninpos.CoordCloud(b, np.zeros((4, tr.quantity_shape[0])))
-        cl.array_in(WCS)
-    if hasattr(ninpos, "Bridge"):
-        br = ninpos.Bridge(b, c)
-        br.tf  # noqa: B018
+    cl = ninpos.CoordCloud(b, np.zeros((4, tr.quantity_shape[0])))
+    cl.array_in(WCS)
+    br = ninpos.Bridge(b, c)
+    br.tf  # noqa: B018
     b.unlock()
     del root, a, b, c, link, cp, cp2, dc, t, t2, v, w, u, q
 
@@ -137,8 +135,7 @@ def test_cycles_through_values_are_collected():
         sub.me = sub
         sub.value = CoordValue(sub)
         sub.box = box
-        if hasattr(ninpos, "Bridge"):
-            box.bridge = ninpos.Bridge(sub, cs)
+        box.bridge = ninpos.Bridge(sub, cs)
         refs += [weakref.ref(box), weakref.ref(sub)]
         del cs, box, sub
     gc.collect()

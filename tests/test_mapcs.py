@@ -1,4 +1,4 @@
-"""SPEC section 5 for single quantities: ``mapCS`` and ``CoordTf``."""
+"""``mapCS`` and ``CoordTf`` on single quantities (docs/design.md, "Walks and locks")."""
 
 import pickle
 
@@ -18,11 +18,6 @@ from ninpos import (
 )
 
 from helpers import chain, planar, rigid, world_of
-
-
-@pytest.fixture
-def rng():
-    return np.random.default_rng(5)
 
 
 @pytest.fixture

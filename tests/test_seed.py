@@ -19,11 +19,6 @@ from helpers import chain, rigid, world_of
 
 
 @pytest.fixture
-def rng():
-    return np.random.default_rng(1234)
-
-
-@pytest.fixture
 def arm(rng):
     """world <- base <- link <- tool, and base <- cam."""
     base = Coordsys(WCS, rigid(rng), name="base")

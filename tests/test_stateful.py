@@ -8,9 +8,8 @@ compares every handle's world transform, ``tf_from_WCS``, local ``tf``,
 ``depth``, lock flag, values and ``mapCS`` between handles with the pure-NumPy
 model in ``frame_model``.
 
-Rules for ``CoordCloud`` and ``Bridge`` are written against the SPEC and run
-as soon as those names are exported by ``ninpos`` (their preconditions are
-false until then).
+Rules for ``CoordCloud`` and ``Bridge`` follow docs/design.md ("The model",
+"Bridges: when they recompute").
 
 The default suite runs a few hundred steps; ``python -m pytest -m slow`` runs
 the long job.
@@ -33,10 +32,9 @@ from hypothesis.stateful import (
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
 
-from frame_model import KINDS, Model, close, embed, embed_q, random_tf
+from frame_model import KINDS, Model, close, embed, embed_q
+from helpers import random_tf
 
-HAS_CLOUD = hasattr(ninpos, "CoordCloud")
-HAS_BRIDGE = hasattr(ninpos, "Bridge")
 MAX_HANDLES = 24
 
 #: Steps taken by every machine run in this process (reported by the slow job).
@@ -226,7 +224,7 @@ class FrameTree(RuleBasedStateMachine):
         self.values.append((v, nid, embed_q(kind, q if q is not None else np.zeros(d)),
                             vector))
 
-    @precondition(lambda self: HAS_CLOUD and self.handles and len(self.clouds) < 6)
+    @precondition(lambda self: self.handles and len(self.clouds) < 6)
     @rule(i=picks, seed=seeds, n=st.integers(0, 20), f32=st.booleans())
     def cloud(self, i, seed, n, f32):
         cs, nid = self.pick(i)
@@ -238,7 +236,7 @@ class FrameTree(RuleBasedStateMachine):
         pts = np.array([embed_q(self.kind_of(cs), p) for p in arr.astype(float)]).reshape(n, 3)
         self.clouds.append((c, nid, pts))
 
-    @precondition(lambda self: HAS_BRIDGE and self.handles and len(self.bridges) < 8)
+    @precondition(lambda self: self.handles and len(self.bridges) < 8)
     @rule(i=picks, j=picks)
     def bridge(self, i, j):
         a, aid = self.pick(i)

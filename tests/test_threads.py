@@ -16,7 +16,8 @@ import pytest
 import ninpos
 from ninpos import WCS, Coordsys, CoordValue, mapCS, traits
 
-from frame_model import embed, random_tf
+from frame_model import embed
+from helpers import random_tf
 
 DURATION = 0.4   # seconds each test runs its workers
 N_READERS = 3
@@ -157,7 +158,6 @@ def test_each_thread_with_its_own_handle_may_lock():
     assert not leaf.locked
 
 
-@pytest.mark.skipif(not hasattr(ninpos, "CoordCloud"), reason="clouds not merged yet")
 def test_cloud_readers_see_one_of_two_moves():
     rng = np.random.default_rng(3)
     root = Coordsys(WCS, random_tf("Rigid3", rng))
@@ -185,7 +185,6 @@ def test_cloud_readers_see_one_of_two_moves():
     run_concurrent([writer] + [reader] * N_READERS)
 
 
-@pytest.mark.skipif(not hasattr(ninpos, "Bridge"), reason="bridges not merged yet")
 def test_bridge_readers_see_one_of_two_moves():
     rng = np.random.default_rng(4)
     root = Coordsys(WCS, random_tf("Rigid3", rng))

@@ -1,4 +1,4 @@
-"""SPEC section 2: the backends (traits) and their interface."""
+"""The backends (traits) and their interface (docs/design.md, "The model")."""
 
 import copy
 import pickle
@@ -9,24 +9,9 @@ from scipy.spatial.transform import Rotation
 
 from ninpos import WCS, Affine3, Coordsys, Offset3, Rigid2, Rigid3, mapCS, traits
 
-from helpers import affine, planar, rigid
+from helpers import affine, planar, random_tf, rigid
 
 ALL = [Rigid3, Affine3, Offset3, Rigid2]
-
-
-@pytest.fixture
-def rng():
-    return np.random.default_rng(7)
-
-
-def sample(tr, rng):
-    """A random valid transform of traits ``tr``."""
-    return {
-        "Rigid3": rigid,
-        "Affine3": affine,
-        "Offset3": lambda r: r.normal(size=3),
-        "Rigid2": planar,
-    }[tr.name](rng)
 
 
 def as4(tr, tf):
@@ -63,7 +48,7 @@ def test_identity_and_zero(tr):
 
 @pytest.mark.parametrize("tr", ALL, ids=lambda t: t.name)
 def test_invert_compose_apply_against_numpy(tr, rng):
-    a, b = sample(tr, rng), sample(tr, rng)
+    a, b = random_tf(tr, rng), random_tf(tr, rng)
     q = rng.normal(size=tr.quantity_shape)
     A, B = as4(tr, a), as4(tr, b)
     np.testing.assert_allclose(as4(tr, tr.invert_tf(a)), np.linalg.inv(A), atol=1e-12)
@@ -76,7 +61,7 @@ def test_invert_compose_apply_against_numpy(tr, rng):
 
 @pytest.mark.parametrize("tr", ALL, ids=lambda t: t.name)
 def test_validate_returns_checked_copy(tr, rng):
-    tf = sample(tr, rng)
+    tf = random_tf(tr, rng)
     out = tr.validate(tf)
     assert out is not tf and out.dtype == np.float64
     np.testing.assert_array_equal(out, tf)
@@ -85,7 +70,7 @@ def test_validate_returns_checked_copy(tr, rng):
 
 @pytest.mark.parametrize("tr", ALL, ids=lambda t: t.name)
 def test_validate_rejects_wrong_shape_and_nonfinite(tr, rng):
-    tf = sample(tr, rng)
+    tf = random_tf(tr, rng)
     with pytest.raises(ValueError, match=f"of {tr.name} must have shape"):
         tr.validate(np.zeros((5, 5)))
     bad = tf.copy()

@@ -1,4 +1,4 @@
-"""SPEC section 4 for single values: ``CoordValue`` and its frame-safe algebra."""
+"""``CoordValue`` and its frame-safe algebra (docs/design.md, "The model")."""
 
 import copy
 import pickle
@@ -9,11 +9,6 @@ import pytest
 from ninpos import WCS, Coordsys, CoordValue, Rigid2, mapCS
 
 from helpers import planar, rigid, world_of
-
-
-@pytest.fixture
-def rng():
-    return np.random.default_rng(11)
 
 
 @pytest.fixture
