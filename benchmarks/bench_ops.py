@@ -8,7 +8,8 @@ import functools
 
 import pytest
 
-from benchmarks.cases import OPERATIONS, SKIPPED, Skip
+from benchmarks.cases import OPERATIONS
+from benchmarks.common import SKIPPED, Skip
 
 
 @functools.cache

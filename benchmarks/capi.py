@@ -1,10 +1,15 @@
 """A downstream Cython consumer, built at benchmark time in a temporary folder.
 
-It walks a ninpos chain to the world without the GIL through the Cython
-interface (``cimport ninpos``), and runs a plain C reference loop (the same
-3x4 composition, written the obvious way in scalar C, over nodes in one
-contiguous array) as the hardware floor.  Both repeat the walk ``reps`` times
-inside one call, so the Python call is not what is measured.
+The consumer walks a ninpos chain to the world without the GIL through the
+public C API (``from ninpos cimport capi``: ``pos_coordsys_node`` and
+``pos_walk``), exactly as a user's extension would.  Its floor is the fastest
+C walk this machine runs over the same chain held in one contiguous array:
+rigid 3x4 rows, one 256-bit register a row, composed with AVX2 and FMA
+(compiled with a target attribute and chosen at run time only when the CPU
+has both).  On other CPUs the floor is the portable scalar loop (what the
+compiler makes of it at -O3), and the implementation's name in the table
+says which one ran.  Both repeat the walk ``reps`` times inside one call, so
+the Python call is not what is measured.
 """
 
 from __future__ import annotations
@@ -20,19 +25,24 @@ import numpy as np
 
 import ninpos
 
+from benchmarks.common import Case, Chain, Skip
+
+CONSUMER = "ninpos cimport capi, nogil"
+FLOOR_SIMD = "floor: C, AVX2+FMA rows"
+FLOOR_PORTABLE = "floor: C, scalar (no AVX2+FMA here)"
+
 PYX = textwrap.dedent('''
     # cython: language_level=3, boundscheck=False, wraparound=False
     from libc.stdlib cimport free, malloc
 
-    from ninpos._coordsys cimport Coordsys
-    from ninpos._node cimport node_walk, pos_node
+    from ninpos cimport capi
 
     cdef extern from *:
         """
         typedef struct ref_node { double m[12]; const struct ref_node* parent; } ref_node;
 
-        /* The reference loop: acc = parent @ acc, scalar C, acc in locals. */
-        static void ref_walk(const ref_node* n, double* out) {
+        /* Portable: acc = parent @ acc on the 3x4 rows, scalar C, acc in locals. */
+        static void ref_walk_scalar(const ref_node* n, double* out) {
             double r[12], acc[12];
             int i;
             for (i = 0; i < 12; i++) acc[i] = n->m[i];
@@ -50,21 +60,70 @@ PYX = textwrap.dedent('''
             for (i = 0; i < 12; i++) out[i] = acc[i];
             out[12] = 0.0; out[13] = 0.0; out[14] = 0.0; out[15] = 1.0;
         }
+
+        #if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+        #include <immintrin.h>
+        #define REF_HAVE_SIMD 1
+        /* One row of acc per register; row i of parent @ acc is
+           a[i0] r0 + a[i1] r1 + a[i2] r2 + (0, 0, 0, a[i3]), summed as two
+           independent halves so that a hop costs mul -> fma -> add of latency. */
+        #define REF_ROW(i, out_row)                                               \\
+            do {                                                                  \\
+                __m256d p = _mm256_mul_pd(_mm256_broadcast_sd(a + 4*(i)), r0);    \\
+                __m256d q = _mm256_fmadd_pd(_mm256_broadcast_sd(a + 4*(i) + 2), r2, \\
+                    _mm256_blend_pd(zero, _mm256_broadcast_sd(a + 4*(i) + 3), 8)); \\
+                p = _mm256_fmadd_pd(_mm256_broadcast_sd(a + 4*(i) + 1), r1, p);   \\
+                out_row = _mm256_add_pd(p, q);                                    \\
+            } while (0)
+        __attribute__((target("avx2,fma")))
+        static void ref_walk_simd(const ref_node* n, double* out) {
+            const __m256d zero = _mm256_setzero_pd();
+            __m256d r0 = _mm256_loadu_pd(n->m), r1 = _mm256_loadu_pd(n->m + 4);
+            __m256d r2 = _mm256_loadu_pd(n->m + 8), s0, s1, s2;
+            for (n = n->parent; n; n = n->parent) {
+                const double* a = n->m;
+                REF_ROW(0, s0);
+                REF_ROW(1, s1);
+                REF_ROW(2, s2);
+                r0 = s0; r1 = s1; r2 = s2;
+            }
+            _mm256_storeu_pd(out, r0);
+            _mm256_storeu_pd(out + 4, r1);
+            _mm256_storeu_pd(out + 8, r2);
+            out[12] = 0.0; out[13] = 0.0; out[14] = 0.0; out[15] = 1.0;
+        }
+        static int ref_simd_available(void) {
+            __builtin_cpu_init();
+            return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+        }
+        #else
+        #define REF_HAVE_SIMD 0
+        static void ref_walk_simd(const ref_node* n, double* out) { ref_walk_scalar(n, out); }
+        static int ref_simd_available(void) { return 0; }
+        #endif
         """
         ctypedef struct ref_node:
             double m[12]
             const ref_node* parent
-        void ref_walk(const ref_node* n, double* out) noexcept nogil
+        void ref_walk_scalar(const ref_node* n, double* out) noexcept nogil
+        void ref_walk_simd(const ref_node* n, double* out) noexcept nogil
+        int ref_simd_available() noexcept nogil
 
 
-    def consumer_walk(Coordsys cs, long reps, double[::1] out):
-        """Walk ``cs`` to the world ``reps`` times without the GIL."""
-        cdef const pos_node* n = &cs.node.c
+    def simd_available():
+        """True when this CPU runs the AVX2+FMA floor."""
+        return bool(ref_simd_available())
+
+
+    def consumer_walk(cs, long reps, double[::1] out):
+        """Walk ``cs`` to the world ``reps`` times without the GIL (public C API)."""
+        cdef capi.pos_node_t* n = capi.pos_coordsys_node(cs)
+        cdef long limit = capi.pos_default_hop_limit()
         cdef long i
-        cdef int rc = 0
+        cdef int rc = capi.POS_OK
         with nogil:
             for i in range(reps):
-                rc |= node_walk(n, 1 << 30, &out[0])
+                rc |= capi.pos_walk(n, limit, &out[0])
         return rc
 
 
@@ -87,12 +146,20 @@ PYX = textwrap.dedent('''
         def __dealloc__(self):
             free(self.nodes)
 
-        def walk(self, long reps, double[::1] out):
-            """Walk the leaf to the root ``reps`` times (plain C, no GIL)."""
+        def walk(self, long reps, double[::1] out, bint simd):
+            """Walk the leaf to the root ``reps`` times (C, no GIL); ``simd``:
+            the AVX2+FMA loop (only where ``simd_available()``)."""
             cdef long i
+            cdef const ref_node* leaf = &self.nodes[self.n - 1]
+            if simd and not ref_simd_available():
+                raise ValueError("this CPU has no AVX2+FMA")
             with nogil:
-                for i in range(reps):
-                    ref_walk(&self.nodes[self.n - 1], &out[0])
+                if simd:
+                    for i in range(reps):
+                        ref_walk_simd(leaf, &out[0])
+                else:
+                    for i in range(reps):
+                        ref_walk_scalar(leaf, &out[0])
 ''')
 
 SETUP = textwrap.dedent('''
@@ -127,8 +194,8 @@ def build():
     proc = subprocess.run([sys.executable, "setup.py"], cwd=tmp, env=env,
                           capture_output=True, text=True)
     if proc.returncode != 0:
-        _error = ("the Cython consumer of ninpos did not build (needs the .pxd "
-                  "interface and a C compiler):\n" + proc.stderr[-2000:])
+        _error = ("the Cython consumer of ninpos did not build (needs ninpos/capi.pxd "
+                  "and a C compiler):\n" + proc.stderr[-2000:])
         raise RuntimeError(_error)
     so = [f for f in os.listdir(tmp) if f.startswith("_ninpos_bench_capi") and
           f.endswith((".so", ".pyd"))][0]
@@ -138,30 +205,34 @@ def build():
     return _module
 
 
+def floor_name():
+    """The name of the floor this machine runs (the AVX2+FMA one or the portable one)."""
+    return FLOOR_SIMD if build().simd_available() else FLOOR_PORTABLE
+
+
 def capi_walk(depth):
     """a Cython consumer walking frame -> world without the GIL (per walk)."""
-    from benchmarks.cases import Case, Chain, Skip
-
     try:
         mod = build()
     except RuntimeError as exc:
         reason = Skip(str(exc).splitlines()[0])
-        return {"ninpos cimport, nogil": reason, "floor: plain C loop": reason}
+        return {CONSUMER: reason, "floor: C": reason}
     ch = Chain(depth)
     reps = max(1, 20_000 // depth)
     out = np.empty(16)
     out_ref = np.empty(16)
     ref = mod.RefChain(np.ascontiguousarray(np.stack(ch.tfs)))
     leaf = ch.leaf
+    simd = mod.simd_available()
 
     def consumer():
         if mod.consumer_walk(leaf, reps, out) != 0:
-            raise RuntimeError("node_walk failed")
+            raise RuntimeError("pos_walk failed")
         return out.reshape(4, 4)
 
     def floor():
-        ref.walk(reps, out_ref)
+        ref.walk(reps, out_ref, simd)
         return out_ref.reshape(4, 4)
 
-    return {"ninpos cimport, nogil": Case(consumer, per_call=reps),
-            "floor: plain C loop": Case(floor, per_call=reps)}
+    return {CONSUMER: Case(consumer, per_call=reps),
+            floor_name(): Case(floor, per_call=reps)}

@@ -14,14 +14,14 @@ from __future__ import annotations
 import os
 import time
 import tracemalloc
-from dataclasses import dataclass, field
 
 import numpy as np
 
 import ninpos
 from ninpos import WCS, Coordsys, mapCS
 
-SEED = 20240611
+from benchmarks.capi import capi_walk
+from benchmarks.common import SEED, Case, Chain, Skip, random_tfs
 
 MODE = os.environ.get("NINPOS_BENCH_MODE", "full")
 if MODE == "tiny":  # the smoke test: does everything run, do the answers agree
@@ -38,28 +38,6 @@ else:
 BUILD_BUDGET = 20.0 if MODE == "full" else 2.0
 #: pytransform3d's graph holds N x N matrices: beyond this it runs out of memory.
 PT3D_MAX_FRAMES = 10_000
-
-
-@dataclass
-class Case:
-    fn: object                 # zero-argument callable, returns the answer
-    per_call: int = 1          # operations per call (C loops repeat inside)
-    extra: dict = field(default_factory=dict)   # reported alongside (bytes/frame...)
-    rounds: int | None = None  # fixed rounds for slow, one-shot cases
-    answer: object = None      # when what is timed returns no answer (a build)
-
-    def result(self):
-        """The numeric answer, compared across implementations by the tests."""
-        return self.answer() if self.answer is not None else self.fn()
-
-
-@dataclass
-class Skip:
-    reason: str
-
-
-#: (operation, size, implementation) -> reason, filled as skipped cases are met.
-SKIPPED = {}
 
 
 def _optional(name):
@@ -88,25 +66,6 @@ CoordCloud = getattr(ninpos, "CoordCloud", None)
 
 # -- data -----------------------------------------------------------------------------
 
-def random_rotation(rng, n):
-    """``n`` uniformly random rotation matrices (QR of Gaussian matrices)."""
-    q, r = np.linalg.qr(rng.standard_normal((n, 3, 3)))
-    q *= np.sign(np.diagonal(r, axis1=1, axis2=2))[:, None, :]
-    det = np.linalg.det(q)
-    q[:, :, 0] *= det[:, None]          # det +1
-    return q
-
-
-def random_tfs(n, seed=SEED):
-    """``n`` random rigid 4x4 transforms (seeded)."""
-    rng = np.random.default_rng(seed)
-    tfs = np.zeros((n, 4, 4))
-    tfs[:, :3, :3] = random_rotation(rng, n)
-    tfs[:, :3, 3] = rng.uniform(-1.0, 1.0, (n, 3))
-    tfs[:, 3, 3] = 1.0
-    return [np.ascontiguousarray(t) for t in tfs]
-
-
 def rz(theta):
     c, s = np.cos(theta), np.sin(theta)
     t = np.eye(4)
@@ -127,20 +86,6 @@ def rigid_inv(t):
     out[:3, :3] = r
     out[:3, 3] = -r @ t[:3, 3]
     return out
-
-
-class Chain:
-    """One chain of ``depth`` frames under the world, built for every library."""
-
-    def __init__(self, depth, seed=SEED):
-        self.depth = depth
-        self.tfs = random_tfs(depth, seed)
-        self.frames = []
-        cs = WCS
-        for t in self.tfs:
-            cs = Coordsys(cs, t)
-            self.frames.append(cs)
-        self.leaf = cs
 
 
 class TwoBranch:
@@ -559,14 +504,5 @@ OPERATIONS = {
     "map_points_f64": (map_points_f64, "N", NPOINTS),
     "map_points_f32": (map_points_f32, "N", NPOINTS),
     "build_tree": (build_tree, "N", NFRAMES),
+    "capi_walk": (capi_walk, "depth", CAPI_DEPTHS),
 }
-
-
-def _capi_walk(depth):
-    """a Cython consumer walking frame -> world without the GIL (per walk)."""
-    from benchmarks.capi import capi_walk
-
-    return capi_walk(depth)
-
-
-OPERATIONS["capi_walk"] = (_capi_walk, "depth", CAPI_DEPTHS)

@@ -61,7 +61,7 @@ def main(argv=None):
         sys.path.insert(0, ROOT)
     import pytest
 
-    from benchmarks import cases, report
+    from benchmarks import common, report
 
     os.makedirs(args.out, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -84,7 +84,7 @@ def main(argv=None):
         with open(raw) as f:
             bench = json.load(f)
 
-    result = report.build(bench, cases.SKIPPED, mode=args.mode,
+    result = report.build(bench, common.SKIPPED, mode=args.mode,
                           command="python -m benchmarks " + " ".join(sys.argv[1:]
                                                                     if argv is None else argv))
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -13,6 +13,8 @@ import sys
 import numpy as np
 import pytest
 
+import ninpos
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -87,22 +89,40 @@ def test_suite_runs(tmp_path):
         rows = next(iter(ops[op]["sizes"].values()))
         ninpos_rows = [r for name, r in rows.items() if name.startswith("ninpos")]
         assert any("median_s" in r and r["median_s"] > 0 for r in ninpos_rows), op
-    capi = next(iter(ops["capi_walk"]["sizes"].values()))
-    if "median_s" in capi["ninpos cimport, nogil"]:
-        assert "median_s" in capi["floor: plain C loop"]
+    capi_rows = next(iter(ops["capi_walk"]["sizes"].values()))
+    from benchmarks import capi
+
+    assert "median_s" in capi_rows[capi.CONSUMER]
+    assert "median_s" in capi_rows[capi.floor_name()]
+    assert capi_rows[capi.CONSUMER]["x_floor"] > 0
 
 
 def test_capi_consumer_agrees(cases):
+    """The consumer (public ``ninpos.capi``) and every C floor walk the same chain."""
     from benchmarks import capi
 
     try:
-        impls = capi.capi_walk(3)
+        mod = capi.build()
     except RuntimeError as exc:   # pragma: no cover - no compiler
         pytest.fail(str(exc))
-    consumer, floor = impls["ninpos cimport, nogil"], impls["floor: plain C loop"]
-    if isinstance(consumer, cases.Skip):
-        pytest.fail(consumer.reason)
+    impls = capi.capi_walk(3)
+    consumer, floor = impls[capi.CONSUMER], impls[capi.floor_name()]
     chain = cases.Chain(3)
     ref = np.linalg.multi_dot(chain.tfs)
     np.testing.assert_allclose(consumer.result(), ref, atol=1e-12)
     np.testing.assert_allclose(floor.result(), ref, atol=1e-12)
+    # Both floors, whichever the table shows, against NumPy on a longer chain.
+    chain = cases.Chain(50)
+    ref = np.linalg.multi_dot(chain.tfs)
+    walker = mod.RefChain(np.ascontiguousarray(np.stack(chain.tfs)))
+    out = np.empty(16)
+    for simd in (False, True) if mod.simd_available() else (False,):
+        walker.walk(3, out, simd)
+        np.testing.assert_allclose(out.reshape(4, 4), ref, atol=1e-12, err_msg=f"simd={simd}")
+    if not mod.simd_available():
+        with pytest.raises(ValueError, match="AVX2"):
+            walker.walk(1, out, True)
+    # The consumer's status code comes from the public API: a WCS handle walks
+    # to the identity.
+    assert mod.consumer_walk(ninpos.WCS, 1, out) == 0
+    np.testing.assert_array_equal(out.reshape(4, 4), np.eye(4))
