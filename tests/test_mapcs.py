@@ -1,4 +1,4 @@
-"""SPEC section 5 for single quantities: ``mapCS`` and ``CoordTf``."""
+"""``mapCS`` and ``CoordTf`` on single quantities (docs/design.md, "Walks and locks")."""
 
 import copy
 import pickle
@@ -19,11 +19,6 @@ from ninpos import (
 )
 
 from helpers import chain, planar, rigid, world_of
-
-
-@pytest.fixture
-def rng():
-    return np.random.default_rng(5)
 
 
 @pytest.fixture
