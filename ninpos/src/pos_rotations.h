@@ -1,0 +1,480 @@
+/* Rotation kernels of ninpos.transforms, for C callers and the Cython boundary.
+ *
+ * Transforms are row-major double[16] homogeneous matrices (m[4*i + j] is row
+ * i, column j) that map child coordinates into the parent frame:
+ *
+ *     [ R00 R01 R02 | t0 ]      p_parent = R @ p_child + t
+ *     [ R10 R11 R12 | t1 ]
+ *     [ R20 R21 R22 | t2 ]
+ *     [  0   0   0  |  1 ]
+ *
+ * Quaternions are scalar-last (x, y, z, w).  Rotation vectors are axis times
+ * angle (radians).  Conventions and arithmetic follow SciPy's Rotation (its
+ * compiled backend, 1.15 to 1.17): the same branches (small-angle Taylor
+ * series, Shepperd's choice of the largest component) and the same order of
+ * floating-point operations, so results agree with SciPy to a few ulps.
+ *
+ * Every function is static inline, pure arithmetic on caller-owned memory,
+ * safe without the GIL and from any thread.  Those that can fail return a
+ * pos_status code (POS_OK = 0) and write nothing on failure, unless stated.
+ * Builders (pos_*_to_tf, pos_about_axis, pos_translation) write all 16
+ * entries: a zero translation and the last row 0 0 0 1.
+ */
+#ifndef NINPOS_POS_ROTATIONS_H
+#define NINPOS_POS_ROTATIONS_H
+
+#include <math.h>
+#include <string.h>
+
+#include "pos_status.h"
+
+/* Rotation check of the readers and builders: |R^T R - I| <= 1e-6 entry-wise
+   and |det R - 1| <= 1e-6. */
+#define POS_ROT_TOL 1e-6
+/* Last-row check of the readers: |row - (0 0 0 1)| <= 1e-6 entry-wise. */
+#define POS_LAST_ROW_TOL 1e-6
+/* as_euler: gimbal lock when the middle angle is within this of 0 or pi
+   (SciPy's threshold). */
+#define POS_GIMBAL_EPS 1e-7
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+/* ------------------------------------------------------------------------- */
+/* Builders                                                                  */
+/* ------------------------------------------------------------------------- */
+
+static inline void pos_identity(double* out16) {
+    int i;
+    for (i = 0; i < 16; i++) out16[i] = 0.0;
+    out16[0] = 1.0;
+    out16[5] = 1.0;
+    out16[10] = 1.0;
+    out16[15] = 1.0;
+}
+
+/* out16 = [I | t3]. */
+static inline void pos_translation(double* out16, const double* t3) {
+    pos_identity(out16);
+    out16[3] = t3[0];
+    out16[7] = t3[1];
+    out16[11] = t3[2];
+}
+
+/* Rotation by `angle` (radians, right-handed) about the unit axis, as a 4x4
+   with zero translation (Rodrigues' formula: c I + s [k]x + (1 - c) k k^T).
+   The axis must have unit norm; pos_unit_axis normalises one. */
+static inline void pos_about_axis(double* out16, const double* unit_axis3, double angle) {
+    const double x = unit_axis3[0], y = unit_axis3[1], z = unit_axis3[2];
+    const double s = sin(angle), c = cos(angle);
+    const double v = 1.0 - c;
+    const double xv = x * v, yv = y * v, zv = z * v;
+    out16[0] = c + x * xv;
+    out16[1] = y * xv - z * s;
+    out16[2] = z * xv + y * s;
+    out16[3] = 0.0;
+    out16[4] = x * yv + z * s;
+    out16[5] = c + y * yv;
+    out16[6] = z * yv - x * s;
+    out16[7] = 0.0;
+    out16[8] = x * zv - y * s;
+    out16[9] = y * zv + x * s;
+    out16[10] = c + z * zv;
+    out16[11] = 0.0;
+    out16[12] = 0.0;
+    out16[13] = 0.0;
+    out16[14] = 0.0;
+    out16[15] = 1.0;
+}
+
+/* out3 = a3 / |a3|: POS_ERR_NONFINITE for NaN/inf, POS_ERR_ZERO_NORM for a
+   zero (or underflowing) vector. */
+static inline int pos_unit_axis(double* out3, const double* a3) {
+    const double n = sqrt(a3[0] * a3[0] + a3[1] * a3[1] + a3[2] * a3[2]);
+    if (!isfinite(n)) return POS_ERR_NONFINITE;
+    if (n == 0.0) return POS_ERR_ZERO_NORM;
+    out3[0] = a3[0] / n;
+    out3[1] = a3[1] / n;
+    out3[2] = a3[2] / n;
+    return POS_OK;
+}
+
+/* Rotation of the unit quaternion q (x, y, z, w) into out16 (SciPy's
+   as_matrix). */
+static inline void pos_quat_to_tf(double* out16, const double* q) {
+    const double x = q[0], y = q[1], z = q[2], w = q[3];
+    const double x2 = x * x, y2 = y * y, z2 = z * z, w2 = w * w;
+    const double xy = x * y, zw = z * w, xz = x * z, yw = y * w, yz = y * z, xw = x * w;
+    out16[0] = x2 - y2 - z2 + w2;
+    out16[1] = 2 * (xy - zw);
+    out16[2] = 2 * (xz + yw);
+    out16[3] = 0.0;
+    out16[4] = 2 * (xy + zw);
+    out16[5] = -x2 + y2 - z2 + w2;
+    out16[6] = 2 * (yz - xw);
+    out16[7] = 0.0;
+    out16[8] = 2 * (xz - yw);
+    out16[9] = 2 * (yz + xw);
+    out16[10] = -x2 - y2 + z2 + w2;
+    out16[11] = 0.0;
+    out16[12] = 0.0;
+    out16[13] = 0.0;
+    out16[14] = 0.0;
+    out16[15] = 1.0;
+}
+
+/* Unit quaternion (x, y, z, w) of q, read scalar-first (w, x, y, z) if
+   `scalar_first`.  POS_ERR_NONFINITE or POS_ERR_ZERO_NORM on bad input. */
+static inline int pos_quat_normalize(double* out4, const double* q, int scalar_first) {
+    double x, y, z, w, n;
+    if (scalar_first) {
+        w = q[0]; x = q[1]; y = q[2]; z = q[3];
+    } else {
+        x = q[0]; y = q[1]; z = q[2]; w = q[3];
+    }
+    n = sqrt(x * x + y * y + z * z + w * w);
+    if (!isfinite(n)) return POS_ERR_NONFINITE;
+    if (n == 0.0) return POS_ERR_ZERO_NORM;
+    out4[0] = x / n;
+    out4[1] = y / n;
+    out4[2] = z / n;
+    out4[3] = w / n;
+    return POS_OK;
+}
+
+/* out16 = rotation of the quaternion q (normalised first, as SciPy does). */
+static inline int pos_quat_any_to_tf(double* out16, const double* q, int scalar_first) {
+    double u[4];
+    int rc = pos_quat_normalize(u, q, scalar_first);
+    if (rc != POS_OK) return rc;
+    pos_quat_to_tf(out16, u);
+    return POS_OK;
+}
+
+/* Quaternion of the rotation vector v (SciPy's from_rotvec, with its Taylor
+   series of sin(angle / 2) / angle below 1e-3 rad). */
+static inline void pos_rotvec_to_quat(double* q, const double* v) {
+    const double angle = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    double scale;
+    if (angle <= 1e-3) {
+        const double a2 = angle * angle;
+        scale = 0.5 - a2 / 48 + a2 * a2 / 3840;
+    } else {
+        scale = sin(angle / 2) / angle;
+    }
+    q[0] = v[0] * scale;
+    q[1] = v[1] * scale;
+    q[2] = v[2] * scale;
+    q[3] = cos(angle / 2);
+}
+
+static inline void pos_rotvec_to_tf(double* out16, const double* v) {
+    double q[4];
+    pos_rotvec_to_quat(q, v);
+    pos_quat_to_tf(out16, q);
+}
+
+/* out = p * q (Hamilton product, scalar-last; the rotation q then p). */
+static inline void pos_quat_mul(double* out, const double* p, const double* q) {
+    const double c0 = p[1] * q[2] - p[2] * q[1];
+    const double c1 = p[2] * q[0] - p[0] * q[2];
+    const double c2 = p[0] * q[1] - p[1] * q[0];
+    const double r0 = p[3] * q[0] + q[3] * p[0] + c0;
+    const double r1 = p[3] * q[1] + q[3] * p[1] + c1;
+    const double r2 = p[3] * q[2] + q[3] * p[2] + c2;
+    const double r3 = p[3] * q[3] - p[0] * q[0] - p[1] * q[1] - p[2] * q[2];
+    out[0] = r0;
+    out[1] = r1;
+    out[2] = r2;
+    out[3] = r3;
+}
+
+/* Quaternion of the Euler angles angles[0..n-1] (each times `scale`, e.g.
+   pi/180 for degrees) about axes[0..n-1] (0, 1, 2 for x, y, z), intrinsic
+   (moving axes) or extrinsic (fixed axes); 1 <= n <= 3, consecutive axes
+   different (checked by the caller). */
+static inline void pos_euler_to_quat(double* q, const double* angles, const int* axes, int n,
+                                     int intrinsic, double scale) {
+    double e[4];
+    int i;
+    for (i = 0; i < n; i++) {
+        const double a = scale == 1.0 ? angles[i] : angles[i] * scale;
+        e[0] = 0.0;
+        e[1] = 0.0;
+        e[2] = 0.0;
+        e[3] = cos(a / 2.0);
+        e[axes[i]] = sin(a / 2.0);
+        if (i == 0) {
+            q[0] = e[0]; q[1] = e[1]; q[2] = e[2]; q[3] = e[3];
+        } else if (intrinsic) {
+            pos_quat_mul(q, q, e);
+        } else {
+            pos_quat_mul(q, e, q);
+        }
+    }
+}
+
+static inline void pos_euler_to_tf(double* out16, const double* angles, const int* axes, int n,
+                                   int intrinsic, double scale) {
+    double q[4];
+    pos_euler_to_quat(q, angles, axes, n, intrinsic, scale);
+    pos_quat_to_tf(out16, q);
+}
+
+/* ------------------------------------------------------------------------- */
+/* Checks                                                                    */
+/* ------------------------------------------------------------------------- */
+
+/* POS_ERR_NONFINITE if any of the n values is NaN or inf. */
+static inline int pos_check_finite(const double* p, long n) {
+    long i;
+    for (i = 0; i < n; i++)
+        if (!isfinite(p[i])) return POS_ERR_NONFINITE;
+    return POS_OK;
+}
+
+/* Last row of a 4x4 (dim 4) or planar 3x3 (dim 3) within POS_LAST_ROW_TOL of
+   0 ... 0 1. */
+static inline int pos_check_last_row(const double* m, int dim) {
+    const double* row = m + dim * (dim - 1);
+    int j;
+    for (j = 0; j < dim - 1; j++)
+        if (!(fabs(row[j]) <= POS_LAST_ROW_TOL)) return POS_ERR_LAST_ROW;
+    if (!(fabs(row[dim - 1] - 1.0) <= POS_LAST_ROW_TOL)) return POS_ERR_LAST_ROW;
+    return POS_OK;
+}
+
+/* Deviation of the 3x3 block of m (row stride `stride`: 4 in a 4x4, 3 in a
+   bare 3x3) from a rotation: max |R^T R - I| in *err and det R in *det.
+   Returns POS_ERR_NOT_ORTHONORMAL if *err > POS_ROT_TOL, else
+   POS_ERR_REFLECTION if det < 0, else POS_ERR_NOT_ORTHONORMAL if
+   |det - 1| > POS_ROT_TOL, else POS_OK. */
+static inline int pos_rotation_error(const double* m, int stride, double* err, double* det) {
+    double e = 0.0, d;
+    int i, j, k;
+    for (i = 0; i < 3; i++) {
+        for (j = i; j < 3; j++) {
+            double s = 0.0;
+            for (k = 0; k < 3; k++) s += m[stride * k + i] * m[stride * k + j];
+            s = fabs(s - (i == j ? 1.0 : 0.0));
+            if (!(s <= e)) e = s;   /* NaN propagates */
+        }
+    }
+    d = m[0] * (m[stride + 1] * m[2 * stride + 2] - m[stride + 2] * m[2 * stride + 1])
+        - m[1] * (m[stride] * m[2 * stride + 2] - m[stride + 2] * m[2 * stride])
+        + m[2] * (m[stride] * m[2 * stride + 1] - m[stride + 1] * m[2 * stride]);
+    *err = e;
+    *det = d;
+    if (!(e <= POS_ROT_TOL)) return POS_ERR_NOT_ORTHONORMAL;
+    if (d < 0.0) return POS_ERR_REFLECTION;
+    if (!(fabs(d - 1.0) <= POS_ROT_TOL)) return POS_ERR_NOT_ORTHONORMAL;
+    return POS_OK;
+}
+
+/* ------------------------------------------------------------------------- */
+/* Nearest rotation                                                          */
+/* ------------------------------------------------------------------------- */
+
+/* Unit quaternion of the rotation nearest (Frobenius norm) to the 3x3 block
+   of m (row stride `stride`): the eigenvector of the largest eigenvalue of
+   the symmetric 4x4 K with q^T K q = trace(R(q)^T M) (Bar-Itzhack 2000), by
+   cyclic Jacobi rotations.  Equals the polar factor U V^T of M's SVD (with
+   the last column of U negated when det M < 0).  The input must be finite. */
+static inline void pos_nearest_rotation_quat(double* q, const double* m, int stride) {
+    const double m00 = m[0], m01 = m[1], m02 = m[2];
+    const double m10 = m[stride], m11 = m[stride + 1], m12 = m[stride + 2];
+    const double m20 = m[2 * stride], m21 = m[2 * stride + 1], m22 = m[2 * stride + 2];
+    double a[4][4], v[4][4];
+    int p, r, k, sweep, best;
+    a[0][0] = m00 - m11 - m22;
+    a[1][1] = m11 - m00 - m22;
+    a[2][2] = m22 - m00 - m11;
+    a[3][3] = m00 + m11 + m22;
+    a[0][1] = a[1][0] = m01 + m10;
+    a[0][2] = a[2][0] = m02 + m20;
+    a[1][2] = a[2][1] = m12 + m21;
+    a[0][3] = a[3][0] = m21 - m12;
+    a[1][3] = a[3][1] = m02 - m20;
+    a[2][3] = a[3][2] = m10 - m01;
+    for (p = 0; p < 4; p++)
+        for (r = 0; r < 4; r++) v[p][r] = p == r ? 1.0 : 0.0;
+    for (sweep = 0; sweep < 32; sweep++) {
+        double off = 0.0, diag = 0.0;
+        for (p = 0; p < 4; p++) {
+            diag += a[p][p] * a[p][p];
+            for (r = p + 1; r < 4; r++) off += a[p][r] * a[p][r];
+        }
+        if (off <= 1e-36 * diag || off == 0.0) break;
+        for (p = 0; p < 3; p++) {
+            for (r = p + 1; r < 4; r++) {
+                double theta, t, c, s;
+                if (a[p][r] == 0.0) continue;
+                theta = (a[r][r] - a[p][p]) / (2.0 * a[p][r]);
+                t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+                c = 1.0 / sqrt(t * t + 1.0);
+                s = t * c;
+                for (k = 0; k < 4; k++) {
+                    const double akp = a[k][p], akr = a[k][r];
+                    a[k][p] = c * akp - s * akr;
+                    a[k][r] = s * akp + c * akr;
+                }
+                for (k = 0; k < 4; k++) {
+                    const double apk = a[p][k], ark = a[r][k];
+                    a[p][k] = c * apk - s * ark;
+                    a[r][k] = s * apk + c * ark;
+                }
+                for (k = 0; k < 4; k++) {
+                    const double vkp = v[k][p], vkr = v[k][r];
+                    v[k][p] = c * vkp - s * vkr;
+                    v[k][r] = s * vkp + c * vkr;
+                }
+            }
+        }
+    }
+    best = 0;
+    for (p = 1; p < 4; p++)
+        if (a[p][p] > a[best][best]) best = p;
+    {
+        const double n = sqrt(v[0][best] * v[0][best] + v[1][best] * v[1][best]
+                              + v[2][best] * v[2][best] + v[3][best] * v[3][best]);
+        for (k = 0; k < 4; k++) q[k] = v[k][best] / n;
+    }
+}
+
+/* ------------------------------------------------------------------------- */
+/* Readers                                                                   */
+/* ------------------------------------------------------------------------- */
+
+/* Quaternion of the rotation block of m16 with SciPy's from_matrix: a block
+   that is not orthogonal to 1e-12 (SciPy's np.isclose(M M^T, I, atol=1e-12))
+   is first replaced by its nearest rotation; then Shepperd's method, the sign
+   making the largest of |x|, |y|, |z|, |w| positive (SciPy's as_quat with
+   canonical=False). */
+static inline void pos_tf_to_quat(double* q, const double* m16) {
+    double m[9], tr, n;
+    int i, j, k, choice;
+    int orthogonal = 1;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) m[3 * i + j] = m16[4 * i + j];
+    for (i = 0; i < 3 && orthogonal; i++) {
+        for (j = 0; j < 3; j++) {
+            const double s = m[3 * i] * m[3 * j] + m[3 * i + 1] * m[3 * j + 1]
+                             + m[3 * i + 2] * m[3 * j + 2];
+            const double ref = i == j ? 1.0 : 0.0;
+            if (!(fabs(s - ref) <= 1e-12 + 1e-5 * ref)) {
+                orthogonal = 0;
+                break;
+            }
+        }
+    }
+    if (!orthogonal) {
+        double u[4], r16[16];
+        pos_nearest_rotation_quat(u, m, 3);
+        pos_quat_to_tf(r16, u);
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++) m[3 * i + j] = r16[4 * i + j];
+    }
+    tr = m[0] + m[4] + m[8];
+    choice = 0;
+    if (m[4] > m[3 * choice + choice]) choice = 1;
+    if (m[8] > m[3 * choice + choice]) choice = 2;
+    if (tr > m[3 * choice + choice]) choice = 3;
+    if (choice == 3) {
+        q[0] = m[7] - m[5];
+        q[1] = m[2] - m[6];
+        q[2] = m[3] - m[1];
+        q[3] = 1 + tr;
+    } else {
+        i = choice;
+        j = (i + 1) % 3;
+        k = (j + 1) % 3;
+        q[i] = 1 - tr + 2 * m[3 * i + i];
+        q[j] = m[3 * j + i] + m[3 * i + j];
+        q[k] = m[3 * k + i] + m[3 * i + k];
+        q[3] = m[3 * k + j] - m[3 * j + k];
+    }
+    n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    q[0] /= n;
+    q[1] /= n;
+    q[2] /= n;
+    q[3] /= n;
+}
+
+/* Rotation vector of the unit quaternion q (SciPy's as_rotvec: the sign
+   making w positive, or the first nonzero of x, y, z; angle in [0, pi]). */
+static inline void pos_quat_to_rotvec(double* v, const double* q) {
+    double x = q[0], y = q[1], z = q[2], w = q[3], angle, scale;
+    const double lead = w != 0.0 ? w : (x != 0.0 ? x : (y != 0.0 ? y : z));
+    if (lead < 0.0) {
+        x = -x; y = -y; z = -z; w = -w;
+    }
+    angle = 2 * atan2(sqrt(x * x + y * y + z * z), w);
+    if (angle <= 1e-3) {
+        const double a2 = angle * angle;
+        scale = 2 + a2 / 12 + 7 * a2 * a2 / 2880;
+    } else {
+        scale = angle / sin(angle / 2);
+    }
+    v[0] = scale * x;
+    v[1] = scale * y;
+    v[2] = scale * z;
+}
+
+/* Euler angles (radians, in the order of the sequence) of the unit quaternion
+   q for the three-axis sequence axes[0..2], intrinsic or extrinsic: SciPy's
+   algorithm (Bernardes & Viollet 2022) and angle ranges.  Returns 1 at gimbal
+   lock (the third angle is then set to zero, as SciPy does), else 0. */
+static inline int pos_quat_to_euler(double* angles, const double* q, const int* axes,
+                                    int intrinsic) {
+    int i, j, k, symmetric, sign, first, third, locked, n;
+    double a, b, c, d, half_sum, half_diff, third_angle;
+    if (intrinsic) {
+        i = axes[2]; j = axes[1]; k = axes[0];
+    } else {
+        i = axes[0]; j = axes[1]; k = axes[2];
+    }
+    symmetric = i == k;
+    if (symmetric) k = 3 - i - j;
+    sign = (i - j) * (j - k) * (k - i) / 2;
+    if (symmetric) {
+        a = q[3]; b = q[i]; c = q[j]; d = q[k] * sign;
+    } else {
+        a = q[3] - q[j];
+        b = q[i] + q[k] * sign;
+        c = q[j] + q[3];
+        d = q[k] * sign - q[i];
+    }
+    half_sum = atan2(b, a);
+    half_diff = atan2(d, c);
+    angles[0] = 0.0;
+    angles[1] = 2 * atan2(hypot(c, d), hypot(a, b));
+    angles[2] = 0.0;
+    first = intrinsic ? 2 : 0;
+    third = intrinsic ? 0 : 2;
+    locked = fabs(angles[1]) <= POS_GIMBAL_EPS || fabs(angles[1] - M_PI) <= POS_GIMBAL_EPS;
+    if (locked) {
+        if (fabs(angles[1]) <= POS_GIMBAL_EPS)
+            angles[0] = 2 * half_sum;
+        else
+            angles[0] = 2 * half_diff * (intrinsic ? 1 : -1);
+        third_angle = angles[third];
+    } else {
+        angles[first] = half_sum - half_diff;
+        third_angle = half_sum + half_diff;
+    }
+    if (!symmetric) {
+        third_angle *= sign;
+        angles[1] -= M_PI / 2;
+    }
+    angles[third] = third_angle;
+    for (n = 0; n < 3; n++) {
+        if (angles[n] < -M_PI)
+            angles[n] += 2 * M_PI;
+        else if (angles[n] > M_PI)
+            angles[n] -= 2 * M_PI;
+    }
+    return locked;
+}
+
+#endif /* NINPOS_POS_ROTATIONS_H */
