@@ -47,13 +47,15 @@ else:
     # portable and SIMD kernels give the same bits on every architecture.
     compile_args = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
 
-MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
+MODULES = ["traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi",
+           "_transforms"]
 
 extensions = [
     Extension(
         f"ninpos.{name}",
         [f"ninpos/{name}.pyx"],
-        include_dirs=[np.get_include(), "ninpos"],
+        # "." lets C headers be included as "ninpos/src/<name>.h".
+        include_dirs=[np.get_include(), "ninpos", "."],
         define_macros=macros,
         extra_compile_args=compile_args,
     )

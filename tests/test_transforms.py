@@ -2,6 +2,7 @@
 
 import doctest
 import functools
+import inspect
 import itertools
 import warnings
 
@@ -121,9 +122,11 @@ def test_module_docstring_documents_layout_and_convention():
 
 @pytest.mark.parametrize("name", tr.__all__)
 def test_every_public_function_has_examples(name):
-    doc = getattr(tr, name).__doc__
-    assert "Parameters" in doc and "Returns" in doc
-    assert "Examples\n    --------\n    >>> " in doc
+    # cleandoc: Python 3.13 strips docstring indentation at compile time,
+    # Cython and older Pythons keep it.
+    doc = inspect.cleandoc(getattr(tr, name).__doc__)
+    assert "\nParameters\n----------\n" in doc and "\nReturns\n-------\n" in doc
+    assert "\nExamples\n--------\n>>> " in doc
 
 
 # --------------------------------------------------------------------------- #
@@ -517,33 +520,40 @@ def test_non_finite_input_raises(argname, func, make_args, bad):
         func(*make_args(bad))
 
 
+V3 = r"\(3,\) or \(N, 3\)"
+TFS = r"\(4, 4\) or \(N, 4, 4\)"
 SHAPE_CASES = [
-    (tr.translation, ([1.0, 2.0],), r"t must have shape \(3,\), got shape \(2,\)"),
-    (tr.translation, ([[1.0, 2.0, 3.0]],), r"t must have shape \(3,\), got shape \(1, 3\)"),
-    (tr.from_rotation, (np.eye(4),), r"R must have shape \(3, 3\), got shape \(4, 4\)"),
-    (tr.from_rotation, (np.eye(3), [0, 0]), r"t must have shape \(3,\), got shape \(2,\)"),
+    (tr.translation, ([1.0, 2.0],), rf"t must have shape {V3}, got shape \(2,\)"),
+    (tr.translation, ([[[1.0, 2.0, 3.0]]],), rf"t must have shape {V3}, got shape \(1, 1, 3\)"),
+    (tr.from_rotation, (np.eye(4),), r"R must have shape \(3, 3\) or \(N, 3, 3\), got shape \(4, 4\)"),
+    (tr.from_rotation, (np.eye(3), [0, 0]), rf"t must have shape {V3}, got shape \(2,\)"),
     (
         tr.from_rotation,
-        (Rotation.from_quat(SEEDED_QUATS[:2]),),
-        r"R.as_matrix\(\) must have shape \(3, 3\), got shape \(2, 3, 3\)",
+        (np.zeros((2, 3, 4)),),
+        r"R must have shape \(3, 3\) or \(N, 3, 3\), got shape \(2, 3, 4\)",
     ),
-    (tr.from_quaternion, ([0, 0, 1],), r"q must have shape \(4,\), got shape \(3,\)"),
-    (tr.from_quaternion, (1.0,), r"q must have shape \(4,\), got shape \(\)"),
-    (tr.from_rotvec, ([0, 0, 0, 1],), r"v must have shape \(3,\), got shape \(4,\)"),
-    (tr.from_rotvec, ([0, 0, 0], np.zeros(4)), r"t must have shape \(3,\), got shape \(4,\)"),
-    (tr.from_euler, ("xyz", [0, 0, 0], [0]), r"t must have shape \(3,\), got shape \(1,\)"),
-    (tr.as_quaternion, (np.eye(3),), r"tf must have shape \(4, 4\), got shape \(3, 3\)"),
-    (tr.as_rotvec, (np.eye(5),), r"tf must have shape \(4, 4\), got shape \(5, 5\)"),
-    (tr.as_euler, (np.zeros(16), "xyz"), r"tf must have shape \(4, 4\), got shape \(16,\)"),
+    (tr.from_quaternion, ([0, 0, 1],), r"q must have shape \(4,\) or \(N, 4\), got shape \(3,\)"),
+    (tr.from_quaternion, (1.0,), r"q must have shape \(4,\) or \(N, 4\), got shape \(\)"),
+    (tr.from_rotvec, ([0, 0, 0, 1],), rf"v must have shape {V3}, got shape \(4,\)"),
+    (tr.from_rotvec, ([0, 0, 0], np.zeros(4)), rf"t must have shape {V3}, got shape \(4,\)"),
+    (tr.from_euler, ("xyz", [0, 0, 0], [0]), rf"t must have shape {V3}, got shape \(1,\)"),
+    (tr.as_quaternion, (np.eye(3),), rf"tf must have shape {TFS}, got shape \(3, 3\)"),
+    (tr.as_rotvec, (np.eye(5),), rf"tf must have shape {TFS}, got shape \(5, 5\)"),
+    (tr.as_euler, (np.zeros(16), "xyz"), rf"tf must have shape {TFS}, got shape \(16,\)"),
+    (tr.orthonormalize, (np.zeros((2, 3, 3)),), rf"tf must have shape {TFS}, got shape"),
+    (tr.invert, (np.zeros((4, 4, 4, 4)),), rf"tf must have shape {TFS}, got shape"),
+    (tr.compose, (np.eye(4), np.eye(3)), rf"tfs\[1\] must have shape {TFS}, got shape"),
+    (tr.about_axis, ([[0, 0, 1]], 1.0), r"axis must have shape \(3,\), got shape \(1, 3\)"),
+    (tr.about_axis, ([0, 0, 1], np.zeros((2, 2))), r"angle must be a float or have shape \(N,\)"),
     (
         tr.rotation_part,
         (np.eye(2),),
-        r"tf must have shape \(4, 4\) or \(3, 3\), got shape \(2, 2\)",
+        r"tf must have shape \(4, 4\), \(N, 4, 4\), \(3, 3\) or \(N, 3, 3\), got shape \(2, 2\)",
     ),
     (
         tr.translation_part,
         (np.zeros((4, 3)),),
-        r"tf must have shape \(4, 4\) or \(3, 3\), got shape \(4, 3\)",
+        r"tf must have shape \(4, 4\), \(N, 4, 4\), \(3, 3\) or \(N, 3, 3\), got shape \(4, 3\)",
     ),
 ]
 
@@ -564,15 +574,23 @@ def test_wrong_shape_raises(func, args, match):
         ("xyz", [1.0, 2.0]),
         ("xyz", [1.0, 2.0, 3.0, 4.0]),
         ("ZX", [1.0]),
-        ("x", [1.0, 2.0]),
         ("xyz", 1.0),
+        ("xy", np.zeros((2, 3))),
     ],
 )
 def test_from_euler_wrong_number_of_angles_raises(seq, angles):
     with pytest.raises(ValueError):
         Rotation.from_euler(seq, angles)  # SciPy rejects these too
-    with pytest.raises(ValueError, match=rf"angles must have shape \({len(seq)},\) for seq"):
+    k = len(seq)
+    with pytest.raises(ValueError, match=rf"angles must have shape \({k},\) or \(N, {k}\) for seq"):
         tr.from_euler(seq, angles)
+
+
+@pytest.mark.parametrize("angles", [np.zeros((2, 2)), np.zeros((1, 1, 1))])
+def test_from_euler_one_axis_wrong_shape_raises(angles):
+    match = r"angles must have shape \(\), \(1,\), \(N,\) or \(N, 1\) for seq 'x'"
+    with pytest.raises(ValueError, match=match):
+        tr.from_euler("x", angles)
 
 
 BAD_SEQS = [

@@ -198,6 +198,10 @@ static inline void pos_euler_to_quat(double* q, const double* angles, const int*
                                      int intrinsic, double scale) {
     double e[4];
     int i;
+    q[0] = 0.0;
+    q[1] = 0.0;
+    q[2] = 0.0;
+    q[3] = 1.0;
     for (i = 0; i < n; i++) {
         const double a = scale == 1.0 ? angles[i] : angles[i] * scale;
         e[0] = 0.0;
