@@ -534,3 +534,131 @@ def test_with_nesting_limit_is_an_error_not_a_corruption(tree):
     # A stray __exit__ with nothing entered does nothing.
     assert cs.__exit__(None, None, None) is False
     assert not cs.locked
+
+
+# --------------------------------------------------------------------------- #
+# ninpos.transforms: every helper, single and stacked, with bad input.  The
+# dtype rule is the library's (integer, float32, float64 accepted); a rejected
+# call leaves its (read-only) arguments unchanged.
+# --------------------------------------------------------------------------- #
+
+from ninpos import transforms as _tr  # noqa: E402
+
+_TF1 = np.eye(4)
+_TF1[:3, 3] = [1.0, 2.0, 3.0]
+_TFN = np.stack([_TF1, _TF1, _TF1])
+
+#: helper name -> (call taking the value under test, a good single, a good stack)
+TRANSFORM_ARGS = {
+    "translation": (lambda x: _tr.translation(x), np.zeros(3), np.zeros((3, 3))),
+    "from_rotvec": (lambda x: _tr.from_rotvec(x), np.zeros(3), np.zeros((3, 3))),
+    "from_rotvec-t": (lambda x: _tr.from_rotvec(np.zeros(3), x), np.zeros(3), np.zeros((3, 3))),
+    "from_quaternion": (lambda x: _tr.from_quaternion(x), np.array([0.0, 0, 0, 1]),
+                        np.tile([0.0, 0, 0, 1], (3, 1))),
+    "from_euler": (lambda x: _tr.from_euler("xyz", x), np.zeros(3), np.zeros((3, 3))),
+    "from_euler-1": (lambda x: _tr.from_euler("z", x), np.zeros(1), np.zeros((3, 1))),
+    "from_rotation": (lambda x: _tr.from_rotation(x), np.eye(3), np.stack([np.eye(3)] * 3)),
+    "about_axis-angle": (lambda x: _tr.about_axis([0, 0, 1], x), np.zeros(()), np.zeros(3)),
+    "about_axis-t": (lambda x: _tr.about_axis([0, 0, 1], 0.0, x), np.zeros(3), np.zeros((3, 3))),
+    "as_quaternion": (lambda x: _tr.as_quaternion(x), _TF1, _TFN),
+    "as_rotvec": (lambda x: _tr.as_rotvec(x), _TF1, _TFN),
+    "as_euler": (lambda x: _tr.as_euler(x, "zyx"), _TF1, _TFN),
+    "rotation_part": (lambda x: _tr.rotation_part(x), _TF1, _TFN),
+    "translation_part": (lambda x: _tr.translation_part(x), _TF1, _TFN),
+    "orthonormalize": (lambda x: _tr.orthonormalize(x), _TF1, _TFN),
+    "invert": (lambda x: _tr.invert(x), _TF1, _TFN),
+    "compose": (lambda x: _tr.compose(_TF1, x), _TF1, _TFN),
+}
+_BAD_DTYPES = [np.complex128, np.bool_, np.float16, np.longdouble, object, "U3"]
+
+
+def _frozen(a):
+    a = np.array(a)
+    a.flags.writeable = False
+    return a
+
+
+@pytest.mark.parametrize("stack", [False, True], ids=["single", "stack"])
+@pytest.mark.parametrize("name", list(TRANSFORM_ARGS))
+def test_transforms_good_dtypes_are_converted_exactly(name, stack):
+    call, single, many = TRANSFORM_ARGS[name]
+    good = many if stack else single
+    ref = call(good)
+    for dt in (np.int32, np.float32, ">f8"):
+        np.testing.assert_array_equal(call(good.astype(dt)), ref)
+    if good.ndim >= 2:
+        np.testing.assert_array_equal(call(np.asfortranarray(good)), ref)
+    np.testing.assert_array_equal(call(good.tolist()), ref)
+
+
+@pytest.mark.parametrize("dtype", _BAD_DTYPES, ids=str)
+@pytest.mark.parametrize("stack", [False, True], ids=["single", "stack"])
+@pytest.mark.parametrize("name", list(TRANSFORM_ARGS))
+def test_transforms_bad_dtypes_raise_type_error(name, stack, dtype):
+    call, single, many = TRANSFORM_ARGS[name]
+    bad = _frozen((many if stack else single).astype(dtype))
+    before = bad.copy()
+    with pytest.raises(TypeError, match="must be a real numeric array, got dtype"):
+        call(bad)
+    np.testing.assert_array_equal(bad, before)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf], ids=["nan", "inf", "-inf"])
+@pytest.mark.parametrize("stack", [False, True], ids=["single", "stack"])
+@pytest.mark.parametrize("name", list(TRANSFORM_ARGS))
+def test_transforms_non_finite_raise(name, stack, value):
+    call, single, many = TRANSFORM_ARGS[name]
+    bad = (many if stack else single).astype(float)
+    bad.flat[bad.size // 2 if stack else 0] = value
+    bad = _frozen(bad)
+    before = bad.copy()
+    with pytest.raises(ValueError, match="contains NaN or inf"):
+        call(bad)
+    np.testing.assert_array_equal(bad, before)
+
+
+@pytest.mark.parametrize("name", list(TRANSFORM_ARGS))
+def test_transforms_wrong_shapes_raise(name):
+    call, single, many = TRANSFORM_ARGS[name]
+    # One more column than the single value, or (2, 2) for scalar-like angles.
+    wider = (np.zeros((2, 2)) if single.shape in ((), (1,))
+             else np.zeros(single.shape[:-1] + (single.shape[-1] + 1,)))
+    for bad in (np.zeros((2, 2, 2, 2)), wider):
+        with pytest.raises(ValueError, match="must (have shape|be a float or have shape)"):
+            call(_frozen(bad))
+
+
+@pytest.mark.parametrize("name", ["from_rotvec", "from_quaternion", "from_euler",
+                                  "from_rotation", "about_axis-angle"])
+def test_transforms_stacks_that_do_not_broadcast_raise(name):
+    call, _single, many = TRANSFORM_ARGS[name]
+    two_t = np.zeros((2, 3))
+    calls = {
+        "from_rotvec": lambda: _tr.from_rotvec(many, two_t),
+        "from_quaternion": lambda: _tr.from_quaternion(many, two_t),
+        "from_euler": lambda: _tr.from_euler("xyz", many, two_t),
+        "from_rotation": lambda: _tr.from_rotation(many, two_t),
+        "about_axis-angle": lambda: _tr.about_axis([0, 0, 1], many, two_t),
+    }
+    with pytest.raises(ValueError, match=r"holds 3 items and t holds 2: the stacks do not "
+                                         r"broadcast"):
+        calls[name]()
+
+
+def test_transforms_zero_quaternion_axis_and_singular_raise():
+    quats = _frozen(np.array([[0.0, 0, 0, 1], [0.0, 0, 0, 0]]))
+    with pytest.raises(ValueError, match=r"^q\[1\] has zero norm; it does not represent"):
+        _tr.from_quaternion(quats)
+    with pytest.raises(ValueError, match="^q has zero norm"):
+        _tr.from_quaternion([0, 0, 0, 0], scalar_first=True)
+    with pytest.raises(ValueError, match="^axis has zero norm"):
+        _tr.about_axis(np.zeros(3), np.zeros(4))
+    with pytest.raises(ValueError, match=r"^tf\[1\] is singular"):
+        _tr.invert(np.stack([np.eye(4), np.diag([1.0, 1.0, 0.0, 1.0])]))
+    for call in (_tr.from_euler, _tr.as_euler):
+        with pytest.raises(TypeError, match="seq must be a str"):
+            call(b"xyz", np.zeros(3)) if call is _tr.from_euler else call(np.eye(4), b"xyz")
+    with pytest.raises(TypeError, match="needs at least one transform"):
+        _tr.compose()
+    with pytest.raises(TypeError, match="obj must be a SciPy Rotation"):
+        _tr.from_scipy([[1.0, 0, 0], [0, 1, 0], [0, 0, 1]])

@@ -446,6 +446,14 @@ CALLS = {
     "translation_part": (tr.translation_part, lambda: (_TF,), {}),
     "rotation_part_planar": (tr.rotation_part, lambda: (_PLANAR,), {}),
     "translation_part_planar": (tr.translation_part, lambda: (_PLANAR,), {}),
+    "about_axis": (tr.about_axis, lambda: ([0.0, 0.0, 1.0], 0.5, [1.0, 2.0, 3.0]), {}),
+    "about_axis_stack": (tr.about_axis, lambda: ([0.0, 0.0, 1.0], [0.5, 1.0]), {}),
+    "orthonormalize": (tr.orthonormalize, lambda: (_TF,), {}),
+    "invert": (tr.invert, lambda: (_TF,), {}),
+    "compose": (tr.compose, lambda: (_TF, _TF), {}),
+    "compose_one": (tr.compose, lambda: (_TF,), {}),
+    "from_rotvec_stack": (tr.from_rotvec, lambda: (SEEDED_ROTVECS[:4], SEEDED_TRANSLATIONS[:4]), {}),
+    "as_rotvec_stack": (tr.as_rotvec, lambda: (np.array([_TF, _TF]),), {}),
 }
 
 
@@ -506,6 +514,12 @@ NONFINITE_CASES = [
     ("tf", tr.as_euler, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]), "xyz")),
     ("tf", tr.rotation_part, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]),)),
     ("tf", tr.translation_part, lambda bad: (np.array([[1, 0, bad], [0, 1, 0], [0, 0, 1]]),)),
+    ("axis", tr.about_axis, lambda bad: ([0, bad, 1], 0.0)),
+    ("angle", tr.about_axis, lambda bad: ([0, 0, 1], bad)),
+    ("t", tr.about_axis, lambda bad: ([0, 0, 1], 0.0, [bad, 0, 0])),
+    ("tf", tr.orthonormalize, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]),)),
+    ("tf", tr.invert, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]),)),
+    (r"tfs\[1\]", tr.compose, lambda bad: (np.eye(4), homogeneous(np.eye(3), [bad, 0, 0]))),
 ]
 
 
@@ -661,12 +675,18 @@ REQUIRED_ARG_CALLS = [
     pytest.param("tf", lambda x: tr.as_euler(x, "xyz"), id="as_euler"),
     pytest.param("tf", lambda x: tr.rotation_part(x), id="rotation_part"),
     pytest.param("tf", lambda x: tr.translation_part(x), id="translation_part"),
+    pytest.param("axis", lambda x: tr.about_axis(x, 0.0), id="about_axis-axis"),
+    pytest.param("angle", lambda x: tr.about_axis([0, 0, 1], x), id="about_axis-angle"),
+    pytest.param("tf", lambda x: tr.orthonormalize(x), id="orthonormalize"),
+    pytest.param("tf", lambda x: tr.invert(x), id="invert"),
+    pytest.param(r"tfs\[0\]", lambda x: tr.compose(x, np.eye(4)), id="compose"),
 ]
 OPTIONAL_T_CALLS = [
     pytest.param(lambda t: tr.from_rotation(np.eye(3), t), id="from_rotation"),
     pytest.param(lambda t: tr.from_quaternion([0, 0, 0, 1], t), id="from_quaternion"),
     pytest.param(lambda t: tr.from_rotvec([0, 0, 0], t), id="from_rotvec"),
     pytest.param(lambda t: tr.from_euler("xyz", [0, 0, 0], t), id="from_euler"),
+    pytest.param(lambda t: tr.about_axis([0, 0, 1], 0.0, t), id="about_axis"),
 ]
 
 
