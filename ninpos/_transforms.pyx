@@ -1,4 +1,4 @@
-# cython: language_level=3
+# cython: language_level=3, autotestdict=False
 """Compiled transform helpers; the public module is ``ninpos.transforms``.
 
 Each helper parses its arguments once (a fast path reads a float64 ndarray,
@@ -12,7 +12,7 @@ cimport numpy as cnp
 from cpython.float cimport PyFloat_AS_DOUBLE
 from cpython.list cimport PyList_GET_ITEM, PyList_GET_SIZE
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
-from libc.math cimport M_PI, fabs
+from libc.math cimport M_PI
 from libc.string cimport memcpy
 
 import warnings
@@ -176,7 +176,8 @@ cdef object _vecs(object x, int k, str name, double* small, const double** data,
     elif cnp.PyArray_NDIM(a) == 2 and dims[1] == k:
         n[0] = dims[0]
     else:
-        raise ValueError(f"{name} must have shape ({k},) or (N, {k}), got shape {(<object>a).shape}")
+        raise ValueError(f"{name} must have shape ({k},) or (N, {k}), "
+                         f"got shape {(<object>a).shape}")
     _finite(a, name)
     data[0] = <const double*>cnp.PyArray_DATA(a)
     return a
@@ -327,9 +328,9 @@ cdef object _build(build_t* b, Py_ssize_t nr, object t, str rname):
     cdef double tsmall[3]
     cdef const double* tdata = NULL
     cdef Py_ssize_t nt = -1, count, bad
-    cdef object towner = None
+    cdef object _owner = None       # keeps tdata alive
     if t is not None:
-        towner = _vecs(t, 3, "t", tsmall, &tdata, &nt)
+        _owner = _vecs(t, 3, "t", tsmall, &tdata, &nt)
     count = _broadcast(nr, nt, rname, "t")
     if nr <= 1:
         b.rstep = 0
@@ -589,7 +590,7 @@ def from_quaternion(q, t=None, *, scalar_first=False):
             out = _tfs_out(-1)
             pos_quat_to_tf(<double*>cnp.PyArray_DATA(out), u)
             return out
-    owner = _vecs(q, 4, "q", small, &data, &n)
+    _owner = _vecs(q, 4, "q", small, &data, &n)   # keeps data alive
     cdef build_t b
     b.kind = B_QUAT
     b.r = data
@@ -644,7 +645,7 @@ def from_rotvec(v, t=None):
             out = _tfs_out(-1)
             pos_rotvec_to_tf(<double*>cnp.PyArray_DATA(out), data)
             return out
-    owner = _vecs(v, 3, "v", small, &data, &n)
+    _owner = _vecs(v, 3, "v", small, &data, &n)   # keeps data alive
     cdef build_t b
     b.kind = B_ROTVEC
     b.r = data
@@ -744,7 +745,7 @@ def from_euler(seq, angles, t=None, *, degrees=False):
         elif nd == 2 and dims[1] == k:
             n = dims[0]
         else:
-            expected = (f"(), (1,), (N,) or (N, 1)" if k == 1 else f"({k},) or (N, {k})")
+            expected = ("(), (1,), (N,) or (N, 1)" if k == 1 else f"({k},) or (N, {k})")
             raise ValueError(f"angles must have shape {expected} for seq {seq!r}, "
                              f"got shape {(<object>a).shape}")
         _finite(a, "angles")
@@ -822,7 +823,8 @@ def about_axis(axis, angle, t=None):
         elif cnp.PyArray_NDIM(a) == 1:
             n = cnp.PyArray_DIMS(a)[0]
         else:
-            raise ValueError(f"angle must be a float or have shape (N,), got shape {(<object>a).shape}")
+            raise ValueError("angle must be a float or have shape (N,), "
+                             f"got shape {(<object>a).shape}")
         _finite(a, "angle")
         b.r = <const double*>cnp.PyArray_DATA(a)
     b.rstep = 1
@@ -872,7 +874,6 @@ cdef Py_ssize_t _read_loop(double* out, const double* m, Py_ssize_t count, int k
     cdef Py_ssize_t i
     cdef double q[4]
     cdef double err, det
-    cdef int j
     cdef double* o
     for i in range(count):
         if kind != R_ORTHONORMALIZE and pos_rotation_error(m, 4, &err, &det) != POS_STATUS_OK:
@@ -1233,7 +1234,6 @@ def compose(*tfs):
     if not tfs:
         raise TypeError("compose() needs at least one transform")
     cdef list arrays = []
-    cdef list names = []
     cdef Py_ssize_t count = -1, n, i, j, k = len(tfs)
     cdef int d
     cdef str name

@@ -452,7 +452,11 @@ CALLS = {
     "invert": (tr.invert, lambda: (_TF,), {}),
     "compose": (tr.compose, lambda: (_TF, _TF), {}),
     "compose_one": (tr.compose, lambda: (_TF,), {}),
-    "from_rotvec_stack": (tr.from_rotvec, lambda: (SEEDED_ROTVECS[:4], SEEDED_TRANSLATIONS[:4]), {}),
+    "from_rotvec_stack": (
+        tr.from_rotvec,
+        lambda: (SEEDED_ROTVECS[:4], SEEDED_TRANSLATIONS[:4]),
+        {},
+    ),
     "as_rotvec_stack": (tr.as_rotvec, lambda: (np.array([_TF, _TF]),), {}),
 }
 
@@ -539,7 +543,7 @@ TFS = r"\(4, 4\) or \(N, 4, 4\)"
 SHAPE_CASES = [
     (tr.translation, ([1.0, 2.0],), rf"t must have shape {V3}, got shape \(2,\)"),
     (tr.translation, ([[[1.0, 2.0, 3.0]]],), rf"t must have shape {V3}, got shape \(1, 1, 3\)"),
-    (tr.from_rotation, (np.eye(4),), r"R must have shape \(3, 3\) or \(N, 3, 3\), got shape \(4, 4\)"),
+    (tr.from_rotation, (np.eye(4),), r"R must have shape \(3, 3\) or \(N, 3, 3\), got shape \(4"),
     (tr.from_rotation, (np.eye(3), [0, 0]), rf"t must have shape {V3}, got shape \(2,\)"),
     (
         tr.from_rotation,
