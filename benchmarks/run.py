@@ -61,7 +61,9 @@ def main(argv=None):
         sys.path.insert(0, ROOT)
     import pytest
 
-    from benchmarks import cases, report
+    from benchmarks import cases, report, transforms
+
+    cases.OPERATIONS.update(transforms.OPERATIONS)  # the transform helpers' tables
 
     os.makedirs(args.out, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:

@@ -227,7 +227,8 @@ def test_from_euler_matches_scipy_random(seq, angles, degrees):
 @pytest.mark.parametrize("seq", ["x", "Y", "zx", "XZ", "yz"])
 def test_from_euler_shorter_sequences_match_scipy(seq):
     angles = SEEDED_EULER_RAD[0, : len(seq)]
-    expected = Rotation.from_euler(seq, angles).as_matrix()
+    # A scalar for one axis: SciPy 1.15 makes a stack of one of a (1,) angle.
+    expected = Rotation.from_euler(seq, angles[0] if len(seq) == 1 else angles).as_matrix()
     assert_close(tr.from_euler(seq, angles)[:3, :3], expected, atol=1e-14)
 
 

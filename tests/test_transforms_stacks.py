@@ -254,7 +254,9 @@ def test_as_euler_stack_gimbal_lock_warns_once_like_scipy(seq):
         warnings.simplefilter("always")
         got = tr.as_euler(stacked(mats), seq)
     assert_close(got, expected)
-    assert [str(w.message) for w in ours] == [str(w.message) for w in theirs]
+    # SciPy 1.17 warns once per call, 1.15 once per locked item; ninpos once
+    # per call, with SciPy's message.
+    assert theirs and {str(w.message) for w in theirs} == {str(w.message) for w in ours}
     assert len(ours) == 1 and "Gimbal lock" in str(ours[0].message)
     assert ours[0].filename == __file__   # points at the caller
 
@@ -471,3 +473,34 @@ def test_bad_items_of_stacks_are_named():
     v[2, 1] = np.nan
     with pytest.raises(ValueError, match="^v contains NaN or inf"):
         tr.from_rotvec(v)
+
+
+# --------------------------------------------------------------------------- #
+# The benchmark tables compare like with like
+# --------------------------------------------------------------------------- #
+
+
+def test_benchmark_peers_agree_with_ninpos(monkeypatch):
+    """Every peer of benchmarks/transforms.py computes what ninpos computes
+    (tiny sizes; this checks the comparison, not the speed)."""
+    import importlib
+    import os
+
+    monkeypatch.setenv("NINPOS_BENCH_MODE", "tiny")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    monkeypatch.syspath_prepend(root)
+    cases = importlib.reload(importlib.import_module("benchmarks.cases"))
+    mod = importlib.reload(importlib.import_module("benchmarks.transforms"))
+    checked = 0
+    for op, (fn, _label, sizes) in mod.OPERATIONS.items():
+        for size in sizes:
+            impls = fn(size)
+            ref = np.asarray(impls["ninpos"].result(), dtype=float)
+            for name, case in impls.items():
+                if isinstance(case, cases.Skip):
+                    continue
+                got = np.asarray(case.result(), dtype=float)
+                assert got.shape == ref.shape, (op, size, name)
+                assert_allclose(got, ref, rtol=0, atol=1e-9, err_msg=f"{op} {size} {name}")
+                checked += 1
+    assert checked >= 60
