@@ -13,7 +13,7 @@ from cpython.float cimport PyFloat_AS_DOUBLE
 from cpython.list cimport PyList_GET_ITEM, PyList_GET_SIZE
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.math cimport M_PI
-from libc.string cimport memcpy
+from libc.string cimport memcpy, memset
 
 import warnings
 
@@ -46,6 +46,9 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     void pos_tf_to_quat(double* q, const double* m16)
     void pos_quat_to_rotvec(double* v, const double* q)
     int pos_quat_to_euler(double* angles, const double* q, const int* axes, int intrinsic)
+    Py_ssize_t POS_STREAM_MIN
+    void pos_store16(double* dst, const double* src, int stream)
+    void pos_stream_end()
 
 
 # What one loop builds (``_build``) or reads (``_read``).
@@ -109,9 +112,18 @@ cdef cnp.ndarray _as_f64(object x, str name):
 
 
 cdef inline bint _read_small(object x, int k, double* out):
-    """Read a list or tuple of ``k`` Python floats or ints into ``out``."""
+    """Read a float64 ndarray of shape (k,), or a list or tuple of ``k``
+    Python floats or ints, into ``out`` (False for anything else)."""
     cdef Py_ssize_t i
     cdef object item
+    cdef const double* p
+    if _is_plain_f64(x):
+        if cnp.PyArray_NDIM(<cnp.ndarray>x) != 1 or cnp.PyArray_DIMS(<cnp.ndarray>x)[0] != k:
+            return False
+        p = <const double*>cnp.PyArray_DATA(<cnp.ndarray>x)
+        for i in range(k):
+            out[i] = p[i]
+        return True
     if type(x) is list:
         if PyList_GET_SIZE(x) != k:
             return False
@@ -256,55 +268,107 @@ ctypedef struct build_t:
     double axis[3]          # unit axis of B_AXIS
 
 
+cdef inline void _put_t(double* o, const double* t) noexcept nogil:
+    if t != NULL:
+        o[3] = t[0]
+        o[7] = t[1]
+        o[11] = t[2]
+
+
 cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept nogil:
-    """Fill ``count`` transforms; return the index of a failing item or -1."""
+    """Fill ``count`` transforms; return the index of a failing item or -1.
+
+    One loop per kind, with the parameters in locals, so that the compiler
+    sees a plain loop over independent items.  Each transform is built in
+    ``m`` and stored (streamed past the caches for large stacks)."""
     cdef Py_ssize_t i
     cdef const double* r = b.r
     cdef const double* t = b.t
-    cdef double* o
-    cdef double err, det
-    cdef int j
-    for i in range(count):
-        o = out + 16 * i
-        if b.kind == B_ROTVEC:
-            pos_rotvec_to_tf(o, r)
-        elif b.kind == B_QUAT:
-            if pos_quat_any_to_tf(o, r, b.scalar_first) != POS_STATUS_OK:
+    cdef Py_ssize_t rs = b.rstep, ts = b.tstep
+    cdef double* o = out
+    cdef double m[16]
+    cdef double err, det, scale = b.scale
+    cdef int j, sf = b.scalar_first, naxes = b.naxes, intrinsic = b.intrinsic
+    cdef int stream = count >= POS_STREAM_MIN
+    cdef int axes[3]
+    cdef double axis[3]
+    for j in range(3):
+        axes[j] = b.axes[j]
+        axis[j] = b.axis[j]
+    if b.kind == B_TRANSLATION:
+        for i in range(count):
+            pos_translation(m, t)
+            pos_store16(o, m, stream)
+            o += 16
+            t += ts
+    elif b.kind == B_ROTVEC:
+        for i in range(count):
+            pos_rotvec_to_tf(m, r)
+            _put_t(m, t)
+            pos_store16(o, m, stream)
+            o += 16
+            r += rs
+            t += ts
+    elif b.kind == B_QUAT:
+        for i in range(count):
+            if pos_quat_any_to_tf(m, r, sf) != POS_STATUS_OK:
+                pos_stream_end()
                 return i
-        elif b.kind == B_EULER:
-            pos_euler_to_tf(o, r, b.axes, b.naxes, b.intrinsic, b.scale)
-        elif b.kind == B_AXIS:
-            pos_about_axis(o, b.axis, r[0] * b.scale)
-        elif b.kind == B_MATRIX:
+            _put_t(m, t)
+            pos_store16(o, m, stream)
+            o += 16
+            r += rs
+            t += ts
+    elif b.kind == B_EULER:
+        for i in range(count):
+            pos_euler_to_tf(m, r, axes, naxes, intrinsic, scale)
+            _put_t(m, t)
+            pos_store16(o, m, stream)
+            o += 16
+            r += rs
+            t += ts
+    elif b.kind == B_AXIS:
+        for i in range(count):
+            pos_about_axis(m, axis, r[0])
+            _put_t(m, t)
+            pos_store16(o, m, stream)
+            o += 16
+            r += rs
+            t += ts
+    elif b.kind == B_MATRIX:
+        for i in range(count):
             if pos_rotation_error(r, 3, &err, &det) != POS_STATUS_OK:
+                pos_stream_end()
                 return i
             for j in range(3):
-                o[4 * j] = r[3 * j]
-                o[4 * j + 1] = r[3 * j + 1]
-                o[4 * j + 2] = r[3 * j + 2]
-                o[4 * j + 3] = 0.0
-            o[12] = 0.0
-            o[13] = 0.0
-            o[14] = 0.0
-            o[15] = 1.0
-        elif b.kind == B_TF:
+                m[4 * j] = r[3 * j]
+                m[4 * j + 1] = r[3 * j + 1]
+                m[4 * j + 2] = r[3 * j + 2]
+                m[4 * j + 3] = 0.0
+            m[12] = 0.0
+            m[13] = 0.0
+            m[14] = 0.0
+            m[15] = 1.0
+            _put_t(m, t)
+            pos_store16(o, m, stream)
+            o += 16
+            r += rs
+            t += ts
+    elif b.kind == B_TF:
+        for i in range(count):
             if (pos_check_last_row(r, 4) != POS_STATUS_OK
                     or pos_rotation_error(r, 4, &err, &det) != POS_STATUS_OK):
+                pos_stream_end()
                 return i
-            memcpy(o, r, 12 * sizeof(double))
-            o[12] = 0.0
-            o[13] = 0.0
-            o[14] = 0.0
-            o[15] = 1.0
-        if t != NULL:
-            if b.kind == B_TRANSLATION:
-                pos_translation(o, t)
-            else:
-                o[3] = t[0]
-                o[7] = t[1]
-                o[11] = t[2]
-            t += b.tstep
-        r += b.rstep
+            memcpy(m, r, 12 * sizeof(double))
+            m[12] = 0.0
+            m[13] = 0.0
+            m[14] = 0.0
+            m[15] = 1.0
+            pos_store16(o, m, stream)
+            o += 16
+            r += rs
+    pos_stream_end()
     return -1
 
 
@@ -383,6 +447,7 @@ cdef object _rotations(object R, bint from_object, str shown, object t):
     cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
     cdef int nd = cnp.PyArray_NDIM(a)
     cdef build_t b
+    memset(&b, 0, sizeof(build_t))
     cdef int d = dims[nd - 1] if nd >= 2 else 0
     if not (nd in (2, 3) and dims[nd - 2] == d and (d == 3 or (d == 4 and from_object))):
         expected = ("(3, 3), (N, 3, 3), (4, 4) or (N, 4, 4)" if from_object
@@ -443,6 +508,7 @@ def translation(t):
     if t is None:
         raise TypeError("t must be a numeric array, got None")
     cdef build_t b
+    memset(&b, 0, sizeof(build_t))
     b.kind = B_TRANSLATION
     b.r = NULL
     b.rstep = 0
@@ -592,6 +658,7 @@ def from_quaternion(q, t=None, *, scalar_first=False):
             return out
     _owner = _vecs(q, 4, "q", small, &data, &n)   # keeps data alive
     cdef build_t b
+    memset(&b, 0, sizeof(build_t))
     b.kind = B_QUAT
     b.r = data
     b.rstep = 4
@@ -647,6 +714,7 @@ def from_rotvec(v, t=None):
             return out
     _owner = _vecs(v, 3, "v", small, &data, &n)   # keeps data alive
     cdef build_t b
+    memset(&b, 0, sizeof(build_t))
     b.kind = B_ROTVEC
     b.r = data
     b.rstep = 3
@@ -704,6 +772,7 @@ def from_euler(seq, angles, t=None, *, degrees=False):
     ValueError: Expected consecutive axes to be different, got xxy
     """
     cdef build_t b
+    memset(&b, 0, sizeof(build_t))
     cdef bint intrinsic
     cdef int k = _parse_seq(seq, False, b.axes, &intrinsic)
     cdef double small[3]
@@ -793,6 +862,7 @@ def about_axis(axis, angle, t=None):
     (7, 4, 4)
     """
     cdef build_t b
+    memset(&b, 0, sizeof(build_t))
     cdef double small[3]
     cdef double ang
     cdef const double* data

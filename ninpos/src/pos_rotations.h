@@ -42,6 +42,38 @@
 #endif
 
 /* ------------------------------------------------------------------------- */
+/* Streaming stores                                                          */
+/* ------------------------------------------------------------------------- */
+
+/* Stacks of more than POS_STREAM_MIN transforms (4 MB) are larger than the
+   caches: their 4x4s are written with non-temporal stores (SSE2 on x86-64),
+   which skip reading each output line into the cache first.  Same values,
+   written in a different way; pos_stream_end() must follow the last one. */
+#define POS_STREAM_MIN 32768
+
+#if defined(__SSE2__) || defined(_M_X64)
+#include <emmintrin.h>
+#include <stdint.h>
+#define POS_HAVE_STREAM 1
+static inline void pos_store16(double* dst, const double* src, int stream) {
+    int k;
+    if (stream && ((uintptr_t)dst & 15) == 0) {
+        for (k = 0; k < 16; k += 2) _mm_stream_pd(dst + k, _mm_loadu_pd(src + k));
+    } else {
+        memcpy(dst, src, 16 * sizeof(double));
+    }
+}
+static inline void pos_stream_end(void) { _mm_sfence(); }
+#else
+#define POS_HAVE_STREAM 0
+static inline void pos_store16(double* dst, const double* src, int stream) {
+    (void)stream;
+    memcpy(dst, src, 16 * sizeof(double));
+}
+static inline void pos_stream_end(void) {}
+#endif
+
+/* ------------------------------------------------------------------------- */
 /* Builders                                                                  */
 /* ------------------------------------------------------------------------- */
 
@@ -156,17 +188,19 @@ static inline int pos_quat_any_to_tf(double* out16, const double* q, int scalar_
    series of sin(angle / 2) / angle below 1e-3 rad). */
 static inline void pos_rotvec_to_quat(double* q, const double* v) {
     const double angle = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    /* sin and cos of the same argument, both always: one sincos call. */
+    const double s = sin(angle / 2), c = cos(angle / 2);
     double scale;
     if (angle <= 1e-3) {
         const double a2 = angle * angle;
         scale = 0.5 - a2 / 48 + a2 * a2 / 3840;
     } else {
-        scale = sin(angle / 2) / angle;
+        scale = s / angle;
     }
     q[0] = v[0] * scale;
     q[1] = v[1] * scale;
     q[2] = v[2] * scale;
-    q[3] = cos(angle / 2);
+    q[3] = c;
 }
 
 static inline void pos_rotvec_to_tf(double* out16, const double* v) {
@@ -203,7 +237,7 @@ static inline void pos_euler_to_quat(double* q, const double* angles, const int*
     q[2] = 0.0;
     q[3] = 1.0;
     for (i = 0; i < n; i++) {
-        const double a = scale == 1.0 ? angles[i] : angles[i] * scale;
+        const double a = angles[i] * scale;
         e[0] = 0.0;
         e[1] = 0.0;
         e[2] = 0.0;
