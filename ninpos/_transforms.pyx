@@ -9,7 +9,7 @@ dropped and a ``ValueError`` names the argument (and the item of a stack).
 """
 
 cimport numpy as cnp
-from cpython.float cimport PyFloat_AS_DOUBLE
+from cpython.float cimport PyFloat_AS_DOUBLE, PyFloat_Check
 from cpython.list cimport PyList_GET_ITEM, PyList_GET_SIZE
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.math cimport M_PI
@@ -129,7 +129,7 @@ cdef inline bint _read_small(object x, int k, double* out):
             return False
         for i in range(k):
             item = <object>PyList_GET_ITEM(x, i)
-            if type(item) is float:
+            if PyFloat_Check(item):         # float and numpy.float64
                 out[i] = PyFloat_AS_DOUBLE(item)
             elif type(item) is int:
                 out[i] = <double>item
@@ -141,7 +141,7 @@ cdef inline bint _read_small(object x, int k, double* out):
             return False
         for i in range(k):
             item = <object>PyTuple_GET_ITEM(x, i)
-            if type(item) is float:
+            if PyFloat_Check(item):
                 out[i] = PyFloat_AS_DOUBLE(item)
             elif type(item) is int:
                 out[i] = <double>item
@@ -149,6 +149,11 @@ cdef inline bint _read_small(object x, int k, double* out):
                 return False
         return True
     return False
+
+
+cdef inline bint _set1(double* out, object x):
+    out[0] = PyFloat_AS_DOUBLE(x)
+    return True
 
 
 cdef inline str _item(str name, Py_ssize_t n, Py_ssize_t i):
@@ -281,7 +286,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
     One loop per kind, with the parameters in locals, so that the compiler
     sees a plain loop over independent items.  Each transform is built in
     ``m`` and stored (streamed past the caches for large stacks)."""
-    cdef Py_ssize_t i
+    cdef Py_ssize_t i, _i
     cdef const double* r = b.r
     cdef const double* t = b.t
     cdef Py_ssize_t rs = b.rstep, ts = b.tstep
@@ -296,13 +301,13 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
         axes[j] = b.axes[j]
         axis[j] = b.axis[j]
     if b.kind == B_TRANSLATION:
-        for i in range(count):
+        for _i in range(count):
             pos_translation(m, t)
             pos_store16(o, m, stream)
             o += 16
             t += ts
     elif b.kind == B_ROTVEC:
-        for i in range(count):
+        for _i in range(count):
             pos_rotvec_to_tf(m, r)
             _put_t(m, t)
             pos_store16(o, m, stream)
@@ -320,7 +325,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             r += rs
             t += ts
     elif b.kind == B_EULER:
-        for i in range(count):
+        for _i in range(count):
             pos_euler_to_tf(m, r, axes, naxes, intrinsic, scale)
             _put_t(m, t)
             pos_store16(o, m, stream)
@@ -328,7 +333,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             r += rs
             t += ts
     elif b.kind == B_AXIS:
-        for i in range(count):
+        for _i in range(count):
             pos_about_axis(m, axis, r[0])
             _put_t(m, t)
             pos_store16(o, m, stream)
@@ -785,13 +790,8 @@ def from_euler(seq, angles, t=None, *, degrees=False):
     b.naxes = k
     b.intrinsic = intrinsic
     b.scale = DEG if degrees else 1.0
-    if k == 1 and type(angles) is float:
-        small[0] = PyFloat_AS_DOUBLE(angles)
-        b.r = small
-        n = -1
-        if pos_check_finite(small, 1) != POS_STATUS_OK:
-            raise ValueError("angles contains NaN or inf")
-    elif _read_small(angles, k, small):
+    if ((k == 1 and PyFloat_Check(angles) and _set1(small, angles))
+            or _read_small(angles, k, small)):
         if pos_check_finite(small, k) != POS_STATUS_OK:
             raise ValueError("angles contains NaN or inf")
         if t is None:
@@ -876,7 +876,7 @@ def about_axis(axis, angle, t=None):
         raise ValueError("axis has zero norm; it does not define a rotation axis")
     b.kind = B_AXIS
     b.scale = 1.0
-    if type(angle) is float or type(angle) is int:
+    if PyFloat_Check(angle) or type(angle) is int:
         ang = angle
         if pos_check_finite(&ang, 1) != POS_STATUS_OK:
             raise ValueError("angle contains NaN or inf")
