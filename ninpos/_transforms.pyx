@@ -564,7 +564,9 @@ def from_rotation(R, t=None):
     m = _matrix_of(R)
     if m is None:
         return _rotations(R, False, "R", t)
-    return _rotations(m, True, "R.as_matrix()", t)
+    # Rotations only: a RigidTransform's own translation would clash with t
+    # (from_scipy reads those).
+    return _rotations(m, False, "R.as_matrix()", t)
 
 
 def from_scipy(obj):

@@ -161,6 +161,9 @@ def test_from_scipy_rigid_transform_single_and_stack():
     assert_close(tr.from_scipy(rigid[2]), rigid[2].as_matrix())
     assert tr.from_scipy(rigid[2]).shape == (4, 4)
     assert_close(tr.as_euler(rigid, "zyx"), rot.as_euler("zyx"))
+    assert_close(tr.translation_part(rigid), t)
+    with pytest.raises(ValueError, match=r"R.as_matrix\(\) must have shape \(3, 3\) or"):
+        tr.from_rotation(rigid, t)
 
 
 def test_from_scipy_single_rotation_and_bad_input():
