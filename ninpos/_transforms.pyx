@@ -25,10 +25,6 @@ cnp.import_array()
 
 cdef extern from "ninpos/src/pos_rotations.h" nogil:
     int POS_STATUS_OK "POS_OK"
-    int POS_STATUS_NONFINITE "POS_ERR_NONFINITE"
-    int POS_STATUS_LAST_ROW "POS_ERR_LAST_ROW"
-    int POS_STATUS_ZERO_NORM "POS_ERR_ZERO_NORM"
-    int POS_STATUS_SINGULAR "POS_ERR_SINGULAR"
     double POS_ROT_TOL
     void pos_translation(double* out16, const double* t3)
     void pos_about_axis(double* out16, const double* unit_axis3, double angle)
