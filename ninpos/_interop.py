@@ -1,10 +1,9 @@
 """Interop: SciPy rotations and rigid transforms, ROS transform messages.
 
 Re-exported by ``ninpos.transforms``; imports neither SciPy nor any ROS
-package unless given one of their objects.
+package unless given one of their objects.  (``transforms.from_scipy``, which
+reads matrices, is compiled with the other builders.)
 
-* ``from_scipy(x)``: a SciPy ``Rotation`` or ``RigidTransform`` of one or N
-  to a float64 ``(4, 4)`` or ``(N, 4, 4)``.
 * ``to_scipy(tf)``: a ``(4, 4)`` or ``(N, 4, 4)`` rigid transform (or a
   Rigid3 ``CoordTf`` or ``Bridge``) to a SciPy ``RigidTransform``.
 * ``from_ros(msg)``: anything shaped like ``geometry_msgs/Transform`` or
@@ -29,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["from_ros", "from_scipy", "to_ros", "to_scipy"]
+__all__ = ["from_ros", "to_ros", "to_scipy"]
 
 # tf2 refuses a quaternion whose squared norm is further than this from 1
 # (``QUATERNION_NORMALIZATION_TOLERANCE``), and normalises the others.
@@ -55,48 +54,6 @@ def _rigid_stack(tf: Any, what: str) -> np.ndarray:
         except ValueError as exc:
             raise ValueError(f"{label} is not a rigid transform: {exc}") from None
     return out
-
-
-def from_scipy(x: Any) -> np.ndarray:
-    """A SciPy ``Rotation`` or ``RigidTransform`` as homogeneous matrices.
-
-    Parameters
-    ----------
-    x : scipy.spatial.transform.Rotation or RigidTransform
-        One transform or a stack of N.
-
-    Returns
-    -------
-    ndarray, shape (4, 4) or (N, 4, 4)
-        float64; a rotation has a zero translation.  A stack of one, as SciPy
-        makes from ``[q]``, stays a stack: ``(1, 4, 4)``.
-
-    Raises
-    ------
-    TypeError
-        ``x`` is not one of those SciPy objects.
-
-    Examples
-    --------
-    >>> from scipy.spatial.transform import Rotation
-    >>> from ninpos import transforms
-    >>> transforms.from_scipy(Rotation.from_rotvec([0.0, 0.0, 0.5])).shape
-    (4, 4)
-    """
-    if type(x).__module__.startswith("scipy."):
-        from scipy.spatial import transform as st  # type: ignore[import-untyped, unused-ignore]
-
-        if isinstance(x, st.Rotation):
-            r = np.asarray(x.as_matrix(), dtype=np.float64)
-            out = np.zeros(r.shape[:-2] + (4, 4))
-            out[..., :3, :3] = r
-            out[..., 3, 3] = 1.0
-            return out
-        rigid = getattr(st, "RigidTransform", None)
-        if rigid is not None and isinstance(x, rigid):
-            return np.array(x.as_matrix(), dtype=np.float64)
-    raise TypeError(f"from_scipy takes a scipy.spatial.transform Rotation or RigidTransform, "
-                    f"got {type(x).__name__}")
 
 
 def to_scipy(tf: Any) -> Any:

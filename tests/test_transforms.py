@@ -2,6 +2,7 @@
 
 import doctest
 import functools
+import inspect
 import itertools
 import warnings
 
@@ -121,9 +122,11 @@ def test_module_docstring_documents_layout_and_convention():
 
 @pytest.mark.parametrize("name", tr.__all__)
 def test_every_public_function_has_examples(name):
-    doc = getattr(tr, name).__doc__
-    assert "Parameters" in doc and "Returns" in doc
-    assert "Examples\n    --------\n    >>> " in doc
+    # cleandoc: Python 3.13 strips docstring indentation at compile time,
+    # Cython and older Pythons keep it.
+    doc = inspect.cleandoc(getattr(tr, name).__doc__)
+    assert "\nParameters\n----------\n" in doc and "\nReturns\n-------\n" in doc
+    assert "\nExamples\n--------\n>>> " in doc
 
 
 # --------------------------------------------------------------------------- #
@@ -224,7 +227,8 @@ def test_from_euler_matches_scipy_random(seq, angles, degrees):
 @pytest.mark.parametrize("seq", ["x", "Y", "zx", "XZ", "yz"])
 def test_from_euler_shorter_sequences_match_scipy(seq):
     angles = SEEDED_EULER_RAD[0, : len(seq)]
-    expected = Rotation.from_euler(seq, angles).as_matrix()
+    # A scalar for one axis: SciPy 1.15 makes a stack of one of a (1,) angle.
+    expected = Rotation.from_euler(seq, angles[0] if len(seq) == 1 else angles).as_matrix()
     assert_close(tr.from_euler(seq, angles)[:3, :3], expected, atol=1e-14)
 
 
@@ -443,6 +447,18 @@ CALLS = {
     "translation_part": (tr.translation_part, lambda: (_TF,), {}),
     "rotation_part_planar": (tr.rotation_part, lambda: (_PLANAR,), {}),
     "translation_part_planar": (tr.translation_part, lambda: (_PLANAR,), {}),
+    "about_axis": (tr.about_axis, lambda: ([0.0, 0.0, 1.0], 0.5, [1.0, 2.0, 3.0]), {}),
+    "about_axis_stack": (tr.about_axis, lambda: ([0.0, 0.0, 1.0], [0.5, 1.0]), {}),
+    "orthonormalize": (tr.orthonormalize, lambda: (_TF,), {}),
+    "invert": (tr.invert, lambda: (_TF,), {}),
+    "compose": (tr.compose, lambda: (_TF, _TF), {}),
+    "compose_one": (tr.compose, lambda: (_TF,), {}),
+    "from_rotvec_stack": (
+        tr.from_rotvec,
+        lambda: (SEEDED_ROTVECS[:4], SEEDED_TRANSLATIONS[:4]),
+        {},
+    ),
+    "as_rotvec_stack": (tr.as_rotvec, lambda: (np.array([_TF, _TF]),), {}),
 }
 
 
@@ -503,6 +519,12 @@ NONFINITE_CASES = [
     ("tf", tr.as_euler, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]), "xyz")),
     ("tf", tr.rotation_part, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]),)),
     ("tf", tr.translation_part, lambda bad: (np.array([[1, 0, bad], [0, 1, 0], [0, 0, 1]]),)),
+    ("axis", tr.about_axis, lambda bad: ([0, bad, 1], 0.0)),
+    ("angle", tr.about_axis, lambda bad: ([0, 0, 1], bad)),
+    ("t", tr.about_axis, lambda bad: ([0, 0, 1], 0.0, [bad, 0, 0])),
+    ("tf", tr.orthonormalize, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]),)),
+    ("tf", tr.invert, lambda bad: (homogeneous(np.eye(3), [bad, 0, 0]),)),
+    (r"tfs\[1\]", tr.compose, lambda bad: (np.eye(4), homogeneous(np.eye(3), [bad, 0, 0]))),
 ]
 
 
@@ -517,33 +539,40 @@ def test_non_finite_input_raises(argname, func, make_args, bad):
         func(*make_args(bad))
 
 
+V3 = r"\(3,\) or \(N, 3\)"
+TFS = r"\(4, 4\) or \(N, 4, 4\)"
 SHAPE_CASES = [
-    (tr.translation, ([1.0, 2.0],), r"t must have shape \(3,\), got shape \(2,\)"),
-    (tr.translation, ([[1.0, 2.0, 3.0]],), r"t must have shape \(3,\), got shape \(1, 3\)"),
-    (tr.from_rotation, (np.eye(4),), r"R must have shape \(3, 3\), got shape \(4, 4\)"),
-    (tr.from_rotation, (np.eye(3), [0, 0]), r"t must have shape \(3,\), got shape \(2,\)"),
+    (tr.translation, ([1.0, 2.0],), rf"t must have shape {V3}, got shape \(2,\)"),
+    (tr.translation, ([[[1.0, 2.0, 3.0]]],), rf"t must have shape {V3}, got shape \(1, 1, 3\)"),
+    (tr.from_rotation, (np.eye(4),), r"R must have shape \(3, 3\) or \(N, 3, 3\), got shape \(4"),
+    (tr.from_rotation, (np.eye(3), [0, 0]), rf"t must have shape {V3}, got shape \(2,\)"),
     (
         tr.from_rotation,
-        (Rotation.from_quat(SEEDED_QUATS[:2]),),
-        r"R.as_matrix\(\) must have shape \(3, 3\), got shape \(2, 3, 3\)",
+        (np.zeros((2, 3, 4)),),
+        r"R must have shape \(3, 3\) or \(N, 3, 3\), got shape \(2, 3, 4\)",
     ),
-    (tr.from_quaternion, ([0, 0, 1],), r"q must have shape \(4,\), got shape \(3,\)"),
-    (tr.from_quaternion, (1.0,), r"q must have shape \(4,\), got shape \(\)"),
-    (tr.from_rotvec, ([0, 0, 0, 1],), r"v must have shape \(3,\), got shape \(4,\)"),
-    (tr.from_rotvec, ([0, 0, 0], np.zeros(4)), r"t must have shape \(3,\), got shape \(4,\)"),
-    (tr.from_euler, ("xyz", [0, 0, 0], [0]), r"t must have shape \(3,\), got shape \(1,\)"),
-    (tr.as_quaternion, (np.eye(3),), r"tf must have shape \(4, 4\), got shape \(3, 3\)"),
-    (tr.as_rotvec, (np.eye(5),), r"tf must have shape \(4, 4\), got shape \(5, 5\)"),
-    (tr.as_euler, (np.zeros(16), "xyz"), r"tf must have shape \(4, 4\), got shape \(16,\)"),
+    (tr.from_quaternion, ([0, 0, 1],), r"q must have shape \(4,\) or \(N, 4\), got shape \(3,\)"),
+    (tr.from_quaternion, (1.0,), r"q must have shape \(4,\) or \(N, 4\), got shape \(\)"),
+    (tr.from_rotvec, ([0, 0, 0, 1],), rf"v must have shape {V3}, got shape \(4,\)"),
+    (tr.from_rotvec, ([0, 0, 0], np.zeros(4)), rf"t must have shape {V3}, got shape \(4,\)"),
+    (tr.from_euler, ("xyz", [0, 0, 0], [0]), rf"t must have shape {V3}, got shape \(1,\)"),
+    (tr.as_quaternion, (np.eye(3),), rf"tf must have shape {TFS}, got shape \(3, 3\)"),
+    (tr.as_rotvec, (np.eye(5),), rf"tf must have shape {TFS}, got shape \(5, 5\)"),
+    (tr.as_euler, (np.zeros(16), "xyz"), rf"tf must have shape {TFS}, got shape \(16,\)"),
+    (tr.orthonormalize, (np.zeros((2, 3, 3)),), rf"tf must have shape {TFS}, got shape"),
+    (tr.invert, (np.zeros((4, 4, 4, 4)),), rf"tf must have shape {TFS}, got shape"),
+    (tr.compose, (np.eye(4), np.eye(3)), rf"tfs\[1\] must have shape {TFS}, got shape"),
+    (tr.about_axis, ([[0, 0, 1]], 1.0), r"axis must have shape \(3,\), got shape \(1, 3\)"),
+    (tr.about_axis, ([0, 0, 1], np.zeros((2, 2))), r"angle must be a float or have shape \(N,\)"),
     (
         tr.rotation_part,
         (np.eye(2),),
-        r"tf must have shape \(4, 4\) or \(3, 3\), got shape \(2, 2\)",
+        r"tf must have shape \(4, 4\), \(N, 4, 4\), \(3, 3\) or \(N, 3, 3\), got shape \(2, 2\)",
     ),
     (
         tr.translation_part,
         (np.zeros((4, 3)),),
-        r"tf must have shape \(4, 4\) or \(3, 3\), got shape \(4, 3\)",
+        r"tf must have shape \(4, 4\), \(N, 4, 4\), \(3, 3\) or \(N, 3, 3\), got shape \(4, 3\)",
     ),
 ]
 
@@ -564,15 +593,23 @@ def test_wrong_shape_raises(func, args, match):
         ("xyz", [1.0, 2.0]),
         ("xyz", [1.0, 2.0, 3.0, 4.0]),
         ("ZX", [1.0]),
-        ("x", [1.0, 2.0]),
         ("xyz", 1.0),
+        ("xy", np.zeros((2, 3))),
     ],
 )
 def test_from_euler_wrong_number_of_angles_raises(seq, angles):
     with pytest.raises(ValueError):
         Rotation.from_euler(seq, angles)  # SciPy rejects these too
-    with pytest.raises(ValueError, match=rf"angles must have shape \({len(seq)},\) for seq"):
+    k = len(seq)
+    with pytest.raises(ValueError, match=rf"angles must have shape \({k},\) or \(N, {k}\) for seq"):
         tr.from_euler(seq, angles)
+
+
+@pytest.mark.parametrize("angles", [np.zeros((2, 2)), np.zeros((1, 1, 1))])
+def test_from_euler_one_axis_wrong_shape_raises(angles):
+    match = r"angles must have shape \(\), \(1,\), \(N,\) or \(N, 1\) for seq 'x'"
+    with pytest.raises(ValueError, match=match):
+        tr.from_euler("x", angles)
 
 
 BAD_SEQS = [
@@ -643,12 +680,18 @@ REQUIRED_ARG_CALLS = [
     pytest.param("tf", lambda x: tr.as_euler(x, "xyz"), id="as_euler"),
     pytest.param("tf", lambda x: tr.rotation_part(x), id="rotation_part"),
     pytest.param("tf", lambda x: tr.translation_part(x), id="translation_part"),
+    pytest.param("axis", lambda x: tr.about_axis(x, 0.0), id="about_axis-axis"),
+    pytest.param("angle", lambda x: tr.about_axis([0, 0, 1], x), id="about_axis-angle"),
+    pytest.param("tf", lambda x: tr.orthonormalize(x), id="orthonormalize"),
+    pytest.param("tf", lambda x: tr.invert(x), id="invert"),
+    pytest.param(r"tfs\[0\]", lambda x: tr.compose(x, np.eye(4)), id="compose"),
 ]
 OPTIONAL_T_CALLS = [
     pytest.param(lambda t: tr.from_rotation(np.eye(3), t), id="from_rotation"),
     pytest.param(lambda t: tr.from_quaternion([0, 0, 0, 1], t), id="from_quaternion"),
     pytest.param(lambda t: tr.from_rotvec([0, 0, 0], t), id="from_rotvec"),
     pytest.param(lambda t: tr.from_euler("xyz", [0, 0, 0], t), id="from_euler"),
+    pytest.param(lambda t: tr.about_axis([0, 0, 1], 0.0, t), id="about_axis"),
 ]
 
 
