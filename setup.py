@@ -60,7 +60,8 @@ else:
     if sys.platform.startswith("linux"):
         link_args = ["-Wl,--strip-all"]
 
-MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi"]
+MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi",
+           "_transforms"]
 
 extensions = [
     Extension(

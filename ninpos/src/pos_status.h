@@ -19,6 +19,7 @@ enum pos_status {
     POS_ERR_REFLECTION = 6,      /* orthonormal but det -1 */
     POS_ERR_NOT_PLANAR = 7,      /* planar (Rigid2) embedding violated */
     POS_ERR_NOMEM = 8,           /* out of memory */
+    POS_ERR_ZERO_NORM = 9,       /* zero quaternion or zero rotation axis */
     /* New codes are appended above this line, with the next free value. */
     /* The C API's own argument checks (never returned by a kernel). */
     POS_ERR_KIND = 32,           /* traits mismatch or unknown kind */
