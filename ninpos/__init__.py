@@ -9,8 +9,8 @@ same point expressed in B: ``p_B = T @ p_A``.
 from ninpos import traits, transforms
 from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
-from ninpos._transform import CoordTf, mapCS
-from ninpos.errors import HopLimitExceededError
+from ninpos._transform import CoordTf, mapCS, tf_series
+from ninpos.errors import ExtrapolationError, HopLimitExceededError
 from ninpos.traits import Affine3, Offset3, Rigid2, Rigid3, Traits
 from ninpos.values import CoordCloud, CoordValue
 
@@ -23,6 +23,7 @@ __all__ = [
     "CoordTf",
     "CoordValue",
     "Coordsys",
+    "ExtrapolationError",
     "HopLimitExceededError",
     "Offset3",
     "Rigid2",
@@ -33,6 +34,7 @@ __all__ = [
     "get_include",
     "mapCS",
     "pos_offset_default_hop_limit",
+    "tf_series",
     "traits",
     "transforms",
 ]

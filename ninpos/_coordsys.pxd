@@ -17,3 +17,6 @@ cdef Coordsys as_coordsys(object x, str what, int kind)
 cdef int ends_kind(object a, object b) noexcept
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1
+cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object stamp,
+                            str what, double* out)
+cdef object tfs_from_c(int kind, const double* m, Py_ssize_t n, object out)

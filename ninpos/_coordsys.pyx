@@ -8,9 +8,12 @@ moves and locks live in the node, so every linked handle sees them.
 
 cimport cython
 cimport numpy as cnp
+from cpython.mem cimport PyMem_RawFree
 from libc.stdint cimport uintptr_t
+from libc.string cimport memcpy
 
 from ninpos._kernels cimport (
+    POS_AFFINE3,
     POS_OK,
     POS_RIGID2,
     POS_RIGID3,
@@ -18,20 +21,43 @@ from ninpos._kernels cimport (
     tf_invert,
 )
 from ninpos._node cimport (
+    POS_ERR_EXTRAPOLATION,
+    POS_HISTORY_DEFAULT_CACHE_TIME,
     Node,
     node_attach,
     node_clone,
+    node_copy_history,
     node_depth,
+    node_history,
     node_lock,
     node_map,
+    node_map_at,
     node_new,
+    node_path,
     node_set_local,
     node_set_parent,
+    node_tf_at,
     node_unlock,
     node_walk,
+    pos_history,
+    pos_history_clear,
+    pos_history_insert,
+    pos_history_prune,
+    pos_hop,
     pos_node,
+    pos_path_latest,
 )
-from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit, raise_status
+from ninpos._status cimport (
+    POS_OFFSET_DEFAULT_HOP_LIMIT,
+    as_hop_limit,
+    as_stamp,
+    raise_extrapolation,
+    raise_status,
+)
+
+import numpy as np
+
+from ninpos.errors import ExtrapolationError
 from ninpos.traits cimport Traits, traits_of_kind
 
 from ninpos.traits import Rigid3
@@ -128,6 +154,107 @@ cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) e
     if rc != POS_OK:
         raise_status(rc, hop_limit, "mapCS")
     return 0
+
+
+cdef Node hop_node(Coordsys src, Coordsys dst, Py_ssize_t na, Py_ssize_t i):
+    """The node of hop ``i`` of the path from ``src`` to ``dst`` (node_path)."""
+    cdef Node n = src.node
+    if i >= na:
+        n = dst.node
+        i -= na
+    while i > 0:
+        n = n.parent
+        i -= 1
+    return n
+
+
+cdef object hop_label(Node n):
+    return repr(n.name) if n.name is not None else "<unnamed>"
+
+
+cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object stamp,
+                            str what, double* out):
+    """``out`` = transform from ``src`` to ``dst`` at ``stamp`` (a number or
+    ``"latest"``): each node on the path contributes its transform at that
+    time, locks play no part.  Returns the stamp used (a float), or None for
+    ``"latest"`` on a path without samples (the present, which is then the
+    walk of the nodes' static transforms).  ``out`` is unchanged on error.
+
+    Runs with the GIL held: the path is read in place, with no copy (a
+    single look-up is shorter than the copy would be).
+    """
+    if src._kind != dst._kind:
+        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
+                        f"{coordsys_traits(dst).name}")
+    cdef double t = 0.0
+    cdef bint latest = False
+    if isinstance(stamp, str):
+        if stamp != "latest":
+            raise ValueError(f"{what}: stamp must be a number of seconds or \"latest\", "
+                             f"got {stamp!r}")
+        latest = True
+    else:
+        t = as_stamp(stamp, "stamp")
+    cdef pos_node* a = &src.node.c if src.node is not None else NULL
+    cdef pos_node* b = &dst.node.c if dst.node is not None else NULL
+    cdef pos_hop buf[32]
+    cdef pos_hop* hops = buf
+    cdef Py_ssize_t na = 0, nb = 0, failed = 0, i, lo_i = 0, hi_i = 0
+    cdef int rc, have = 0
+    rc = node_path(a, b, hop_limit, buf, 32, &hops, &na, &nb)
+    if rc != POS_OK:
+        raise_status(rc, hop_limit, what)
+    try:
+        if latest:
+            rc = pos_path_latest(hops, na + nb, &t, &have)
+            if rc == POS_ERR_EXTRAPOLATION:
+                for i in range(na + nb):
+                    if hops[i].n == 0:
+                        continue
+                    if hops[i].newest < hops[hi_i].newest or hops[hi_i].n == 0:
+                        hi_i = i
+                    if hops[i].oldest > hops[lo_i].oldest or hops[lo_i].n == 0:
+                        lo_i = i
+                raise ExtrapolationError(
+                    f"{what}: stamp=\"latest\": the histories on the path share no time: "
+                    f"frame {hop_label(hop_node(src, dst, na, hi_i))} ends at "
+                    f"{hops[hi_i].newest!r}, before frame "
+                    f"{hop_label(hop_node(src, dst, na, lo_i))} starts at "
+                    f"{hops[lo_i].oldest!r}")
+        rc = node_map_at(hops, na, nb, t, src._kind, out, &failed)
+        if rc == POS_ERR_EXTRAPOLATION:
+            raise_extrapolation(what, hop_node(src, dst, na, failed).name, t,
+                                hops[failed].oldest, hops[failed].newest)
+        if rc != POS_OK:
+            raise_status(rc, hop_limit, what)
+    finally:
+        if hops != buf:
+            PyMem_RawFree(hops)
+    if latest and not have:
+        return None
+    return t
+
+
+cdef object tfs_from_c(int kind, const double* m, Py_ssize_t n, object out):
+    """``n`` transforms (16 doubles each) as an ``(n,) + tf_shape`` array of
+    ``kind`` (a new one, or written into ``out``, checked by the caller)."""
+    cdef cnp.ndarray full = np.empty((n, 16), dtype=np.float64)
+    if n:
+        memcpy(cnp.PyArray_DATA(full), m, n * 16 * sizeof(double))
+    if kind == POS_RIGID3 or kind == POS_AFFINE3:
+        res = full.reshape(n, 4, 4)
+    elif kind == POS_RIGID2:
+        res = full[:, _RIGID2_ENTRIES].reshape(n, 3, 3)
+    else:
+        res = full[:, _OFFSET3_ENTRIES]
+    if out is None:
+        return res
+    out[...] = res
+    return out
+
+
+_RIGID2_ENTRIES = np.array([0, 1, 3, 4, 5, 7, 12, 13, 15])
+_OFFSET3_ENTRIES = np.array([3, 7, 11])
 
 
 @cython.no_gc
@@ -251,7 +378,8 @@ cdef class Coordsys:
     def __deepcopy__(self, memo):
         """Clone the backends of ``self`` and all its ancestors (memo-aware).
 
-        Iterative, so chains of any depth copy; copies start unlocked.
+        Iterative, so chains of any depth copy; copies start unlocked and keep
+        their histories and ``cache_time``.
         """
         if id(self) in memo:
             return memo[id(self)]
@@ -264,6 +392,7 @@ cdef class Coordsys:
         cdef Node clone
         for n in reversed(chain):
             clone = node_new(parent, n.c.kind, n.c.local, n.name)
+            node_copy_history(clone, n)
             memo[id(n)] = clone
             parent = clone
         cdef Coordsys cs = type(self).__new__(type(self))
@@ -286,11 +415,14 @@ cdef class Coordsys:
 
     # -- traversal ---------------------------------------------------------------------
 
-    def tf_to_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_to_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None, stamp=None):
         """Transform from this coordinate system to the world.
 
         Walks the tree up to the world, or to the first locked node (whose
-        cached world transform ends the walk).
+        cached world transform ends the walk).  With a ``stamp``, each node
+        contributes its transform at that time (``tf_at``) and locks are not
+        used; ``stamp="latest"`` is the newest time at which every node with
+        samples on the way has data (see ``ninpos.mapCS``).
 
         Parameters
         ----------
@@ -299,6 +431,8 @@ cdef class Coordsys:
             ``pos_offset_default_hop_limit``.
         out : ndarray, optional
             C-contiguous float64 array of ``tf_shape`` to write into.
+        stamp : float or "latest", optional
+            The time (float seconds) of a stamped walk; None: the present.
 
         Returns
         -------
@@ -309,9 +443,16 @@ cdef class Coordsys:
         ------
         HopLimitExceededError
             The walk needed more than ``hop_limit`` hops.
+        ExtrapolationError
+            A node on the way holds no data at ``stamp`` (``out`` untouched).
         """
         cdef double m[16]
-        coordsys_walk(self, as_hop_limit(hop_limit), m)
+        cdef long limit = as_hop_limit(hop_limit)
+        if stamp is None:
+            coordsys_walk(self, limit, m)
+        else:
+            coordsys_map_at(self, coordsys_from_node(None, self._kind), limit, stamp,
+                            "tf_to_WCS", m)
         return coordsys_traits(self).tf_from_c(m, out)
 
     def tf_from_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
@@ -454,6 +595,109 @@ cdef class Coordsys:
                             f"system under {coordsys_traits(p).name}")
         node_set_parent(self.node, p.node, keep_world)
 
+    # -- time ------------------------------------------------------------------------
+
+    def set_tf(self, tf, stamp):
+        """Record the sample ``(stamp, tf)`` of the local transform.
+
+        ``tf`` is validated like ``cs.tf = tf``; ``stamp`` is a finite number
+        of seconds.  Samples may arrive in any order; a sample at a stamp held
+        already replaces it.  When ``stamp`` is the newest so far, ``cs.tf``
+        becomes ``tf`` too.  Samples more than ``cache_time`` older than the
+        newest are dropped when a newer one arrives, and a sample that old on
+        arrival is not recorded.  A rejected call changes nothing.
+
+        Returns
+        -------
+        bool
+            True when the sample was recorded, False when it was too old.
+
+        Raises
+        ------
+        ValueError
+            A bad ``tf``, a NaN or infinite ``stamp``, or a WCS handle.
+        """
+        cdef double m[16]
+        cdef int where = 0
+        if self.node is None:
+            raise ValueError("cannot record samples on a WCS handle: the world does not move")
+        coordsys_traits(self).tf_to_c(tf, m, "tf")
+        cdef double t = as_stamp(stamp, "stamp")
+        cdef int rc = pos_history_insert(node_history(self.node), t, m, &where)
+        if rc != POS_OK:
+            raise_status(rc, 0, "set_tf")
+        if where == 1:
+            node_set_local(self.node, m)
+        return where >= 0
+
+    @property
+    def cache_time(self):
+        """Seconds of history kept behind the newest sample (default 10.0,
+        as tf2; ``float("inf")`` keeps every sample, 0 only the newest).
+
+        Setting it drops at once the samples it no longer covers; NaN or a
+        negative value raises ``ValueError``.  A WCS handle keeps no history.
+        """
+        if self.node is None or self.node.c.history == NULL:
+            return POS_HISTORY_DEFAULT_CACHE_TIME
+        return self.node.c.history.cache_time
+
+    @cache_time.setter
+    def cache_time(self, value):
+        if self.node is None:
+            raise ValueError("a WCS handle keeps no history")
+        if isinstance(value, bool):
+            raise TypeError("cache_time must be a real number of seconds, got bool")
+        cdef double v = value
+        if not (v >= 0.0):
+            raise ValueError(f"cache_time must be >= 0 (inf allowed), got {value!r}")
+        cdef pos_history* h = node_history(self.node)
+        h.cache_time = v
+        pos_history_prune(h)
+
+    def history(self):
+        """The samples held: ``(stamps, tfs)``, copies, stamps ascending
+        ``(n,)``, ``tfs`` of shape ``(n,) + traits.tf_shape``."""
+        cdef pos_history* h = self.node.c.history if self.node is not None else NULL
+        cdef Py_ssize_t n = h.n if h != NULL else 0
+        cdef cnp.ndarray stamps = np.empty(n, dtype=np.float64)
+        if n:
+            memcpy(cnp.PyArray_DATA(stamps), h.stamps + h.start, n * sizeof(double))
+            return stamps, tfs_from_c(self._kind, h.tfs + 16 * h.start, n, None)
+        return stamps, tfs_from_c(self._kind, NULL, 0, None)
+
+    def clear_history(self):
+        """Drop every sample; ``cs.tf`` and ``cache_time`` are unchanged."""
+        if self.node is not None and self.node.c.history != NULL:
+            pos_history_clear(self.node.c.history)
+
+    def tf_at(self, stamp):
+        """The local transform (this -> parent) at ``stamp``.
+
+        A node with no samples is static: its ``tf`` at any time.  At a
+        sample, that sample exactly; between two, interpolated: Rigid3
+        translation linear and rotation by slerp on the shorter path, Rigid2
+        the angle the shorter way round, Offset3 linear, Affine3 entry by
+        entry.  A single sample answers only its own stamp.
+
+        Raises
+        ------
+        ExtrapolationError
+            ``stamp`` is outside ``[oldest, newest]`` of the samples held.
+        ValueError
+            ``stamp`` is NaN or infinite.
+        """
+        cdef double m[16]
+        cdef double t = as_stamp(stamp, "stamp")
+        cdef pos_history* h
+        if self.node is None:
+            tf_identity(m)
+        elif node_tf_at(&self.node.c, t, m) != POS_OK:
+            h = self.node.c.history
+            raise_extrapolation("tf_at", self.node.name, t, h.stamps[h.start],
+                                h.stamps[h.start + h.n - 1])
+        return coordsys_traits(self).tf_from_c(m, None)
+
     @property
     def name(self):
         """Optional name stored in the backend (None for a WCS handle)."""
@@ -484,19 +728,21 @@ cdef class Coordsys:
 
     # -- values ------------------------------------------------------------------------
 
-    def point(self, q=None):
-        """A point in this coordinate system (``CoordValue``)."""
-        return _value_classes[0](self, q)
+    def point(self, q=None, *, stamp=None):
+        """A point in this coordinate system (``CoordValue``), measured at
+        ``stamp`` (None: the present)."""
+        return _value_classes[0](self, q, stamp=stamp)
 
-    def vector(self, v=None):
+    def vector(self, v=None, *, stamp=None):
         """A free vector in this coordinate system (``CoordValue``, rotated but
-        never translated when mapped)."""
-        return _value_classes[0](self, v, vector=True)
+        never translated when mapped), measured at ``stamp``."""
+        return _value_classes[0](self, v, vector=True, stamp=stamp)
 
-    def cloud(self, array, *, vector=False):
-        """N points (or free vectors) in this coordinate system (``CoordCloud``);
-        the ``(N, d)`` float32/float64 array is kept without a copy."""
-        return _value_classes[1](self, array, vector=vector)
+    def cloud(self, array, *, vector=False, stamp=None):
+        """N points (or free vectors) in this coordinate system (``CoordCloud``),
+        measured at ``stamp``; the ``(N, d)`` float32/float64 array is kept
+        without a copy."""
+        return _value_classes[1](self, array, vector=vector, stamp=stamp)
 
     def __repr__(self):
         cdef str tname = coordsys_traits(self).name

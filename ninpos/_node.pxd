@@ -15,6 +15,14 @@ from libc.stdint cimport uint64_t
 # loops, written in C (ninpos/src/pos_walk.h, declared in _node.pyx), can
 # read it; this declaration mirrors it field for field.
 cdef extern from "ninpos/src/pos_node.h":
+    # Defined in ninpos/src/pos_history.h (included below).
+    ctypedef struct pos_history:
+        double* stamps        # cap slots; samples in [start, start + n), ascending
+        double* tfs           # cap transforms of 16 doubles, slot for slot
+        Py_ssize_t start      # slot of the oldest sample
+        Py_ssize_t n          # samples held
+        Py_ssize_t cap        # slots allocated
+        double cache_time     # seconds kept behind the newest sample
     ctypedef struct pos_node:
         double local[16]      # node -> parent
         # node -> world, valid while ``locked`` (a double[16] allocated by the
@@ -26,6 +34,35 @@ cdef extern from "ninpos/src/pos_node.h":
         Py_ssize_t depth      # nodes from here up to the world, see node_depth
         int locked            # the cached flag: walks stop here while set
         int kind              # traits id (POS_RIGID3, ...)
+        # stamped samples of ``local``, NULL: none ever (allocated by the
+        # first set_tf or cache_time, freed with the node)
+        pos_history* history
+
+
+# The history of a node and the stamped walk, in C (ninpos/src/pos_history.h).
+cdef extern from "ninpos/src/pos_history.h":
+    enum:
+        POS_ERR_EXTRAPOLATION
+    const double POS_HISTORY_DEFAULT_CACHE_TIME
+    ctypedef struct pos_hop:
+        const double* local   # static transform (n == 0)
+        const double* stamps  # n stamps, ascending
+        const double* tfs     # n transforms
+        Py_ssize_t n
+        Py_ssize_t cursor     # slot of the last look-up
+        double oldest         # the range the node holds
+        double newest
+    pos_history* pos_history_new(double cache_time) noexcept nogil
+    void pos_history_free(pos_history* h) noexcept nogil
+    pos_history* pos_history_copy(const pos_history* src) noexcept nogil
+    void pos_history_prune(pos_history* h) noexcept nogil
+    void pos_history_clear(pos_history* h) noexcept nogil
+    int pos_history_insert(pos_history* h, double t, const double* tf, int* where) noexcept nogil
+    Py_ssize_t pos_stamps_upper(const double* s, Py_ssize_t n, double t) noexcept nogil
+    const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) noexcept nogil
+    int pos_path_climb(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,
+                       double* ma, double* mb, Py_ssize_t* failed) noexcept nogil
+    int pos_path_latest(const pos_hop* hops, Py_ssize_t n, double* t, int* any) noexcept nogil
 
 
 cdef class Node:
@@ -64,5 +101,14 @@ cdef Node node_clone(Node src)
 cdef void node_attach(Node n, Node parent) noexcept
 cdef int node_set_local(Node n, const double* local) except -1
 cdef int node_set_parent(Node n, Node parent, bint keep_world) except -1
+# Histories: samples of a node's local transform (see _node.pyx).
+cdef pos_history* node_history(Node n) except NULL
+cdef int node_copy_history(Node dst, Node src) except -1
+cdef int node_path(const pos_node* src, const pos_node* dst, long hop_limit, pos_hop* buf,
+                   Py_ssize_t bufn, pos_hop** hops, Py_ssize_t* na,
+                   Py_ssize_t* nb) noexcept nogil
+cdef int node_tf_at(const pos_node* n, double t, double* out) noexcept nogil
+cdef int node_map_at(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,
+                     double* out, Py_ssize_t* failed) noexcept nogil
 cdef int node_lock(pos_node* n, long hop_limit) noexcept nogil  # or POS_ERR_NOMEM
 cdef void node_unlock(pos_node* n) noexcept nogil

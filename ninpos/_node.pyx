@@ -30,10 +30,12 @@ from libc.stdint cimport uint64_t
 from libc.string cimport memcpy
 
 from ninpos._kernels cimport (
+    POS_ERR_HOP_LIMIT,
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,
     POS_OK,
     pos_cpu_simd,
+    tf_check,
     tf_compose,
     tf_copy,
     tf_identity,
@@ -134,18 +136,28 @@ cdef class Node:
         self.c.depth = 0
         self.c.locked = 0
         self.c.kind = 0
+        self.c.history = NULL
         node_touch(&self.c)
 
     def __reduce__(self):
         # A node pickles without its parent: Coordsys.__reduce__ sends the
         # whole chain as a flat list and links it again (no recursion).  The
         # lock and its cache are kept: the unpickled tree answers the same.
+        # The history travels as (cache_time, stamps bytes, transforms bytes).
         cache = _tf_bytes(self.c.cache) if self.c.locked else None
-        return (_restore_node, (self.c.kind, _tf_bytes(self.c.local), self.name, cache))
+        cdef pos_history* h = self.c.history
+        hist = None
+        if h != NULL:
+            hist = (h.cache_time,
+                    (<const char*>(h.stamps + h.start))[:h.n * sizeof(double)],
+                    (<const char*>(h.tfs + 16 * h.start))[:h.n * 16 * sizeof(double)])
+        return (_restore_node, (self.c.kind, _tf_bytes(self.c.local), self.name, cache, hist))
 
     def __dealloc__(self):
         PyMem_RawFree(self.c.cache)
         self.c.cache = NULL
+        pos_history_free(self.c.history)
+        self.c.history = NULL
         # Freeing a long chain whose nodes own their parents would recurse once
         # per node (C stack overflow at ~1e5 nodes).  Instead, while this node
         # holds the last reference to its parent, detach the grandparent first,
@@ -264,8 +276,122 @@ cdef Node node_new(Node parent, int kind, const double* local, object name):
 
 
 cdef Node node_clone(Node src):
-    """A new, unlocked node with the parent, local transform and name of ``src``."""
-    return node_new(src.parent, src.c.kind, src.c.local, src.name)
+    """A new, unlocked node with the parent, local transform, name and
+    history of ``src``."""
+    cdef Node n = node_new(src.parent, src.c.kind, src.c.local, src.name)
+    node_copy_history(n, src)
+    return n
+
+
+# -- histories ---------------------------------------------------------------------------
+
+cdef pos_history* node_history(Node n) except NULL:
+    """The history of ``n``, made (empty, default cache_time) on first use."""
+    if n.c.history == NULL:
+        n.c.history = pos_history_new(POS_HISTORY_DEFAULT_CACHE_TIME)
+        if n.c.history == NULL:
+            raise MemoryError()
+    return n.c.history
+
+
+cdef int node_copy_history(Node dst, Node src) except -1:
+    """Give ``dst`` (a new node) a copy of the history of ``src``."""
+    if src.c.history == NULL:
+        return 0
+    cdef pos_history* h = pos_history_copy(src.c.history)
+    if h == NULL:
+        raise MemoryError()
+    pos_history_free(dst.c.history)
+    dst.c.history = h
+    return 0
+
+
+cdef inline void _hop_of(pos_hop* hp, const pos_node* n) noexcept nogil:
+    cdef const pos_history* h = n.history
+    hp.local = n.local
+    hp.cursor = -1
+    if h == NULL or h.n == 0:
+        hp.n = 0
+        hp.stamps = NULL
+        hp.tfs = NULL
+        return
+    hp.n = h.n
+    hp.stamps = h.stamps + h.start
+    hp.tfs = h.tfs + 16 * h.start
+    hp.oldest = hp.stamps[0]
+    hp.newest = hp.stamps[h.n - 1]
+
+
+cdef int node_path(const pos_node* src, const pos_node* dst, long hop_limit, pos_hop* buf,
+                   Py_ssize_t bufn, pos_hop** hops, Py_ssize_t* na,
+                   Py_ssize_t* nb) noexcept nogil:
+    """The path of a stamped walk from ``src`` to ``dst`` (NULL: the world):
+    the nodes from each end up to their lowest common ancestor, as views of
+    their samples (pos_history.h).  Written into ``buf`` when ``bufn`` hops
+    fit, else into a new array (``*hops != buf``: PyMem_RawFree it).  Locks
+    play no part.  POS_ERR_HOP_LIMIT when a side has more than ``hop_limit``
+    nodes, POS_ERR_NOMEM.
+    """
+    cdef Py_ssize_t da = node_depth(<pos_node*>src) if src != NULL else 0
+    cdef Py_ssize_t db = node_depth(<pos_node*>dst) if dst != NULL else 0
+    cdef const pos_node* lca = pos_common_ancestor(src, da, dst, db)
+    cdef Py_ssize_t dl = node_depth(<pos_node*>lca) if lca != NULL else 0
+    cdef Py_ssize_t i
+    cdef const pos_node* p
+    na[0] = da - dl
+    nb[0] = db - dl
+    if na[0] > hop_limit or nb[0] > hop_limit:
+        return POS_ERR_HOP_LIMIT
+    hops[0] = buf
+    if na[0] + nb[0] > bufn:
+        hops[0] = <pos_hop*>PyMem_RawMalloc((na[0] + nb[0]) * sizeof(pos_hop))
+        if hops[0] == NULL:
+            return POS_ERR_NOMEM
+    p = src
+    for i in range(na[0]):
+        _hop_of(hops[0] + i, p)
+        p = p.parent
+    p = dst
+    for i in range(nb[0]):
+        _hop_of(hops[0] + na[0] + i, p)
+        p = p.parent
+    return POS_OK
+
+
+cdef int node_tf_at(const pos_node* n, double t, double* out) noexcept nogil:
+    """``out`` = the local transform of ``n`` at ``t``: its ``local`` when it
+    has no samples, else a sample or the interpolation between two;
+    POS_ERR_EXTRAPOLATION outside the samples held (``out`` unchanged)."""
+    cdef pos_hop hop
+    cdef double scratch[16]
+    _hop_of(&hop, n)
+    cdef const double* m = pos_hop_at(&hop, t, n.kind, scratch)
+    if m == NULL:
+        return POS_ERR_EXTRAPOLATION
+    tf_copy(out, m)
+    return POS_OK
+
+
+cdef int node_map_at(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,
+                     double* out, Py_ssize_t* failed) noexcept nogil:
+    """``out`` = the transform along the path at ``t`` (source -> destination):
+    each hop contributes its transform at ``t`` (pos_path_climb), then
+    ``(dst -> ancestor)^-1 @ (src -> ancestor)``.  POS_ERR_EXTRAPOLATION
+    (``*failed``: the hop), POS_ERR_SINGULAR; ``out`` is unchanged on error.
+    """
+    cdef double ma[16]
+    cdef double mb[16]
+    cdef int rc = pos_path_climb(hops, na, nb, t, kind, ma, mb, failed)
+    if rc != POS_OK:
+        return rc
+    if nb == 0:
+        tf_copy(out, ma)
+        return POS_OK
+    rc = tf_invert(mb, mb, kind)
+    if rc != POS_OK:
+        return rc
+    tf_compose(out, mb, ma)
+    return POS_OK
 
 
 cdef int node_set_local(Node n, const double* local) except -1:
@@ -341,7 +467,7 @@ cdef bytes _tf_bytes(const double* m):
     return (<const char*>m)[:16 * sizeof(double)]
 
 
-def _restore_node(int kind, bytes local, name, cache):
+def _restore_node(int kind, bytes local, name, cache, hist=None):
     if kind < 0 or kind > 3 or len(local) != 16 * sizeof(double):
         raise ValueError("corrupt pickled ninpos node")
     if name is not None and not isinstance(name, str):
@@ -355,4 +481,37 @@ def _restore_node(int kind, bytes local, name, cache):
             raise MemoryError()
         memcpy(n.c.cache, <const char*><bytes>cache, 16 * sizeof(double))
         n.c.locked = 1
+    if hist is not None:
+        _restore_history(n, hist)
     return n
+
+
+cdef int _restore_history(Node n, object hist) except -1:
+    cdef double cache_time
+    cdef bytes stamps, tfs
+    cdef Py_ssize_t k, count
+    cdef const double* s
+    cdef const double* m
+    cdef int where
+    cdef pos_history* h
+    if not isinstance(hist, tuple) or len(hist) != 3:
+        raise ValueError("corrupt pickled ninpos node: bad history")
+    cache_time, stamps, tfs = hist
+    count = len(stamps) // sizeof(double)
+    if (cache_time != cache_time or cache_time < 0 or len(stamps) % sizeof(double)
+            or len(tfs) != 16 * len(stamps)):
+        raise ValueError("corrupt pickled ninpos node: bad history")
+    s = <const double*><const char*>stamps
+    m = <const double*><const char*>tfs
+    for k in range(count):
+        if not (s[k] - s[k] == 0.0) or (k > 0 and s[k] <= s[k - 1]):
+            raise ValueError("corrupt pickled ninpos node: history stamps not finite "
+                             "and ascending")
+        if tf_check(m + 16 * k, n.c.kind) != POS_OK:
+            raise ValueError("corrupt pickled ninpos node: bad history transform")
+    h = node_history(n)
+    h.cache_time = cache_time
+    for k in range(count):
+        if pos_history_insert(h, s[k], m + 16 * k, &where) != POS_OK:
+            raise MemoryError()
+    return 0

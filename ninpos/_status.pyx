@@ -1,5 +1,5 @@
 # cython: language_level=3
-"""Status codes into exceptions, and the ``hop_limit`` argument.
+"""Status codes into exceptions, and the ``hop_limit`` and ``stamp`` arguments.
 
 The C kernels and walks never touch Python: they return a status code
 (``POS_OK`` = 0; the codes are listed in docs/design.md, "Errors and status
@@ -14,6 +14,8 @@ code                       exception
 ``POS_ERR_SINGULAR``       ``ValueError``
 ``POS_ERR_NONFINITE`` ...  ``ValueError`` naming the defect
 ``POS_ERR_NOMEM``          ``MemoryError``
+``POS_ERR_ZERO_NORM``      ``ValueError``
+``POS_ERR_EXTRAPOLATION``  ``ExtrapolationError`` (a ``LookupError``)
 ``POS_ERR_KIND``           ``TypeError`` (C API: mismatched traits)
 ``POS_ERR_ARG``            ``ValueError`` (C API: bad argument)
 =========================  ========================================
@@ -38,7 +40,12 @@ from ninpos._kernels cimport (
     tf_ortho_deviation,
 )
 
-from ninpos.errors import HopLimitExceededError
+from ninpos.errors import ExtrapolationError, HopLimitExceededError
+
+cdef extern from "ninpos/src/pos_status.h":
+    enum:
+        POS_ERR_ZERO_NORM
+        POS_ERR_EXTRAPOLATION
 
 cdef str status_message(int rc):
     """What a transform check found, as the end of a sentence."""
@@ -56,6 +63,10 @@ cdef str status_message(int rc):
         return "is not planar"
     if rc == POS_ERR_HOP_LIMIT:
         return "hop limit exceeded"
+    if rc == POS_ERR_ZERO_NORM:
+        return "has a zero norm (quaternion or rotation axis)"
+    if rc == POS_ERR_EXTRAPOLATION:
+        return "needs a stamp outside the samples held"
     return f"failed with status {rc}"
 
 
@@ -73,8 +84,10 @@ cdef int raise_status(int rc, long hop_limit, str what, const double* m=NULL) ex
             f"{what} rotation part is not orthonormal: max |R^T R - I| = "
             f"{tf_ortho_deviation(m):.3g} > {POS_ORTHO_TOL:g}; "
             f"ninpos.transforms.orthonormalize(tf) gives the nearest rigid transform")
-    if POS_ERR_SINGULAR <= rc <= POS_ERR_NOT_PLANAR:
+    if POS_ERR_SINGULAR <= rc <= POS_ERR_NOT_PLANAR or rc == POS_ERR_ZERO_NORM:
         raise ValueError(f"{what} {status_message(rc)}")
+    if rc == POS_ERR_EXTRAPOLATION:
+        raise_extrapolation(what, None, None, None, None)
     if rc == POS_ERR_NOMEM:
         raise MemoryError(what)
     if rc == POS_ERR_KIND:
@@ -103,3 +116,41 @@ cdef long as_hop_limit(object hop_limit) except? -1:
     if overflow < 0 or v < 0:
         raise ValueError(f"hop_limit must be >= 0, got {hop_limit}")
     return v
+
+
+cdef int raise_extrapolation(str what, object frame, object stamp, object oldest,
+                             object newest) except -1:
+    """Raise ``ExtrapolationError`` for ``POS_ERR_EXTRAPOLATION``: ``frame``
+    (a name, or None), the ``stamp`` asked and the range ``[oldest, newest]``
+    that frame holds, each None when not known."""
+    if frame is None and stamp is None:
+        raise ExtrapolationError(f"{what} {status_message(POS_ERR_EXTRAPOLATION)}")
+    label = repr(frame) if frame is not None else "<unnamed>"
+    raise ExtrapolationError(
+        f"{what}: no data at stamp {stamp!r} for frame {label}, which holds samples "
+        f"from {oldest!r} to {newest!r}", frame=frame, stamp=stamp, oldest=oldest,
+        newest=newest)
+
+
+cdef double as_stamp(object stamp, str what) except? -1.0:
+    """``stamp`` as a finite C double: a real number (not a bool); NaN or inf
+    raise ``ValueError``."""
+    cdef double t
+    if isinstance(stamp, bool):
+        raise TypeError(f"{what} must be a real number of seconds, got bool")
+    try:
+        t = stamp
+    except TypeError:
+        raise TypeError(f"{what} must be a real number of seconds, got "
+                        f"{type(stamp).__name__}") from None
+    if not (t - t == 0.0):
+        raise ValueError(f"{what} must be finite, got {t!r}")
+    return t
+
+
+def _check_stamp(stamp, what="stamp"):
+    """``stamp`` as a float (None stays None): the rule of ``as_stamp`` for
+    the Python layer (values and clouds)."""
+    if stamp is None:
+        return None
+    return as_stamp(stamp, what)

@@ -20,7 +20,8 @@ cdef class Mapping:
 
 
 cdef class CoordTf(Mapping):
-    pass
+    cdef object _stamp       # the time at dst's end (a float), None: the present
+    cdef object _src_stamp   # the time at src's end (differs after time travel)
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m)

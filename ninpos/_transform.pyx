@@ -2,6 +2,8 @@
 """Transforms between two coordinate systems: ``mapCS`` and ``CoordTf``."""
 
 cimport cython
+cimport numpy as cnp
+from cpython.mem cimport PyMem_RawFree, PyMem_RawMalloc
 from libc.string cimport memcpy
 
 import numpy as np
@@ -11,10 +13,23 @@ from ninpos._coordsys cimport (
     as_coordsys,
     coordsys_from_node,
     coordsys_map,
+    coordsys_map_at,
+    coordsys_traits,
     ends_kind,
+    tfs_from_c,
+)
+from ninpos._node cimport (
+    Node,
+    node_map_at,
+    node_path,
+    pos_hop,
+    pos_node,
+    pos_stamps_upper,
 )
 from ninpos._kernels cimport (
+    POS_AFFINE3,
     POS_OK,
+    POS_RIGID3,
     tf_apply_point,
     tf_apply_vector,
     tf_compose,
@@ -22,10 +37,17 @@ from ninpos._kernels cimport (
     tf_invert,
 )
 from ninpos._cloud cimport cloud_input, cloud_map
-from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
+from ninpos._status cimport (
+    POS_OFFSET_DEFAULT_HOP_LIMIT,
+    as_hop_limit,
+    raise_extrapolation,
+    raise_status,
+)
 from ninpos.traits cimport Traits, traits_of_kind
 
-__all__ = ["mapCS", "CoordTf", "Mapping"]
+cnp.import_array()
+
+__all__ = ["mapCS", "CoordTf", "Mapping", "tf_series"]
 
 cdef object _matmul_error(object other):
     """What ``t @ x`` says when it is not ``CoordTf @ CoordTf``."""
@@ -35,7 +57,8 @@ cdef object _matmul_error(object other):
                      "values or clouds, or t.tf for the matrix (np.asarray(t) also gives it)")
 
 
-def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp=None,
+          fixed=None):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
     Walks both coordinate systems up only to their lowest common ancestor
@@ -50,18 +73,37 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         Source and destination; they must share traits.
     hop_limit : int, optional
         Most hops allowed on each side.
+    stamp : float or "latest", optional
+        None (default): the present.  A time in float seconds: each node on
+        the path contributes its transform at that time (``cs.tf_at``) and
+        locks are not used (a lock caches the present).  ``"latest"``: the
+        newest time at which every node with samples on the path has data
+        (tf2's time 0); on a path without samples, the nodes' present
+        transforms, with ``stamp`` None in the result.
+    src_stamp, fixed : optional
+        Time travel (tf2's advanced look-up), given together with ``stamp``:
+        ``mapCS(fixed, b, stamp=stamp) @ mapCS(a, fixed, stamp=src_stamp)``,
+        through a frame ``fixed`` that does not move between the two times.
 
     Returns
     -------
     CoordTf
-        Maps coordinates in ``a`` to coordinates in ``b``.
+        Maps coordinates in ``a`` to coordinates in ``b``; its ``stamp`` is
+        the time used (the resolved number for ``"latest"``), its
+        ``src_stamp`` the time at ``a``'s end.
 
     Raises
     ------
     TypeError
-        ``a`` and ``b`` have different traits, or are not coordinate systems.
+        ``a`` and ``b`` have different traits, or are not coordinate systems;
+        ``src_stamp``/``fixed`` without the other or without ``stamp``.
     HopLimitExceededError
         A side needed more than ``hop_limit`` hops.
+    ExtrapolationError
+        A node on the path holds no data at the stamp, or, for ``"latest"``,
+        the histories on the path share no time.
+    ValueError
+        A NaN or infinite stamp.
 
     Examples
     --------
@@ -78,9 +120,180 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     cdef Coordsys src = as_coordsys(a, "a", kind)
     cdef Coordsys dst = as_coordsys(b, "b", kind)
     cdef CoordTf t = CoordTf.__new__(CoordTf)
-    coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
+    if stamp is None and src_stamp is None and fixed is None:
+        coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
+    elif src_stamp is None and fixed is None:
+        t._stamp = coordsys_map_at(src, dst, as_hop_limit(hop_limit), stamp, "mapCS", t.m)
+        t._src_stamp = t._stamp
+    else:
+        _time_travel(t, src, dst, as_hop_limit(hop_limit), stamp, src_stamp, fixed, kind)
     t.set_ends(src, dst)
     return t
+
+
+cdef int _time_travel(CoordTf t, Coordsys src, Coordsys dst, long limit, object stamp,
+                      object src_stamp, object fixed, int kind) except -1:
+    """tf2's advanced look-up: a -> fixed at src_stamp, then fixed -> b at stamp."""
+    if stamp is None or src_stamp is None or fixed is None:
+        raise TypeError("time travel takes stamp=, src_stamp= and fixed= together")
+    cdef Coordsys f = as_coordsys(fixed, "fixed", kind)
+    cdef double m1[16]
+    cdef double m2[16]
+    t._src_stamp = coordsys_map_at(src, f, limit, src_stamp, "mapCS", m1)
+    t._stamp = coordsys_map_at(f, dst, limit, stamp, "mapCS", m2)
+    tf_compose(t.m, m2, m1)
+    return 0
+
+
+cdef object _stamps_array(object stamps):
+    """``stamps`` as a new C-contiguous 1-D float64 array of finite values."""
+    try:
+        arr = np.asarray(stamps)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"stamps must be a 1-D array of finite floats: {exc}") from None
+    if arr.ndim != 1 or arr.dtype.kind not in "iuf":
+        raise ValueError(f"stamps must be a 1-D array of finite floats, got "
+                         f"{arr.ndim}-D {arr.dtype}")
+    arr = np.array(arr, dtype=np.float64, order="C")   # a copy: read without the GIL
+    if not np.isfinite(arr).all():
+        raise ValueError("stamps must be finite (no NaN or inf)")
+    return arr
+
+
+def tf_series(a, b, stamps, *, out=None):
+    """The transforms from ``a`` to ``b`` at each of ``stamps``, in one call.
+
+    ``tf_series(a, b, ts)[k]`` is ``mapCS(a, b, stamp=ts[k]).tf``: each node
+    on the path contributes its transform at that time, locks are not used.
+    The samples of the path that the stamps need are copied under the GIL;
+    the walks then run in C without it.  With ascending stamps each node's
+    history is walked forward, not searched again.
+
+    Parameters
+    ----------
+    a, b : Coordsys or WCS
+        Source and destination; they must share traits.
+    stamps : array_like, shape (T,)
+        Finite times in float seconds, any order.
+    out : ndarray, optional
+        C-contiguous writeable float64 array of shape ``(T,) + tf_shape``.
+
+    Returns
+    -------
+    ndarray
+        ``(T,) + traits.tf_shape`` (``out`` if given).
+
+    Raises
+    ------
+    ValueError
+        ``stamps`` is not a 1-D array of finite numbers, or ``out`` is
+        unsuitable.
+    ExtrapolationError
+        A stamp is outside the samples of a node on the path; nothing is
+        written into ``out``.
+    """
+    cdef int kind = ends_kind(a, b)
+    cdef Coordsys src = as_coordsys(a, "a", kind)
+    cdef Coordsys dst = as_coordsys(b, "b", kind)
+    if src._kind != dst._kind:
+        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
+                        f"{coordsys_traits(dst).name}")
+    cdef cnp.ndarray ts = _stamps_array(stamps)
+    cdef Py_ssize_t T = ts.shape[0]
+    cdef tuple shape = (T,) + coordsys_traits(src).tf_shape
+    if out is not None:
+        if (not isinstance(out, np.ndarray) or out.dtype != np.float64
+                or out.shape != shape or not out.flags.c_contiguous
+                or not out.flags.writeable):
+            raise ValueError(f"out must be a writeable C-contiguous float64 array of "
+                             f"shape {shape}")
+    cdef pos_node* pa = &src.node.c if src.node is not None else NULL
+    cdef pos_node* pb = &dst.node.c if dst.node is not None else NULL
+    cdef pos_hop buf[32]
+    cdef pos_hop* hops = buf
+    cdef Py_ssize_t na = 0, nb = 0, i, k, lo, hi, size, failed = 0
+    cdef int rc = node_path(pa, pb, POS_OFFSET_DEFAULT_HOP_LIMIT, buf, 32, &hops, &na, &nb)
+    if rc != POS_OK:
+        raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
+    cdef const double* t = <const double*>cnp.PyArray_DATA(ts)
+    cdef double tmin = 0.0, tmax = 0.0
+    cdef double* store = NULL
+    cdef double* p
+    cdef double* dest
+    cdef cnp.ndarray tmp = None
+    cdef bint direct
+    if T > 0:
+        tmin = ts.min()
+        tmax = ts.max()
+    try:
+        # Under the GIL: check every hop covers [tmin, tmax] (so that nothing
+        # can fail half way), then copy what the walks read.
+        size = 0
+        for i in range(na + nb):
+            size += 16
+            if hops[i].n == 0 or T == 0:
+                continue
+            if tmin < hops[i].oldest or tmax > hops[i].newest:
+                _series_extrapolation(src, dst, na, i, hops,
+                                      tmin if tmin < hops[i].oldest else tmax)
+            lo = pos_stamps_upper(hops[i].stamps, hops[i].n, tmin) - 1
+            hi = min(hops[i].n, pos_stamps_upper(hops[i].stamps, hops[i].n, tmax) + 1)
+            size += 17 * (hi - lo)
+        store = <double*>PyMem_RawMalloc(max(size, 1) * sizeof(double))
+        if store == NULL:
+            raise MemoryError("tf_series")
+        p = store
+        for i in range(na + nb):
+            memcpy(p, hops[i].local, 16 * sizeof(double))
+            hops[i].local = p
+            p += 16
+            if hops[i].n == 0 or T == 0:
+                hops[i].n = 0
+                continue
+            lo = pos_stamps_upper(hops[i].stamps, hops[i].n, tmin) - 1
+            hi = min(hops[i].n, pos_stamps_upper(hops[i].stamps, hops[i].n, tmax) + 1)
+            memcpy(p, hops[i].stamps + lo, (hi - lo) * sizeof(double))
+            hops[i].stamps = p
+            p += hi - lo
+            memcpy(p, hops[i].tfs + 16 * lo, (hi - lo) * 16 * sizeof(double))
+            hops[i].tfs = p
+            p += 16 * (hi - lo)
+            hops[i].n = hi - lo
+            hops[i].cursor = 0
+        # Straight into the result when it is 4x4 and cannot fail half way
+        # (an interpolated Affine3 transform may be singular).
+        direct = (kind == POS_RIGID3 or (kind == POS_AFFINE3 and out is None))
+        if direct:
+            if out is None:
+                out = np.empty(shape, dtype=np.float64)
+            dest = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
+        else:
+            tmp = np.empty((T, 16), dtype=np.float64)
+            dest = <double*>cnp.PyArray_DATA(tmp)
+        with nogil:
+            for k in range(T):
+                rc = node_map_at(hops, na, nb, t[k], kind, dest + 16 * k, &failed)
+                if rc != POS_OK:
+                    break
+        if rc != POS_OK:
+            raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
+    finally:
+        PyMem_RawFree(store)
+        if hops != buf:
+            PyMem_RawFree(hops)
+    if direct:
+        return out
+    return tfs_from_c(kind, dest, T, out)
+
+
+cdef int _series_extrapolation(Coordsys src, Coordsys dst, Py_ssize_t na, Py_ssize_t i,
+                               pos_hop* hops, double stamp) except -1:
+    cdef Node n = src.node if i < na else dst.node
+    cdef Py_ssize_t j = i if i < na else i - na
+    while j > 0:
+        n = n.parent
+        j -= 1
+    raise_extrapolation("tf_series", n.name, stamp, hops[i].oldest, hops[i].newest)
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):
@@ -235,12 +448,27 @@ cdef class CoordTf(Mapping):
     def __init__(self, *args, **kwargs):
         raise TypeError("CoordTf is made by mapCS(a, b) or Bridge.snapshot()")
 
+    @property
+    def stamp(self):
+        """The time of a stamped ``mapCS`` (the resolved number for
+        ``"latest"``), None for a present-time snapshot.  After time travel,
+        the time at ``dst``'s end."""
+        return self._stamp
+
+    @property
+    def src_stamp(self):
+        """The time at ``src``'s end: ``stamp``, except after time travel."""
+        return self._src_stamp
+
     def inverse(self):
-        """The transform from ``dst`` to ``src``."""
+        """The transform from ``dst`` to ``src`` (the stamps swap ends)."""
         cdef double m[16]
         if tf_invert(m, self.m, self._kind) != POS_OK:
             raise ValueError("CoordTf.inverse: the transform is singular")
-        return coordtf_new(self.dst_handle(), self.src_handle(), m)
+        cdef CoordTf r = coordtf_new(self.dst_handle(), self.src_handle(), m)
+        r._stamp = self._src_stamp
+        r._src_stamp = self._stamp
+        return r
 
     def __matmul__(self, other):
         """``t_bc @ t_ab`` is the transform from a to c."""
@@ -254,21 +482,29 @@ cdef class CoordTf(Mapping):
             raise TypeError("cannot compose transforms of different traits")
         cdef double m[16]
         tf_compose(m, self.m, ab.m)
-        return coordtf_new(ab.src_handle(), self.dst_handle(), m)
+        cdef CoordTf r = coordtf_new(ab.src_handle(), self.dst_handle(), m)
+        r._stamp = self._stamp
+        r._src_stamp = ab._src_stamp
+        return r
 
     def __rmatmul__(self, other):
         raise _matmul_error(other)
 
     def __reduce__(self):
-        return (_restore_coordtf, (self.src_handle(), self.dst_handle(), self.tf))
+        return (_restore_coordtf, (self.src_handle(), self.dst_handle(), self.tf,
+                                   self._stamp, self._src_stamp))
 
     def __repr__(self):
-        return f"<CoordTf {self.src_handle()!r} -> {self.dst_handle()!r}>"
+        at = "" if self._stamp is None else f" at {self._stamp!r}"
+        return f"<CoordTf {self.src_handle()!r} -> {self.dst_handle()!r}{at}>"
 
 
-def _restore_coordtf(Coordsys src, Coordsys dst, tf):
+def _restore_coordtf(Coordsys src, Coordsys dst, tf, stamp=None, src_stamp=None):
     cdef double m[16]
     if src._kind != dst._kind:
         raise ValueError("corrupt pickled CoordTf: ends of different traits")
     traits_of_kind(src._kind).tf_to_c(tf, m, "tf")
-    return coordtf_new(src, dst, m)
+    cdef CoordTf t = coordtf_new(src, dst, m)
+    t._stamp = None if stamp is None else float(stamp)
+    t._src_stamp = None if src_stamp is None else float(src_stamp)
+    return t

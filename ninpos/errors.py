@@ -1,6 +1,6 @@
 """Exceptions raised by ninpos."""
 
-__all__ = ["HopLimitExceededError"]
+__all__ = ["ExtrapolationError", "HopLimitExceededError"]
 
 
 class HopLimitExceededError(RuntimeError):
@@ -22,3 +22,41 @@ class HopLimitExceededError(RuntimeError):
 
     def __reduce__(self) -> tuple[type, tuple[int]]:
         return (type(self), (self.hop_limit,))
+
+
+class ExtrapolationError(LookupError):
+    """A stamped look-up asked for a time outside the samples a frame holds.
+
+    Between its oldest and newest samples a node's transform is
+    interpolated; outside them there is no data (tf2's extrapolation error).
+    A node with no samples is static and never raises this.
+
+    Attributes
+    ----------
+    frame : str or None
+        Name of the frame whose history does not cover ``stamp``.
+    stamp : float or None
+        The stamp asked for.
+    oldest, newest : float or None
+        The range of stamps that frame holds.
+    """
+
+    def __init__(self, message: str, *, frame: str | None = None,
+                 stamp: float | None = None, oldest: float | None = None,
+                 newest: float | None = None) -> None:
+        self.frame = frame
+        self.stamp = stamp
+        self.oldest = oldest
+        self.newest = newest
+        super().__init__(message)
+
+    def __reduce__(self):  # type: ignore[override]
+        return (_make_extrapolation_error,
+                (self.args[0], self.frame, self.stamp, self.oldest, self.newest))
+
+
+def _make_extrapolation_error(message: str, frame: str | None, stamp: float | None,
+                              oldest: float | None, newest: float | None
+                              ) -> ExtrapolationError:
+    return ExtrapolationError(message, frame=frame, stamp=stamp, oldest=oldest,
+                              newest=newest)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ninpos._cloud import check_cloud_array
 from ninpos._coordsys import Coordsys, _register_value_classes
+from ninpos._status import _check_stamp
 from ninpos._transform import mapCS
 
 __all__ = ["CoordCloud", "CoordValue"]
@@ -28,10 +29,30 @@ class _InCs:
     """What values and clouds share: a linked copy of their coordinate system
     (so they move with it), whether they are free vectors, and no NumPy
     arithmetic (``x + ndarray`` raises instead of mixing raw numbers of an
-    unknown frame into frame-safe data; ``np.asarray(x)`` still works)."""
+    unknown frame into frame-safe data; ``np.asarray(x)`` still works), and
+    the time they were measured at (``stamp``, None: the present)."""
 
-    __slots__ = ("_cs", "_vector")
+    __slots__ = ("_cs", "_vector", "_stamp")
     __array_ufunc__ = None
+
+    @property
+    def stamp(self):
+        """The time (float seconds) this was measured at; None: the present."""
+        return self._stamp
+
+    def _map_to(self, other):
+        # ``to(other)`` at this value's stamp (the present when None).
+        return mapCS(self._cs, other, stamp=self._stamp)
+
+    def _mapped_stamp(self, t):
+        # The stamp of ``t(self)``: a stamped value maps only through a
+        # transform of its own time (or a present-time one).
+        ts = getattr(t, "src_stamp", None)
+        if self._stamp is not None and ts is not None and ts != self._stamp:
+            raise ValueError(f"the {self._noun} is stamped {self._stamp!r}, the transform "
+                             f"is of stamp {ts!r}")
+        out = getattr(t, "stamp", None)
+        return self._stamp if out is None else out
 
     @property
     def cs(self):
@@ -71,10 +92,15 @@ class CoordValue(_InCs):
         NaN is allowed (it propagates).
     vector : bool, optional
         A free vector: mapped by rotation (the linear part) only.
+    stamp : float, optional
+        The time it was measured at (finite float seconds); None: the
+        present.  ``to(other)`` maps it at that time and keeps the stamp.
 
     Notes
     -----
-    ``p1 - p2`` is a vector in ``p1.cs`` (``p2`` mapped there first);
+    ``p1 - p2`` is a vector in ``p1.cs`` (``p2`` mapped there first, at
+    the operands' stamp; operands stamped at different times raise
+    ``ValueError``);
     ``p + v``, ``v + p``, ``v + w``, ``p - v``, ``-v``, ``v * s``, ``s * v``
     and ``v / s`` likewise.  ``p1 + p2`` (adding points), ``-p`` and ``p * s``
     raise ``TypeError``, as does mixing traits.
@@ -92,20 +118,22 @@ class CoordValue(_InCs):
 
     __slots__ = ("_q",)
 
-    def __init__(self, cs, q=None, *, vector=False):
+    def __init__(self, cs, q=None, *, vector=False, stamp=None):
         cs = _as_cs(cs)
         traits = cs.traits
+        self._stamp = _check_stamp(stamp)
         self._q = traits.zero() if q is None else traits.validate_quantity(q)
         self._cs = cs.linked_copy()
         self._vector = bool(vector)
 
     @classmethod
-    def _make(cls, cs, q, vector):
+    def _make(cls, cs, q, vector, stamp=None):
         # Internal: ``q`` already a checked float64 array owned by the value.
         v = cls.__new__(cls)
         v._cs = cs.linked_copy()
         v._q = q
         v._vector = vector
+        v._stamp = stamp
         return v
 
     @property
@@ -118,11 +146,13 @@ class CoordValue(_InCs):
         self._check_mapped_by(t, vector)
         if out is not None:
             raise TypeError("out= applies to arrays and clouds, not to a CoordValue")
-        return CoordValue._make(t.dst, t(self._q, vector=self._vector), self._vector)
+        stamp = self._mapped_stamp(t)
+        return CoordValue._make(t.dst, t(self._q, vector=self._vector), self._vector, stamp)
 
     def to(self, other):
-        """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed)."""
-        return mapCS(self._cs, other)(self)
+        """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed),
+        mapped at its stamp, which it keeps."""
+        return self._map_to(other)(self)
 
     def q_in(self, other):
         """The raw quantity expressed in ``other``."""
@@ -131,32 +161,40 @@ class CoordValue(_InCs):
     # -- frame-safe algebra ------------------------------------------------------------
 
     def _in_my_cs(self, other):
+        # ``other``'s quantity in this value's frame, and the stamp they share.
         if other._cs.traits is not self._cs.traits:
             raise TypeError(f"cannot combine values of traits {self._cs.traits.name} and "
                             f"{other._cs.traits.name}")
-        return other.q_in(self._cs)
+        if self._stamp is not None and other._stamp is not None \
+                and self._stamp != other._stamp:
+            raise ValueError(f"cannot combine values stamped {self._stamp!r} and "
+                             f"{other._stamp!r}")
+        stamp = self._stamp if self._stamp is not None else other._stamp
+        t = mapCS(other._cs, self._cs, stamp=stamp)
+        return t(other._q, vector=other._vector), stamp
 
     def __sub__(self, other):
         if not isinstance(other, CoordValue):
             return NotImplemented
         if self._vector and not other._vector:
             raise TypeError("vector - point is not defined")
-        q = self._q - self._in_my_cs(other)
+        q, stamp = self._in_my_cs(other)
         # point - point = vector; point - vector = point; vector - vector = vector
-        return CoordValue._make(self._cs, q, self._vector or not other._vector)
+        return CoordValue._make(self._cs, self._q - q, self._vector or not other._vector,
+                                stamp)
 
     def __add__(self, other):
         if not isinstance(other, CoordValue):
             return NotImplemented
         if not self._vector and not other._vector:
             raise TypeError("point + point is not defined (subtract points, or add a vector)")
-        q = self._q + self._in_my_cs(other)
-        return CoordValue._make(self._cs, q, self._vector and other._vector)
+        q, stamp = self._in_my_cs(other)
+        return CoordValue._make(self._cs, self._q + q, self._vector and other._vector, stamp)
 
     def __neg__(self):
         if not self._vector:
             raise TypeError("-point is not defined (negate a vector)")
-        return CoordValue._make(self._cs, -self._q, True)
+        return CoordValue._make(self._cs, -self._q, True, self._stamp)
 
     def _scalar(self, s, op):
         if not self._vector:
@@ -169,7 +207,7 @@ class CoordValue(_InCs):
         f = self._scalar(s, "*")
         if f is None:
             return NotImplemented
-        return CoordValue._make(self._cs, self._q * f, True)
+        return CoordValue._make(self._cs, self._q * f, True, self._stamp)
 
     __rmul__ = __mul__
 
@@ -177,12 +215,13 @@ class CoordValue(_InCs):
         f = self._scalar(s, "/")
         if f is None:
             return NotImplemented
-        return CoordValue._make(self._cs, self._q / f, True)
+        return CoordValue._make(self._cs, self._q / f, True, self._stamp)
 
     def __eq__(self, other):
         if not isinstance(other, CoordValue):
             return NotImplemented
         return (self._cs == other._cs and self._vector == other._vector
+                and self._stamp == other._stamp
                 and np.array_equal(self._q, other._q, equal_nan=True))
 
     __hash__ = None
@@ -191,11 +230,13 @@ class CoordValue(_InCs):
         return self._q.copy() if dtype is None else self._q.astype(dtype)
 
     def __reduce__(self):
-        return (CoordValue._make, (self._cs, self._q, self._vector))
+        return (CoordValue._make, (self._cs, self._q, self._vector, self._stamp))
 
     def __repr__(self):
         kind = "vector" if self._vector else "point"
-        return f"CoordValue({kind} {np.array2string(self._q, separator=', ')} in {self._cs!r})"
+        at = "" if self._stamp is None else f" at {self._stamp!r}"
+        return (f"CoordValue({kind} {np.array2string(self._q, separator=', ')} "
+                f"in {self._cs!r}{at})")
 
 
 class CoordCloud(_InCs):
@@ -217,6 +258,9 @@ class CoordCloud(_InCs):
         allowed (it is mapped like any number).
     vector : bool, optional
         Free vectors: mapped by the linear part only, never translated.
+    stamp : float, optional
+        The time it was measured at; None: the present.  ``to(other)`` maps
+        it at that time and keeps the stamp.
 
     Notes
     -----
@@ -243,19 +287,21 @@ class CoordCloud(_InCs):
     __slots__ = ("_array",)
     _noun = "cloud"
 
-    def __init__(self, cs, array, *, vector=False):
+    def __init__(self, cs, array, *, vector=False, stamp=None):
         cs = _as_cs(cs)
+        self._stamp = _check_stamp(stamp)
         self._array = check_cloud_array(array, cs.traits.quantity_shape[0], "array")
         self._cs = cs.linked_copy()
         self._vector = bool(vector)
 
     @classmethod
-    def _make(cls, cs, array, vector):
+    def _make(cls, cs, array, vector, stamp=None):
         # Internal: ``array`` already a checked (N, d) float32/float64 array.
         c = cls.__new__(cls)
         c._cs = cs.linked_copy()
         c._array = array
         c._vector = vector
+        c._stamp = stamp
         return c
 
     @property
@@ -273,18 +319,19 @@ class CoordCloud(_InCs):
 
     def __getitem__(self, index):
         if isinstance(index, slice):
-            return CoordCloud._make(self._cs, self._array[index], self._vector)
+            return CoordCloud._make(self._cs, self._array[index], self._vector, self._stamp)
         if isinstance(index, bool) or not hasattr(index, "__index__"):
             raise TypeError(f"cloud indices must be integers or slices, got "
                             f"{type(index).__name__}")
         q = np.array(self._array[index], dtype=np.float64)   # IndexError when out of range
-        return CoordValue._make(self._cs, q, self._vector)
+        return CoordValue._make(self._cs, q, self._vector, self._stamp)
 
     def _mapped_by(self, t, vector, out):
         # ``t(cloud)``: a mapping hands the cloud to this method.
         self._check_mapped_by(t, vector)
+        stamp = self._mapped_stamp(t)
         return CoordCloud._make(t.dst, t(self._array, vector=self._vector, out=out),
-                                self._vector)
+                                self._vector, stamp)
 
     def to(self, other, *, out=None):
         """The same quantities as a ``CoordCloud`` in ``other`` (``WCS`` allowed).
@@ -296,11 +343,11 @@ class CoordCloud(_InCs):
             Writeable ``(N, d)`` array of this cloud's dtype to fill (any
             strides; it may be ``self.array`` itself, for an in-place map).
         """
-        return mapCS(self._cs, other)(self, out=out)
+        return self._map_to(other)(self, out=out)
 
     def array_in(self, other, *, out=None):
         """The raw ``(N, d)`` array expressed in ``other`` (same dtype); see ``to``."""
-        return mapCS(self._cs, other)(self, out=out)._array
+        return self._map_to(other)(self, out=out)._array
 
     def __array__(self, dtype=None, copy=None):
         a = self._array
@@ -311,7 +358,7 @@ class CoordCloud(_InCs):
     def __reduce__(self):
         # The handle pickles its node chain through the pickle memo: a cloud
         # pickled with its coordinate system comes back linked to it.
-        return (CoordCloud._make, (self._cs, self._array, self._vector))
+        return (CoordCloud._make, (self._cs, self._array, self._vector, self._stamp))
 
     def __repr__(self):
         kind = "vectors" if self._vector else "points"

@@ -20,6 +20,7 @@ enum pos_status {
     POS_ERR_NOT_PLANAR = 7,      /* planar (Rigid2) embedding violated */
     POS_ERR_NOMEM = 8,           /* out of memory */
     POS_ERR_ZERO_NORM = 9,       /* zero quaternion or zero rotation axis */
+    POS_ERR_EXTRAPOLATION = 10,  /* a stamp outside the samples a node holds */
     /* New codes are appended above this line, with the next free value. */
     /* The C API's own argument checks (never returned by a kernel). */
     POS_ERR_KIND = 32,           /* traits mismatch or unknown kind */

@@ -1,0 +1,312 @@
+/* ninpos: the history of a node's local transform, interpolation, and the
+ * stamped walk.
+ *
+ * A node's history (pos_node.history, NULL when it never had one) is a
+ * time-sorted array of samples: stamps[start .. start + n) ascending, each
+ * with its transform (16 doubles, row-major, last row 0 0 0 1) in the same
+ * slot of tfs.  Appending is O(1) amortised (pruning the oldest samples only
+ * advances start; the free space at the front is reclaimed before the array
+ * grows), a look-up is a binary search, and an out-of-order sample is
+ * inserted in place.  Samples more than cache_time older than the newest are
+ * dropped when a newer one arrives; a sample that old on arrival is not
+ * recorded.  Memory comes from PyMem_Raw* (safe without the GIL).
+ *
+ * Interpolation between two samples, per kind (pos_interp):
+ *   POS_RIGID3   translation linear, rotation by slerp on the shorter path
+ *                (r0 * exp(u * log(r0^-1 r1)), as SciPy's Slerp, through the
+ *                quaternion kernels of pos_rotations.h);
+ *   POS_RIGID2   translation linear, the angle on the shorter way round;
+ *   POS_OFFSET3  translation linear;
+ *   POS_AFFINE3  every entry linear.
+ *
+ * The stamped walk (pos_path_climb) runs over a path of pos_hop records,
+ * one per node whose local transform enters the product: a view of a node's
+ * samples (or of a private copy of them, for calls without the GIL), and its
+ * static transform for a node with no samples.  Locks play no part: a lock
+ * caches the present.
+ */
+#ifndef NINPOS_POS_HISTORY_H
+#define NINPOS_POS_HISTORY_H
+
+#include <math.h>
+#include <string.h>
+
+#include "pos_status.h"
+#include "pos_walk.h"
+#include "pos_rotations.h"
+
+struct pos_history {
+    double* stamps;        /* cap slots; samples in [start, start + n), ascending */
+    double* tfs;           /* cap transforms of 16 doubles, slot for slot */
+    Py_ssize_t start;      /* slot of the oldest sample */
+    Py_ssize_t n;          /* samples held */
+    Py_ssize_t cap;        /* slots allocated */
+    double cache_time;     /* seconds kept behind the newest sample (>= 0, inf) */
+};
+
+#define POS_HISTORY_DEFAULT_CACHE_TIME 10.0
+#define POS_TWO_PI 6.283185307179586
+
+static inline pos_history* pos_history_new(double cache_time) {
+    pos_history* h = (pos_history*)PyMem_RawMalloc(sizeof(pos_history));
+    if (h == NULL) return NULL;
+    h->stamps = NULL;
+    h->tfs = NULL;
+    h->start = h->n = h->cap = 0;
+    h->cache_time = cache_time;
+    return h;
+}
+
+static inline void pos_history_free(pos_history* h) {
+    if (h == NULL) return;
+    PyMem_RawFree(h->stamps);
+    PyMem_RawFree(h->tfs);
+    PyMem_RawFree(h);
+}
+
+/* Drop every sample (cache_time is kept). */
+static inline void pos_history_clear(pos_history* h) {
+    PyMem_RawFree(h->stamps);
+    PyMem_RawFree(h->tfs);
+    h->stamps = NULL;
+    h->tfs = NULL;
+    h->start = h->n = h->cap = 0;
+}
+
+/* Number of samples with stamp <= t (the slot after the last of them). */
+static inline Py_ssize_t pos_stamps_upper(const double* s, Py_ssize_t n, double t) {
+    Py_ssize_t lo = 0, hi = n;
+    while (lo < hi) {
+        Py_ssize_t mid = lo + (hi - lo) / 2;
+        if (s[mid] <= t) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* Room for one more sample after the newest: reclaim the pruned front when
+   it is at least half the array, else double it. */
+static inline int pos_history_reserve(pos_history* h) {
+    Py_ssize_t cap;
+    double* s;
+    double* m;
+    if (h->start + h->n < h->cap) return POS_OK;
+    if (h->start > 0 && h->start >= h->n) {
+        memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
+        memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
+        h->start = 0;
+        return POS_OK;
+    }
+    cap = h->cap < 4 ? 4 : 2 * h->cap;
+    s = (double*)PyMem_RawRealloc(h->stamps, (size_t)cap * sizeof(double));
+    if (s == NULL) return POS_ERR_NOMEM;
+    h->stamps = s;
+    m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
+    if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
+    h->tfs = m;
+    h->cap = cap;
+    return POS_OK;
+}
+
+/* Drop the samples more than cache_time older than the newest. */
+static inline void pos_history_prune(pos_history* h) {
+    double newest;
+    if (h->n == 0) return;
+    newest = h->stamps[h->start + h->n - 1];
+    while (h->n > 1 && newest - h->stamps[h->start] > h->cache_time) {
+        h->start += 1;
+        h->n -= 1;
+    }
+    if (h->n == 0) h->start = 0;
+}
+
+/* Record the sample (t, tf) (t finite, tf checked).  *where says what
+   happened: 1 recorded as the newest sample (or replacing it), 0 recorded
+   before the newest, -1 not recorded (more than cache_time older than the
+   newest).  POS_ERR_NOMEM leaves the history unchanged. */
+static inline int pos_history_insert(pos_history* h, double t, const double* tf, int* where) {
+    double* s = h->stamps + h->start;
+    Py_ssize_t k;
+    int rc;
+    if (h->n > 0 && s[h->n - 1] - t > h->cache_time) {
+        *where = -1;
+        return POS_OK;
+    }
+    k = pos_stamps_upper(s, h->n, t);
+    if (k > 0 && s[k - 1] == t) {        /* a sample at an existing stamp replaces it */
+        memcpy(h->tfs + 16 * (h->start + k - 1), tf, 16 * sizeof(double));
+        *where = k == h->n ? 1 : 0;
+        return POS_OK;
+    }
+    rc = pos_history_reserve(h);
+    if (rc != POS_OK) return rc;
+    s = h->stamps + h->start;
+    if (k < h->n) {                       /* out of order: shift the newer ones */
+        memmove(s + k + 1, s + k, (size_t)(h->n - k) * sizeof(double));
+        memmove(h->tfs + 16 * (h->start + k + 1), h->tfs + 16 * (h->start + k),
+                (size_t)(h->n - k) * 16 * sizeof(double));
+    }
+    s[k] = t;
+    memcpy(h->tfs + 16 * (h->start + k), tf, 16 * sizeof(double));
+    h->n += 1;
+    if (k == h->n - 1) {
+        *where = 1;
+        pos_history_prune(h);
+    } else {
+        *where = 0;
+    }
+    return POS_OK;
+}
+
+/* A copy of the samples of src (NULL: none) into a new history with
+   src's cache_time; NULL when out of memory. */
+static inline pos_history* pos_history_copy(const pos_history* src) {
+    pos_history* h = pos_history_new(src->cache_time);
+    if (h == NULL || src->n == 0) return h;
+    h->stamps = (double*)PyMem_RawMalloc((size_t)src->n * sizeof(double));
+    h->tfs = (double*)PyMem_RawMalloc((size_t)src->n * 16 * sizeof(double));
+    if (h->stamps == NULL || h->tfs == NULL) {
+        pos_history_free(h);
+        return NULL;
+    }
+    memcpy(h->stamps, src->stamps + src->start, (size_t)src->n * sizeof(double));
+    memcpy(h->tfs, src->tfs + 16 * src->start, (size_t)src->n * 16 * sizeof(double));
+    h->n = h->cap = src->n;
+    return h;
+}
+
+/* -- interpolation ------------------------------------------------------------------ */
+
+/* out = the transform a fraction u (0 < u < 1) of the way from a to b. */
+static inline void pos_interp(int kind, const double* a, const double* b, double u,
+                              double* out) {
+    int i;
+    double ta[3], tb[3];
+    for (i = 0; i < 3; i++) {
+        ta[i] = a[4 * i + 3];
+        tb[i] = b[4 * i + 3];
+    }
+    if (kind == POS_AFFINE3) {
+        for (i = 0; i < 12; i++) out[i] = a[i] + u * (b[i] - a[i]);
+        out[12] = out[13] = out[14] = 0.0;
+        out[15] = 1.0;
+        return;
+    }
+    if (kind == POS_RIGID3) {
+        /* r0 * exp(u * log(r0^-1 r1)): the rotation vector of the relative
+           rotation is the shorter path (angle in [0, pi]). */
+        double q0[4], q1[4], rel[4], v[3], dq[4], q[4];
+        pos_tf_to_quat(q0, a);
+        pos_tf_to_quat(q1, b);
+        q0[0] = -q0[0];                     /* conjugate: the inverse of r0 */
+        q0[1] = -q0[1];
+        q0[2] = -q0[2];
+        pos_quat_mul(rel, q0, q1);
+        q0[0] = -q0[0];
+        q0[1] = -q0[1];
+        q0[2] = -q0[2];
+        pos_quat_to_rotvec(v, rel);
+        v[0] *= u;
+        v[1] *= u;
+        v[2] *= u;
+        pos_rotvec_to_quat(dq, v);
+        pos_quat_mul(q, q0, dq);
+        pos_quat_to_tf(out, q);
+    } else if (kind == POS_RIGID2) {
+        const double a0 = atan2(a[4], a[0]);
+        const double d = remainder(atan2(b[4], b[0]) - a0, POS_TWO_PI);  /* in [-pi, pi] */
+        const double ang = a0 + u * d;
+        pos_walk_identity(out);
+        out[0] = out[5] = cos(ang);
+        out[4] = sin(ang);
+        out[1] = -out[4];
+    } else {                                /* POS_OFFSET3: the rotation is I */
+        pos_walk_identity(out);
+    }
+    for (i = 0; i < 3; i++) out[4 * i + 3] = ta[i] + u * (tb[i] - ta[i]);
+}
+
+/* -- the path of a stamped walk ------------------------------------------------------ */
+
+/* One node of a stamped walk: its samples (n of them, ascending), or, when n
+   is 0, its static transform. */
+typedef struct pos_hop {
+    const double* local;      /* static transform (n == 0) */
+    const double* stamps;     /* n stamps, ascending */
+    const double* tfs;        /* n transforms, 16 doubles each */
+    Py_ssize_t n;
+    Py_ssize_t cursor;        /* slot of the last look-up: a sorted series walks on */
+    double oldest, newest;    /* the range the node holds (of the whole history) */
+} pos_hop;
+
+/* The hop's transform at t: a pointer to a sample or the static transform,
+   or the interpolation written into scratch; NULL when t is outside
+   [oldest, newest] of its samples (t compared with what the hop holds). */
+static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) {
+    Py_ssize_t k = hp->cursor;
+    const double* s = hp->stamps;
+    if (hp->n == 0) return hp->local;
+    if (t < s[0] || t > s[hp->n - 1]) return NULL;
+    /* k: the last slot with s[k] <= t.  Forward from the cursor for sorted
+       stamps (amortised O(1)), else a binary search. */
+    if (k < 0 || k >= hp->n || s[k] > t) {
+        k = pos_stamps_upper(s, hp->n, t) - 1;
+    } else {
+        while (k + 1 < hp->n && s[k + 1] <= t) k += 1;
+    }
+    hp->cursor = k;
+    if (s[k] == t) return hp->tfs + 16 * k;
+    pos_interp(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1),
+               (t - s[k]) / (s[k + 1] - s[k]), scratch);
+    return scratch;
+}
+
+/* The stamped walk at t over a path of na + nb hops: hops[0 .. na) from the
+   source up (nearest first) and hops[na .. na + nb) from the destination up,
+   both to their lowest common ancestor: ma = source -> ancestor, mb =
+   destination -> ancestor.  POS_ERR_EXTRAPOLATION when a hop holds no data
+   at t (*failed = its index); ma and mb are then unspecified. */
+static inline int pos_path_climb(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t,
+                                 int kind, double* ma, double* mb, Py_ssize_t* failed) {
+    double scratch[16];
+    const double* m;
+    pos_acc acc;
+    Py_ssize_t i, side, lo, hi;
+    for (side = 0; side < 2; side++) {
+        lo = side == 0 ? 0 : na;
+        hi = side == 0 ? na : na + nb;
+        pos_walk_identity(scratch);
+        pos_acc_load(&acc, scratch);
+        for (i = lo; i < hi; i++) {
+            m = pos_hop_at(hops + i, t, kind, scratch);
+            if (m == NULL) {
+                *failed = i;
+                return POS_ERR_EXTRAPOLATION;
+            }
+            pos_acc_lmul(&acc, m);
+        }
+        pos_acc_store(side == 0 ? ma : mb, &acc);
+    }
+    return POS_OK;
+}
+
+/* "latest": the newest time at which every hop with samples has data, the
+   smallest newest stamp; POS_ERR_EXTRAPOLATION when they share no time;
+   *t untouched and *any = 0 when no hop has samples. */
+static inline int pos_path_latest(const pos_hop* hops, Py_ssize_t n, double* t, int* any) {
+    double newest = INFINITY, oldest = -INFINITY;
+    Py_ssize_t i;
+    *any = 0;
+    for (i = 0; i < n; i++) {
+        if (hops[i].n == 0) continue;
+        *any = 1;
+        if (hops[i].newest < newest) newest = hops[i].newest;
+        if (hops[i].oldest > oldest) oldest = hops[i].oldest;
+    }
+    if (!*any) return POS_OK;
+    if (newest < oldest) return POS_ERR_EXTRAPOLATION;
+    *t = newest;
+    return POS_OK;
+}
+
+#endif /* NINPOS_POS_HISTORY_H */
