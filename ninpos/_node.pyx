@@ -308,7 +308,7 @@ cdef int node_copy_history(Node dst, Node src) except -1:
 
 cdef inline void _hop_of(pos_hop* hp, const pos_node* n) noexcept nogil:
     cdef const pos_history* h = n.history
-    hp.local = n.local
+    hp.local = <const double*>n.local
     hp.cursor = -1
     if h == NULL or h.n == 0:
         hp.n = 0

@@ -1,6 +1,6 @@
 """Type stubs of ninpos._transform (compiled)."""
 
-from typing import Any, NoReturn, overload
+from typing import Any, Literal, NoReturn, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -10,9 +10,14 @@ from ninpos._coordsys import Coordsys, WCS_t
 from ninpos.traits import Traits
 from ninpos.values import CoordCloud, CoordValue
 
-__all__ = ["mapCS", "CoordTf", "Mapping"]
+__all__ = ["mapCS", "CoordTf", "Mapping", "tf_series"]
 
-def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ...) -> CoordTf: ...
+def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ..., *,
+          stamp: float | Literal["latest"] | None = None,
+          src_stamp: float | Literal["latest"] | None = None,
+          fixed: Coordsys | WCS_t | None = None) -> CoordTf: ...
+def tf_series(a: Coordsys | WCS_t, b: Coordsys | WCS_t, stamps: npt.ArrayLike, *,
+              out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
 class Mapping:
@@ -51,6 +56,10 @@ class CoordTf(Mapping):
     """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``)."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None: ...
+    @property
+    def stamp(self) -> float | None: ...
+    @property
+    def src_stamp(self) -> float | None: ...
     def inverse(self) -> CoordTf: ...
     def __matmul__(self, other: CoordTf, /) -> CoordTf: ...  # type: ignore[override]
     def __rmatmul__(self, other: object, /) -> NoReturn: ...

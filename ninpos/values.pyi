@@ -15,10 +15,14 @@ class CoordValue:
     """A point or, with ``vector=True``, a free vector in a coordinate system."""
 
     def __init__(
-        self, cs: Coordsys | WCS_t, q: npt.ArrayLike | None = None, *, vector: bool = False
+        self, cs: Coordsys | WCS_t, q: npt.ArrayLike | None = None, *, vector: bool = False,
+        stamp: float | None = None
     ) -> None: ...
     @classmethod
-    def _make(cls, cs: Coordsys, q: npt.NDArray[np.float64], vector: bool) -> Self: ...
+    def _make(cls, cs: Coordsys, q: npt.NDArray[np.float64], vector: bool,
+              stamp: float | None = None) -> Self: ...
+    @property
+    def stamp(self) -> float | None: ...
     @property
     def cs(self) -> Coordsys: ...
     @property
@@ -51,10 +55,14 @@ class CoordCloud:
     __array_ufunc__: None
 
     def __init__(
-        self, cs: Coordsys | WCS_t, array: npt.ArrayLike, *, vector: bool = False
+        self, cs: Coordsys | WCS_t, array: npt.ArrayLike, *, vector: bool = False,
+        stamp: float | None = None
     ) -> None: ...
     @classmethod
-    def _make(cls, cs: Coordsys, array: npt.NDArray[Any], vector: bool) -> Self: ...
+    def _make(cls, cs: Coordsys, array: npt.NDArray[Any], vector: bool,
+              stamp: float | None = None) -> Self: ...
+    @property
+    def stamp(self) -> float | None: ...
     @property
     def cs(self) -> Coordsys: ...
     @property

@@ -212,3 +212,64 @@ def test_bridge_readers_see_one_of_two_moves():
             assert matches_one(br.tf, answers)
 
     run_concurrent([writer] + [reader] * N_READERS)
+
+
+def _sample(t):
+    """The sample a writer records at stamp t: a turn of t about z, (t, 2t, 0)."""
+    m = np.eye(4)
+    c, s = np.cos(t), np.sin(t)
+    m[:2, :2] = [[c, -s], [s, c]]
+    m[:3, 3] = (t, 2 * t, 0.0)
+    return m
+
+
+def test_history_writer_under_stamped_readers():
+    # One writer appends samples (pruning and compacting the history as it
+    # goes: a short cache_time); readers copy the history, look up stamps in
+    # it, and run tf_series over its range.  Every answer is a whole sample
+    # or the interpolation of two (never a torn one), or an
+    # ExtrapolationError when the stamp was pruned meanwhile.
+    import sys
+
+    base = Coordsys(WCS, np.eye(4), name="base")
+    arm = Coordsys(base, np.eye(4), name="arm")
+    arm.cache_time = 0.05
+    arm.set_tf(_sample(0.0), 0.0)
+    step = 1e-3
+
+    def writer(stop):
+        k = 1
+        while not stop.is_set():
+            arm.set_tf(_sample(k * step), k * step)
+            if k % 7 == 0:      # and an out-of-order one, inside the window
+                arm.set_tf(_sample((k - 2.5) * step), (k - 2.5) * step)
+            k += 1
+
+    def reader(stop):
+        rng = np.random.default_rng()
+        while not stop.is_set():
+            stamps, tfs = arm.history()
+            assert np.all(np.diff(stamps) > 0)
+            for t, tf in zip(stamps[::5], tfs[::5], strict=True):
+                np.testing.assert_array_equal(tf, _sample(t))
+            t = stamps[rng.integers(len(stamps))]
+            try:
+                got = mapCS(arm, WCS, stamp=t).tf
+            except ninpos.ExtrapolationError:
+                continue
+            np.testing.assert_array_equal(got, _sample(t))
+            ts = np.sort(rng.uniform(stamps[0], stamps[-1], size=64))
+            try:
+                series = ninpos.tf_series(arm, WCS, ts)
+            except ninpos.ExtrapolationError:
+                continue
+            for t, m in zip(ts[::8], series[::8], strict=True):
+                np.testing.assert_allclose(m, _sample(t), atol=1e-9)
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-5)
+    try:
+        run_concurrent([writer] + [reader] * N_READERS)
+    finally:
+        sys.setswitchinterval(old)
+    assert arm.history()[0][-1] > 0.05

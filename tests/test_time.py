@@ -261,7 +261,7 @@ def test_tf_at_matches_reference_interpolation(tr):
     cs = Coordsys(WCS, random_of(tr.name, rng), traits=tr, name="x")
     stamps = np.sort(rng.uniform(0.0, 5.0, size=8))
     tfs = np.array([random_of(tr.name, rng) for _ in stamps])
-    for t, tf in zip(stamps, tfs):
+    for t, tf in zip(stamps, tfs, strict=True):
         cs.set_tf(tf, t)
     for t in np.concatenate([stamps, rng.uniform(stamps[0], stamps[-1], size=50)]):
         np.testing.assert_allclose(cs.tf_at(t), ref_interp(tr.name, stamps, tfs, t),
