@@ -19,6 +19,7 @@ cdef extern from "ninpos/src/pos_node.h":
     ctypedef struct pos_history:
         double* stamps        # cap slots; samples in [start, start + n), ascending
         double* tfs           # cap transforms of 16 doubles, slot for slot
+        double* keys          # cap interpolation keys of 4 doubles (pos_sample_key)
         Py_ssize_t start      # slot of the oldest sample
         Py_ssize_t n          # samples held
         Py_ssize_t cap        # slots allocated
@@ -48,8 +49,11 @@ cdef extern from "ninpos/src/pos_history.h":
         const double* local   # static transform (n == 0)
         const double* stamps  # n stamps, ascending
         const double* tfs     # n transforms
+        const double* keys    # n interpolation keys
         Py_ssize_t n
         Py_ssize_t cursor     # slot of the last look-up
+        Py_ssize_t span_k     # the pair of samples ``span`` is of (-1: none)
+        double span[3]
         double oldest         # the range the node holds
         double newest
     pos_history* pos_history_new(double cache_time) noexcept nogil
@@ -57,7 +61,8 @@ cdef extern from "ninpos/src/pos_history.h":
     pos_history* pos_history_copy(const pos_history* src) noexcept nogil
     void pos_history_prune(pos_history* h) noexcept nogil
     void pos_history_clear(pos_history* h) noexcept nogil
-    int pos_history_insert(pos_history* h, double t, const double* tf, int* where) noexcept nogil
+    int pos_history_insert(pos_history* h, double t, const double* tf, int kind,
+                           int* where) noexcept nogil
     Py_ssize_t pos_stamps_upper(const double* s, Py_ssize_t n, double t) noexcept nogil
     const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) noexcept nogil
     int pos_path_climb(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,

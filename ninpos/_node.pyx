@@ -310,14 +310,17 @@ cdef inline void _hop_of(pos_hop* hp, const pos_node* n) noexcept nogil:
     cdef const pos_history* h = n.history
     hp.local = <const double*>n.local
     hp.cursor = -1
+    hp.span_k = -1
     if h == NULL or h.n == 0:
         hp.n = 0
         hp.stamps = NULL
         hp.tfs = NULL
+        hp.keys = NULL
         return
     hp.n = h.n
     hp.stamps = h.stamps + h.start
     hp.tfs = h.tfs + 16 * h.start
+    hp.keys = h.keys + 4 * h.start
     hp.oldest = hp.stamps[0]
     hp.newest = hp.stamps[h.n - 1]
 
@@ -512,6 +515,6 @@ cdef int _restore_history(Node n, object hist) except -1:
     h = node_history(n)
     h.cache_time = cache_time
     for k in range(count):
-        if pos_history_insert(h, s[k], m + 16 * k, &where) != POS_OK:
+        if pos_history_insert(h, s[k], m + 16 * k, n.c.kind, &where) != POS_OK:
             raise MemoryError()
     return 0

@@ -238,7 +238,7 @@ def tf_series(a, b, stamps, *, out=None):
                                       tmin if tmin < hops[i].oldest else tmax)
             lo = pos_stamps_upper(hops[i].stamps, hops[i].n, tmin) - 1
             hi = min(hops[i].n, pos_stamps_upper(hops[i].stamps, hops[i].n, tmax) + 1)
-            size += 17 * (hi - lo)
+            size += 21 * (hi - lo)
         store = <double*>PyMem_RawMalloc(max(size, 1) * sizeof(double))
         if store == NULL:
             raise MemoryError("tf_series")
@@ -258,6 +258,9 @@ def tf_series(a, b, stamps, *, out=None):
             memcpy(p, hops[i].tfs + 16 * lo, (hi - lo) * 16 * sizeof(double))
             hops[i].tfs = p
             p += 16 * (hi - lo)
+            memcpy(p, hops[i].keys + 4 * lo, (hi - lo) * 4 * sizeof(double))
+            hops[i].keys = p
+            p += 4 * (hi - lo)
             hops[i].n = hi - lo
             hops[i].cursor = 0
         # Straight into the result when it is 4x4 and cannot fail half way

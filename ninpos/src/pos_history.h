@@ -11,13 +11,18 @@
  * dropped when a newer one arrives; a sample that old on arrival is not
  * recorded.  Memory comes from PyMem_Raw* (safe without the GIL).
  *
- * Interpolation between two samples, per kind (pos_interp):
+ * Interpolation between two samples, per kind (pos_span_of, pos_interp_span):
  *   POS_RIGID3   translation linear, rotation by slerp on the shorter path
  *                (r0 * exp(u * log(r0^-1 r1)), as SciPy's Slerp, through the
  *                quaternion kernels of pos_rotations.h);
  *   POS_RIGID2   translation linear, the angle on the shorter way round;
  *   POS_OFFSET3  translation linear;
  *   POS_AFFINE3  every entry linear.
+ *
+ * Each sample keeps its rotation as a quaternion (computed once, on
+ * insertion), and a walk keeps, per node, what the pair of samples around its
+ * last stamp needs (the rotation vector between them), so that a series of
+ * sorted stamps only evaluates the slerp itself.
  *
  * The stamped walk (pos_path_climb) runs over a path of pos_hop records,
  * one per node whose local transform enters the product: a view of a node's
@@ -38,6 +43,8 @@
 struct pos_history {
     double* stamps;        /* cap slots; samples in [start, start + n), ascending */
     double* tfs;           /* cap transforms of 16 doubles, slot for slot */
+    double* keys;          /* cap interpolation keys of 4 doubles, slot for slot
+                              (pos_sample_key: computed once, on insertion) */
     Py_ssize_t start;      /* slot of the oldest sample */
     Py_ssize_t n;          /* samples held */
     Py_ssize_t cap;        /* slots allocated */
@@ -52,6 +59,7 @@ static inline pos_history* pos_history_new(double cache_time) {
     if (h == NULL) return NULL;
     h->stamps = NULL;
     h->tfs = NULL;
+    h->keys = NULL;
     h->start = h->n = h->cap = 0;
     h->cache_time = cache_time;
     return h;
@@ -61,6 +69,7 @@ static inline void pos_history_free(pos_history* h) {
     if (h == NULL) return;
     PyMem_RawFree(h->stamps);
     PyMem_RawFree(h->tfs);
+    PyMem_RawFree(h->keys);
     PyMem_RawFree(h);
 }
 
@@ -68,8 +77,10 @@ static inline void pos_history_free(pos_history* h) {
 static inline void pos_history_clear(pos_history* h) {
     PyMem_RawFree(h->stamps);
     PyMem_RawFree(h->tfs);
+    PyMem_RawFree(h->keys);
     h->stamps = NULL;
     h->tfs = NULL;
+    h->keys = NULL;
     h->start = h->n = h->cap = 0;
 }
 
@@ -90,10 +101,12 @@ static inline int pos_history_reserve(pos_history* h) {
     Py_ssize_t cap;
     double* s;
     double* m;
+    double* k;
     if (h->start + h->n < h->cap) return POS_OK;
     if (h->start > 0 && h->start >= h->n) {
         memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
         memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
+        memmove(h->keys, h->keys + 4 * h->start, (size_t)h->n * 4 * sizeof(double));
         h->start = 0;
         return POS_OK;
     }
@@ -104,6 +117,9 @@ static inline int pos_history_reserve(pos_history* h) {
     m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
     if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
     h->tfs = m;
+    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * 4 * sizeof(double));
+    if (k == NULL) return POS_ERR_NOMEM;
+    h->keys = k;
     h->cap = cap;
     return POS_OK;
 }
@@ -120,21 +136,36 @@ static inline void pos_history_prune(pos_history* h) {
     if (h->n == 0) h->start = 0;
 }
 
+/* The interpolation key of a sample of kind: for POS_RIGID3 the unit
+   quaternion (x, y, z, w) of its rotation, for POS_RIGID2 its angle (key[0]);
+   unused otherwise.  Computed once per sample, so that a look-up does not
+   convert matrices again. */
+static inline void pos_sample_key(int kind, const double* tf, double* key) {
+    key[0] = key[1] = key[2] = 0.0;
+    key[3] = 1.0;
+    if (kind == POS_RIGID3) pos_tf_to_quat(key, tf);
+    else if (kind == POS_RIGID2) key[0] = atan2(tf[4], tf[0]);
+}
+
 /* Record the sample (t, tf) (t finite, tf checked).  *where says what
    happened: 1 recorded as the newest sample (or replacing it), 0 recorded
    before the newest, -1 not recorded (more than cache_time older than the
    newest).  POS_ERR_NOMEM leaves the history unchanged. */
-static inline int pos_history_insert(pos_history* h, double t, const double* tf, int* where) {
+static inline int pos_history_insert(pos_history* h, double t, const double* tf, int kind,
+                                     int* where) {
     double* s = h->stamps + h->start;
+    double key[4];
     Py_ssize_t k;
     int rc;
     if (h->n > 0 && s[h->n - 1] - t > h->cache_time) {
         *where = -1;
         return POS_OK;
     }
+    pos_sample_key(kind, tf, key);
     k = pos_stamps_upper(s, h->n, t);
     if (k > 0 && s[k - 1] == t) {        /* a sample at an existing stamp replaces it */
         memcpy(h->tfs + 16 * (h->start + k - 1), tf, 16 * sizeof(double));
+        memcpy(h->keys + 4 * (h->start + k - 1), key, 4 * sizeof(double));
         *where = k == h->n ? 1 : 0;
         return POS_OK;
     }
@@ -145,9 +176,12 @@ static inline int pos_history_insert(pos_history* h, double t, const double* tf,
         memmove(s + k + 1, s + k, (size_t)(h->n - k) * sizeof(double));
         memmove(h->tfs + 16 * (h->start + k + 1), h->tfs + 16 * (h->start + k),
                 (size_t)(h->n - k) * 16 * sizeof(double));
+        memmove(h->keys + 4 * (h->start + k + 1), h->keys + 4 * (h->start + k),
+                (size_t)(h->n - k) * 4 * sizeof(double));
     }
     s[k] = t;
     memcpy(h->tfs + 16 * (h->start + k), tf, 16 * sizeof(double));
+    memcpy(h->keys + 4 * (h->start + k), key, 4 * sizeof(double));
     h->n += 1;
     if (k == h->n - 1) {
         *where = 1;
@@ -165,27 +199,46 @@ static inline pos_history* pos_history_copy(const pos_history* src) {
     if (h == NULL || src->n == 0) return h;
     h->stamps = (double*)PyMem_RawMalloc((size_t)src->n * sizeof(double));
     h->tfs = (double*)PyMem_RawMalloc((size_t)src->n * 16 * sizeof(double));
-    if (h->stamps == NULL || h->tfs == NULL) {
+    h->keys = (double*)PyMem_RawMalloc((size_t)src->n * 4 * sizeof(double));
+    if (h->stamps == NULL || h->tfs == NULL || h->keys == NULL) {
         pos_history_free(h);
         return NULL;
     }
     memcpy(h->stamps, src->stamps + src->start, (size_t)src->n * sizeof(double));
     memcpy(h->tfs, src->tfs + 16 * src->start, (size_t)src->n * 16 * sizeof(double));
+    memcpy(h->keys, src->keys + 4 * src->start, (size_t)src->n * 4 * sizeof(double));
     h->n = h->cap = src->n;
     return h;
 }
 
 /* -- interpolation ------------------------------------------------------------------ */
 
-/* out = the transform a fraction u (0 < u < 1) of the way from a to b. */
-static inline void pos_interp(int kind, const double* a, const double* b, double u,
-                              double* out) {
-    int i;
-    double ta[3], tb[3];
-    for (i = 0; i < 3; i++) {
-        ta[i] = a[4 * i + 3];
-        tb[i] = b[4 * i + 3];
+/* What an interpolation computes once per pair of samples (a span), from
+   their keys: for POS_RIGID3 the rotation vector of r0^-1 r1 (the shorter
+   path: angle in [0, pi]), for POS_RIGID2 the shorter angle from a to b
+   (span[0], in [-pi, pi]); nothing otherwise. */
+static inline void pos_span_of(int kind, const double* ka, const double* kb, double* span) {
+    span[0] = span[1] = span[2] = 0.0;
+    if (kind == POS_RIGID3) {
+        double inv0[4], rel[4];
+        inv0[0] = -ka[0];                   /* conjugate: the inverse of r0 */
+        inv0[1] = -ka[1];
+        inv0[2] = -ka[2];
+        inv0[3] = ka[3];
+        pos_quat_mul(rel, inv0, kb);
+        pos_quat_to_rotvec(span, rel);
+    } else if (kind == POS_RIGID2) {
+        span[0] = remainder(kb[0] - ka[0], POS_TWO_PI);
     }
+}
+
+/* out = the transform a fraction u (0 < u < 1) of the way from a to b (ka:
+   a's key, span: pos_span_of the pair).  Rigid3: r0 * exp(u * log(r0^-1 r1))
+   with the translation linear, as SciPy's Slerp. */
+static inline void pos_interp_span(int kind, const double* a, const double* b,
+                                   const double* ka, const double* span, double u,
+                                   double* out) {
+    int i;
     if (kind == POS_AFFINE3) {
         for (i = 0; i < 12; i++) out[i] = a[i] + u * (b[i] - a[i]);
         out[12] = out[13] = out[14] = 0.0;
@@ -193,29 +246,15 @@ static inline void pos_interp(int kind, const double* a, const double* b, double
         return;
     }
     if (kind == POS_RIGID3) {
-        /* r0 * exp(u * log(r0^-1 r1)): the rotation vector of the relative
-           rotation is the shorter path (angle in [0, pi]). */
-        double q0[4], q1[4], rel[4], v[3], dq[4], q[4];
-        pos_tf_to_quat(q0, a);
-        pos_tf_to_quat(q1, b);
-        q0[0] = -q0[0];                     /* conjugate: the inverse of r0 */
-        q0[1] = -q0[1];
-        q0[2] = -q0[2];
-        pos_quat_mul(rel, q0, q1);
-        q0[0] = -q0[0];
-        q0[1] = -q0[1];
-        q0[2] = -q0[2];
-        pos_quat_to_rotvec(v, rel);
-        v[0] *= u;
-        v[1] *= u;
-        v[2] *= u;
+        double v[3], dq[4], q[4];
+        v[0] = u * span[0];
+        v[1] = u * span[1];
+        v[2] = u * span[2];
         pos_rotvec_to_quat(dq, v);
-        pos_quat_mul(q, q0, dq);
+        pos_quat_mul(q, ka, dq);
         pos_quat_to_tf(out, q);
     } else if (kind == POS_RIGID2) {
-        const double a0 = atan2(a[4], a[0]);
-        const double d = remainder(atan2(b[4], b[0]) - a0, POS_TWO_PI);  /* in [-pi, pi] */
-        const double ang = a0 + u * d;
+        const double ang = ka[0] + u * span[0];
         pos_walk_identity(out);
         out[0] = out[5] = cos(ang);
         out[4] = sin(ang);
@@ -223,7 +262,7 @@ static inline void pos_interp(int kind, const double* a, const double* b, double
     } else {                                /* POS_OFFSET3: the rotation is I */
         pos_walk_identity(out);
     }
-    for (i = 0; i < 3; i++) out[4 * i + 3] = ta[i] + u * (tb[i] - ta[i]);
+    for (i = 0; i < 3; i++) out[4 * i + 3] = a[4 * i + 3] + u * (b[4 * i + 3] - a[4 * i + 3]);
 }
 
 /* -- the path of a stamped walk ------------------------------------------------------ */
@@ -234,8 +273,11 @@ typedef struct pos_hop {
     const double* local;      /* static transform (n == 0) */
     const double* stamps;     /* n stamps, ascending */
     const double* tfs;        /* n transforms, 16 doubles each */
+    const double* keys;       /* n interpolation keys, 4 doubles each */
     Py_ssize_t n;
     Py_ssize_t cursor;        /* slot of the last look-up: a sorted series walks on */
+    Py_ssize_t span_k;        /* the pair (span_k, span_k + 1) span is of, -1: none */
+    double span[3];           /* pos_span_of that pair, reused while t stays in it */
     double oldest, newest;    /* the range the node holds (of the whole history) */
 } pos_hop;
 
@@ -256,8 +298,12 @@ static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* 
     }
     hp->cursor = k;
     if (s[k] == t) return hp->tfs + 16 * k;
-    pos_interp(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1),
-               (t - s[k]) / (s[k + 1] - s[k]), scratch);
+    if (hp->span_k != k) {
+        pos_span_of(kind, hp->keys + 4 * k, hp->keys + 4 * (k + 1), hp->span);
+        hp->span_k = k;
+    }
+    pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
+                    hp->span, (t - s[k]) / (s[k + 1] - s[k]), scratch);
     return scratch;
 }
 
