@@ -80,7 +80,7 @@ def bench_stamped_map(rows):
             NumpyTimeseriesTransform,
             TemporalTransformManager,
         )
-        from pytransform3d.transformations import pqs_from_transforms
+        from pytransform3d.trajectories import pqs_from_transforms
     except ImportError:
         rows.append(("", "pytransform3d: not installed", float("nan"), float("nan")))
         return

@@ -565,3 +565,30 @@ def test_stamped_values_refuse_to_mix_and_to_mismatched_transforms():
     assert mapCS(a, WCS)(p).stamp == 1.0
     assert mapCS(a, WCS, stamp=1.0)(a.point()).stamp == 1.0
     assert p != a.point([1.0, 0.0, 0.0])
+
+
+def test_rotations_agree_with_pytransform3d_temporal_manager():
+    # pytransform3d interpolates by ScLERP: its rotation is the slerp (the
+    # same thing), its translation follows the screw (not the same between
+    # samples, the same at them).
+    tm_mod = pytest.importorskip("pytransform3d.transform_manager")
+    trajectories = pytest.importorskip("pytransform3d.trajectories")
+    rng = np.random.default_rng(11)
+    stamps = np.linspace(0.0, 1.0, 6)
+    tfs = [np.array([rigid(rng) for _ in stamps]) for _ in range(2)]
+    tm = tm_mod.TemporalTransformManager()
+    a = Coordsys(WCS, np.eye(4))
+    b = Coordsys(a, np.eye(4))
+    for cs, m in zip((a, b), tfs, strict=True):
+        for t, tf in zip(stamps, m, strict=True):
+            cs.set_tf(tf, t)
+    tm.add_transform("a", "world", tm_mod.NumpyTimeseriesTransform(
+        stamps, trajectories.pqs_from_transforms(tfs[0])))
+    tm.add_transform("b", "a", tm_mod.NumpyTimeseriesTransform(
+        stamps, trajectories.pqs_from_transforms(tfs[1])))
+    for t in np.concatenate([stamps, rng.uniform(0.0, 1.0, 10)]):
+        want = tm.get_transform_at_time("b", "world", t)
+        got = mapCS(b, WCS, stamp=t).tf
+        np.testing.assert_allclose(got[:3, :3], want[:3, :3], atol=1e-9)
+        if t in stamps:
+            np.testing.assert_allclose(got, want, atol=1e-9)

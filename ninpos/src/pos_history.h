@@ -162,7 +162,8 @@ static inline int pos_history_insert(pos_history* h, double t, const double* tf,
         return POS_OK;
     }
     pos_sample_key(kind, tf, key);
-    k = pos_stamps_upper(s, h->n, t);
+    /* appending (the common case) needs no search */
+    k = h->n == 0 || t > s[h->n - 1] ? h->n : pos_stamps_upper(s, h->n, t);
     if (k > 0 && s[k - 1] == t) {        /* a sample at an existing stamp replaces it */
         memcpy(h->tfs + 16 * (h->start + k - 1), tf, 16 * sizeof(double));
         memcpy(h->keys + 4 * (h->start + k - 1), key, 4 * sizeof(double));
