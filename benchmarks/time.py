@@ -76,11 +76,11 @@ def bench_stamped_map(rows):
     rows.append(("", "ninpos present-time mapCS (no stamp)", t_present,
                  t_present / t_ninpos))
     try:
+        from pytransform3d.trajectories import pqs_from_transforms
         from pytransform3d.transform_manager import (
             NumpyTimeseriesTransform,
             TemporalTransformManager,
         )
-        from pytransform3d.trajectories import pqs_from_transforms
     except ImportError:
         rows.append(("", "pytransform3d: not installed", float("nan"), float("nan")))
         return

@@ -623,8 +623,8 @@ cdef class Coordsys:
             raise ValueError("cannot record samples on a WCS handle: the world does not move")
         coordsys_traits(self).tf_to_c(tf, m, "tf")
         cdef double t = as_stamp(stamp, "stamp")
-        cdef int rc = pos_history_insert(node_history(self.node), t, m, self._kind,
-                                    &where)
+        cdef pos_history* h = node_history(self.node)
+        cdef int rc = pos_history_insert(h, t, m, self._kind, &where)
         if rc != POS_OK:
             raise_status(rc, 0, "set_tf")
         if where == 1:
