@@ -1,6 +1,6 @@
 # cython: language_level=3
 
-from ninpos._node cimport Node
+from ninpos._node cimport Node, pos_hop
 from ninpos.traits cimport Traits
 
 
@@ -20,3 +20,6 @@ cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) e
 cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object stamp,
                             str what, double* out)
 cdef object tfs_from_c(int kind, const double* m, Py_ssize_t n, object out)
+cdef int coordsys_check_kinds(Coordsys src, Coordsys dst) except -1
+cdef int hop_extrapolation(Coordsys src, Coordsys dst, Py_ssize_t na, Py_ssize_t i,
+                           const pos_hop* hops, double stamp, str what) except -1

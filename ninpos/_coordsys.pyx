@@ -142,12 +142,18 @@ cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
     return 0
 
 
-cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
-    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor;
-    ``hop_limit`` checked >= 0)."""
+cdef int coordsys_check_kinds(Coordsys src, Coordsys dst) except -1:
+    """``TypeError`` unless ``src`` and ``dst`` share traits (every map checks)."""
     if src._kind != dst._kind:
         raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
                         f"{coordsys_traits(dst).name}")
+    return 0
+
+
+cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
+    """``out`` = transform from ``src`` to ``dst`` (through their common ancestor;
+    ``hop_limit`` checked >= 0)."""
+    coordsys_check_kinds(src, dst)
     cdef pos_node* a = &src.node.c if src.node is not None else NULL
     cdef pos_node* b = &dst.node.c if dst.node is not None else NULL
     cdef int rc = node_map(a, b, src._kind, hop_limit, out)
@@ -168,6 +174,13 @@ cdef Node hop_node(Coordsys src, Coordsys dst, Py_ssize_t na, Py_ssize_t i):
     return n
 
 
+cdef int hop_extrapolation(Coordsys src, Coordsys dst, Py_ssize_t na, Py_ssize_t i,
+                           const pos_hop* hops, double stamp, str what) except -1:
+    """``ExtrapolationError``: hop ``i`` of the path holds no data at ``stamp``."""
+    raise_extrapolation(what, hop_node(src, dst, na, i).name, stamp, hops[i].oldest,
+                        hops[i].newest)
+
+
 cdef object hop_label(Node n):
     return repr(n.name) if n.name is not None else "<unnamed>"
 
@@ -183,9 +196,7 @@ cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object s
     Runs with the GIL held: the path is read in place, with no copy (a
     single look-up is shorter than the copy would be).
     """
-    if src._kind != dst._kind:
-        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
-                        f"{coordsys_traits(dst).name}")
+    coordsys_check_kinds(src, dst)
     cdef double t = 0.0
     cdef bint latest = False
     if isinstance(stamp, str):
@@ -223,8 +234,7 @@ cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object s
                     f"{hops[lo_i].oldest!r}")
         rc = node_map_at(hops, na, nb, t, src._kind, out, &failed)
         if rc == POS_ERR_EXTRAPOLATION:
-            raise_extrapolation(what, hop_node(src, dst, na, failed).name, t,
-                                hops[failed].oldest, hops[failed].newest)
+            hop_extrapolation(src, dst, na, failed, hops, t, what)
         if rc != POS_OK:
             raise_status(rc, hop_limit, what)
     finally:

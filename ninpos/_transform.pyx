@@ -12,14 +12,15 @@ from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
     coordsys_from_node,
+    coordsys_check_kinds,
     coordsys_map,
     coordsys_map_at,
     coordsys_traits,
     ends_kind,
+    hop_extrapolation,
     tfs_from_c,
 )
 from ninpos._node cimport (
-    Node,
     node_map_at,
     node_path,
     pos_hop,
@@ -40,7 +41,6 @@ from ninpos._cloud cimport cloud_input, cloud_map
 from ninpos._status cimport (
     POS_OFFSET_DEFAULT_HOP_LIMIT,
     as_hop_limit,
-    raise_extrapolation,
     raise_status,
 )
 from ninpos.traits cimport Traits, traits_of_kind
@@ -195,9 +195,7 @@ def tf_series(a, b, stamps, *, out=None):
     cdef int kind = ends_kind(a, b)
     cdef Coordsys src = as_coordsys(a, "a", kind)
     cdef Coordsys dst = as_coordsys(b, "b", kind)
-    if src._kind != dst._kind:
-        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
-                        f"{coordsys_traits(dst).name}")
+    coordsys_check_kinds(src, dst)
     cdef cnp.ndarray ts = _stamps_array(stamps)
     cdef Py_ssize_t T = ts.shape[0]
     cdef tuple shape = (T,) + coordsys_traits(src).tf_shape
@@ -234,8 +232,8 @@ def tf_series(a, b, stamps, *, out=None):
             if hops[i].n == 0 or T == 0:
                 continue
             if tmin < hops[i].oldest or tmax > hops[i].newest:
-                _series_extrapolation(src, dst, na, i, hops,
-                                      tmin if tmin < hops[i].oldest else tmax)
+                hop_extrapolation(src, dst, na, i, hops,
+                                  tmin if tmin < hops[i].oldest else tmax, "tf_series")
             lo = pos_stamps_upper(hops[i].stamps, hops[i].n, tmin) - 1
             hi = min(hops[i].n, pos_stamps_upper(hops[i].stamps, hops[i].n, tmax) + 1)
             size += 21 * (hi - lo)
@@ -287,16 +285,6 @@ def tf_series(a, b, stamps, *, out=None):
     if direct:
         return out
     return tfs_from_c(kind, dest, T, out)
-
-
-cdef int _series_extrapolation(Coordsys src, Coordsys dst, Py_ssize_t na, Py_ssize_t i,
-                               pos_hop* hops, double stamp) except -1:
-    cdef Node n = src.node if i < na else dst.node
-    cdef Py_ssize_t j = i if i < na else i - na
-    while j > 0:
-        n = n.parent
-        j -= 1
-    raise_extrapolation("tf_series", n.name, stamp, hops[i].oldest, hops[i].newest)
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m):
