@@ -9,6 +9,7 @@ same point expressed in B: ``p_B = T @ p_A``.
 from ninpos import traits, transforms
 from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
+from ninpos._show import plot_frames, show_tree, to_dot
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError, HopLimitExceededError
 from ninpos.frames import Frames
@@ -42,6 +43,9 @@ __all__ = [
     "Model",
     "Joint",
     "load_urdf",
+    "show_tree",
+    "to_dot",
+    "plot_frames",
 ]
 
 

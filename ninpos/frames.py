@@ -390,6 +390,12 @@ class Frames:
         # no recursion and no per-frame chain, for trees of any depth.
         return (_restore_frames, (type(self), self._state()))
 
+    def __str__(self) -> str:
+        """The tree drawing of ``ninpos.show_tree`` (``repr`` stays one line)."""
+        from ninpos._show import show_tree
+
+        return show_tree(self)
+
     def __repr__(self) -> str:
         return f"<{type(self).__name__} root={self._root!r} {len(self)} frames {self._traits.name}>"
 

@@ -1,0 +1,362 @@
+"""Seeing a tree: ``show_tree`` (text), ``to_dot`` (Graphviz) and ``plot_frames``
+(matplotlib).
+
+All three read the same description of a forest (``_forest``): the frames in
+parents-first order, each with its parent's position, its label and its
+handle.  ``x`` is a ``Frames`` or ``Model`` (labels are the registry's names,
+the structure is the registry's) or any iterable of ``Coordsys`` (the forest
+they span up to the world: their ancestors are drawn too, and the world is
+drawn as ``WCS``).  Nothing here recurses, so chains of any depth are drawn.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ninpos._coordsys import Coordsys
+from ninpos.frames import Frames
+
+__all__ = ["plot_frames", "show_tree", "to_dot"]
+
+#: Indentation levels drawn in full by ``show_tree``; deeper lines slide the
+#: window (see ``show_tree``) so that the drawing stays linear in size.
+MAX_INDENT = 32
+
+
+class _Forest(NamedTuple):
+    labels: list[str]
+    parent: list[int]           # position of the parent, -1 for a root
+    handles: list[Coordsys]
+    marks: list[list[str]]      # extra marks per frame, e.g. "unconnected"
+
+
+def _forest(x: Any) -> _Forest:
+    """The forest drawn for ``x``, parents before children."""
+    if isinstance(x, Frames):
+        return _registry_forest(x)
+    if isinstance(x, (str, bytes)) or not isinstance(x, Iterable):
+        raise TypeError(f"expected a Frames, a Model or an iterable of Coordsys, "
+                        f"got {type(x).__name__}")
+    given = list(x)
+    for i, cs in enumerate(given):
+        if not isinstance(cs, Coordsys):
+            raise TypeError(f"item {i} is a {type(cs).__name__}, not a Coordsys")
+    # Walk each handle up until a frame already placed (or the world), then
+    # place the path top-down: parents first, each frame once, no recursion.
+    pos: dict[Coordsys, int] = {}
+    handles: list[Coordsys] = []
+    parent: list[int] = []
+    wcs_of: dict[str, int] = {}             # traits name -> position of its WCS
+    preferred = {cs: cs for cs in given}    # the caller's own handle of a node
+    for cs in given:
+        path: list[Coordsys] = []
+        cur: Coordsys | None = cs
+        while cur is not None and not cur.is_wcs and cur not in pos:
+            path.append(cur)
+            cur = cur.parent
+        if cur is None or cur.is_wcs:
+            top_traits = (path[-1] if path else cs).traits.name
+            top = wcs_of.get(top_traits)
+            if top is None:
+                top = wcs_of[top_traits] = len(handles)
+                handles.append(path[-1].parent if path else cs)  # type: ignore[arg-type]
+                parent.append(-1)
+        else:
+            top = pos[cur]
+        for node in reversed(path):
+            pos[node] = len(handles)
+            handles.append(preferred.get(node, node))
+            parent.append(top)
+            top = pos[node]
+    many_worlds = len(wcs_of) > 1
+    labels = []
+    for cs in handles:
+        if cs.is_wcs:
+            labels.append(f"WCS {cs.traits.name}" if many_worlds else "WCS")
+        else:
+            labels.append(cs.name if cs.name is not None else "<unnamed>")
+    return _Forest(labels, parent, handles, [[] for _ in handles])
+
+
+def _registry_forest(fr: Frames) -> _Forest:
+    names = fr.names
+    at = {n: i for i, n in enumerate(names)}
+    parent = []
+    for n in names:
+        p = fr.parent_of(n)
+        parent.append(-1 if p is None else at[p])
+    marks = [[] if fr.is_connected(n) else ["unconnected"] for n in names]
+    return _Forest(names, parent, [fr[n] for n in names], marks)
+
+
+def _children(parent: list[int]) -> tuple[list[int], list[list[int]]]:
+    roots: list[int] = []
+    kids: list[list[int]] = [[] for _ in parent]
+    for i, p in enumerate(parent):
+        (roots if p < 0 else kids[p]).append(i)
+    return roots, kids
+
+
+def _history(cs: Coordsys) -> dict[str, float] | None:
+    """Summary of ``cs.history()`` (stamps, transforms) when the node has
+    one: sample count, first and newest stamp, mean rate (None below two
+    samples or over a zero span)."""
+    get = getattr(cs, "history", None)
+    if get is None:
+        return None
+    stamps = np.asarray(get()[0], dtype=np.float64).ravel()
+    n = stamps.size
+    if n == 0:
+        return {"samples": 0}
+    t0, t1 = float(stamps.min()), float(stamps.max())
+    out = {"samples": n, "first": t0, "newest": t1}
+    if n >= 2 and t1 > t0:
+        out["rate"] = (n - 1) / (t1 - t0)
+    return out
+
+
+def _history_text(h: dict[str, float]) -> str:
+    n = int(h["samples"])
+    if n == 0:
+        return "history: 0 samples"
+    text = f"history: {n} sample{'s' if n != 1 else ''}, {h['first']:.6g} .. {h['newest']:.6g} s"
+    if "rate" in h:
+        text += f", {h['rate']:.4g} Hz"
+    return text + f", newest {h['newest']:.6g}"
+
+
+def _marks(f: _Forest, i: int) -> list[str]:
+    cs = f.handles[i]
+    marks = list(f.marks[i])
+    if not cs.is_wcs and cs.locked:
+        marks.insert(0, "locked")
+    h = _history(cs)
+    if h is not None:
+        marks.append(_history_text(h))
+    return marks
+
+
+def show_tree(x: Any) -> str:
+    """A text drawing of a frame tree, in the style of the ``tree`` command.
+
+    Parameters
+    ----------
+    x : Frames, Model or iterable of Coordsys
+        A registry (labels are its names; the drawing starts at its root) or
+        handles (the forest they span up to the world, drawn as ``WCS``;
+        labels are ``cs.name`` or ``<unnamed>``).
+
+    Returns
+    -------
+    str
+        One line a frame, parents before children, each child under its
+        parent with a ``├──``/``└──`` connector.  Marks follow the label in
+        brackets: ``[locked]``, ``[unconnected]`` (a ``Frames`` parent that
+        was never set) and, for a node with a ``history()``, its sample count,
+        time range, mean rate and newest stamp.
+
+    Notes
+    -----
+    Lines deeper than ``MAX_INDENT`` (32) levels are drawn with only their
+    last 32 levels of indentation, after a ``(+k)`` prefix that counts the
+    levels left out, so a chain of any depth gives a drawing of linear size.
+    ``str(frames)`` is ``show_tree(frames)``.
+
+    Examples
+    --------
+    >>> from ninpos import Frames, show_tree
+    >>> fr = Frames()
+    >>> _ = fr.add("base", "world"); _ = fr.add("arm", "base"); _ = fr.add("cam", "world")
+    >>> fr["arm"].lock()
+    >>> print(show_tree(fr))
+    world
+    ├── base
+    │   └── arm [locked]
+    └── cam
+    """
+    f = _forest(x)
+    roots, kids = _children(f.parent)
+    lines: list[str] = []
+    # Stack of (frame, depth, is_last); ``bars`` holds one "│   "/"    " per
+    # level above the current line.
+    stack = [(r, 0, True) for r in reversed(roots)]
+    bars: list[str] = []
+    while stack:
+        i, depth, last = stack.pop()
+        del bars[max(depth - 1, 0):]
+        label = f.labels[i]
+        marks = _marks(f, i)
+        if marks:
+            label += " " + " ".join(f"[{m}]" for m in marks)
+        if depth == 0:
+            lines.append(label)
+        else:
+            shown = bars[-(MAX_INDENT - 1):] if MAX_INDENT > 1 else []
+            hidden = depth - 1 - len(shown)
+            lead = f"(+{hidden}) " if hidden else ""
+            lines.append(lead + "".join(shown) + ("└── " if last else "├── ") + label)
+            bars.append("    " if last else "│   ")
+        ch = kids[i]
+        for k in range(len(ch) - 1, -1, -1):
+            stack.append((ch[k], depth + 1, k == len(ch) - 1))
+    return "\n".join(lines)
+
+
+def _translation(cs: Coordsys) -> npt.NDArray[np.float64]:
+    tf = np.asarray(cs.tf)
+    return tf if tf.ndim == 1 else tf[:-1, -1]
+
+
+def _dot_str(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def to_dot(x: Any) -> str:
+    """Graphviz DOT source of a frame tree (what tf2's ``view_frames`` draws).
+
+    Parameters
+    ----------
+    x : Frames, Model or iterable of Coordsys
+        As for `show_tree`.
+
+    Returns
+    -------
+    str
+        A ``digraph``: one node a frame (``f0``, ``f1``, ... in `show_tree`'s
+        order, labelled with the frame's label and its marks), one edge from
+        each parent to each child, labelled ``t = [x, y, z]`` with the child's
+        local translation (``%.6g``) and, for a node with a history, its
+        sample count, mean rate and newest stamp.
+
+    Examples
+    --------
+    >>> from ninpos import Frames, to_dot, transforms
+    >>> fr = Frames()
+    >>> _ = fr.add("base", "world", transforms.translation([1.0, 0.0, 0.5]))
+    >>> print(to_dot(fr), end="")
+    digraph frames {
+      node [shape=box, style=rounded];
+      f0 [label="world"];
+      f1 [label="base"];
+      f0 -> f1 [label="t = [1, 0, 0.5]"];
+    }
+    """
+    f = _forest(x)
+    out = ["digraph frames {", "  node [shape=box, style=rounded];"]
+    for i, label in enumerate(f.labels):
+        marks = [m for m in _marks(f, i) if not m.startswith("history")]
+        text = label + "".join(f"\n[{m}]" for m in marks)
+        out.append(f"  f{i} [label={_dot_str(text)}];")
+    for i, p in enumerate(f.parent):
+        if p < 0:
+            continue
+        t = ", ".join(f"{v:.6g}" for v in _translation(f.handles[i]) + 0.0)
+        text = f"t = [{t}]"
+        h = _history(f.handles[i])
+        if h is not None:
+            text += f"\nsamples: {int(h['samples'])}"
+            if "rate" in h:
+                text += f"\nrate: {h['rate']:.4g} Hz"
+            if "newest" in h:
+                text += f"\nnewest: {h['newest']:.6g}"
+        out.append(f"  f{p} -> f{i} [label={_dot_str(text)}];")
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+def _world_poses(f: _Forest) -> npt.NDArray[np.float64]:
+    """World pose of every frame as a 4x4 (2-D frames at z = 0), composed
+    top-down once per frame; a locked frame's pose is its cache, as in a walk."""
+    n = len(f.handles)
+    out = np.empty((n, 4, 4))
+    for i, cs in enumerate(f.handles):
+        shape = cs.traits.tf_shape
+        if shape not in ((4, 4), (3, 3)):
+            raise TypeError(f"plot_frames draws 2-D and 3-D frames with a matrix pose, "
+                            f"not {cs.traits.name}")
+        if cs.is_wcs or cs.locked or f.parent[i] < 0:
+            m = cs.tf_to_WCS()
+        else:
+            m = cs.tf
+        if shape == (3, 3):
+            m3 = np.eye(4)
+            m3[:2, :2], m3[:2, 3] = m[:2, :2], m[:2, 2]
+            m = m3
+        p = f.parent[i]
+        out[i] = m if (p < 0 or cs.locked) else out[p] @ m
+    return out
+
+
+def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: bool = True) -> Any:
+    """Draw each frame's axes and a line to its parent on a matplotlib 3-D axes.
+
+    Parameters
+    ----------
+    x : Frames, Model or iterable of Coordsys
+        As for `show_tree`; poses are world poses (a ``Model`` at its
+        current ``q``).  2-D frames are drawn in the plane z = 0.
+    ax : mpl_toolkits.mplot3d.axes3d.Axes3D, optional
+        Axes to draw on; a new figure with 3-D axes when None.
+    length : float
+        Length of each drawn axis, in world units.
+    labels : bool
+        Write each frame's label at its origin.
+
+    Returns
+    -------
+    Axes3D
+        The axes.  Each frame adds three lines from its origin ``o`` to
+        ``o + length * axis``: x red, y green, z blue (labels
+        ``"_x <frame>"``, ``"_y <frame>"``, ``"_z <frame>"``), and a frame
+        with a parent adds a grey line from the parent's origin to its own
+        (label ``"_link <frame>"``).  The limits make a cube around the
+        frames so the drawing keeps its proportions.
+
+    Raises
+    ------
+    ImportError
+        matplotlib is missing: install the ``plot`` extra (``pip install
+        "ninpos[plot]"``).
+    """
+    try:
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ImportError('plot_frames needs matplotlib: pip install "ninpos[plot]"') from e
+    if not (isinstance(length, (int, float)) and np.isfinite(length) and length > 0):
+        raise ValueError(f"length must be a positive finite number, got {length!r}")
+    f = _forest(x)
+    poses = _world_poses(f)
+    if ax is None:
+        fig = plt.figure()
+        ax = fig.add_subplot(projection="3d")
+    elif getattr(ax, "name", None) != "3d":
+        raise ValueError("ax must be a matplotlib 3-D axes (projection='3d')")
+    origins = poses[:, :3, 3]
+    for i, label in enumerate(f.labels):
+        o = origins[i]
+        p = f.parent[i]
+        if p >= 0:
+            q = origins[p]
+            ax.plot([q[0], o[0]], [q[1], o[1]], [q[2], o[2]], color="0.5", lw=1.0,
+                    label=f"_link {label}")
+        for k, (axis, colour) in enumerate(zip("xyz", ("red", "green", "blue"), strict=True)):
+            tip = o + length * poses[i, :3, k]
+            ax.plot([o[0], tip[0]], [o[1], tip[1]], [o[2], tip[2]], color=colour, lw=2.0,
+                    label=f"_{axis} {label}")
+        if labels:
+            ax.text(o[0], o[1], o[2], " " + label, fontsize=7)
+    lo = origins.min(axis=0) - length
+    hi = origins.max(axis=0) + length
+    mid, half = (lo + hi) / 2, (hi - lo).max() / 2
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    return ax
