@@ -9,6 +9,7 @@ same point expressed in B: ``p_B = T @ p_A``.
 from ninpos import traits, transforms
 from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
+from ninpos._show import plot_frames, show_tree, to_dot
 from ninpos._transform import CoordTf, mapCS, tf_series
 from ninpos.errors import ConnectivityError, ExtrapolationError, HopLimitExceededError
 from ninpos.frames import Frames
@@ -21,12 +22,16 @@ __version__ = "0.1.0"
 __all__ = [
     "Affine3",
     "Bridge",
+    "ConnectivityError",
     "CoordCloud",
     "CoordTf",
     "CoordValue",
     "Coordsys",
     "ExtrapolationError",
+    "Frames",
     "HopLimitExceededError",
+    "Joint",
+    "Model",
     "Offset3",
     "Rigid2",
     "Rigid3",
@@ -34,17 +39,15 @@ __all__ = [
     "WCS",
     "WCS_t",
     "get_include",
+    "load_urdf",
     "mapCS",
+    "plot_frames",
     "pos_offset_default_hop_limit",
+    "show_tree",
     "tf_series",
+    "to_dot",
     "traits",
     "transforms",
-    "Frames",
-    "ConnectivityError",
-    "ExtrapolationError",
-    "Model",
-    "Joint",
-    "load_urdf",
 ]
 
 
