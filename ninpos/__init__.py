@@ -6,7 +6,7 @@ backend.  A transform "from A to B" maps coordinates expressed in A to the
 same point expressed in B: ``p_B = T @ p_A``.
 """
 
-from ninpos import traits, transforms
+from ninpos import io, traits, transforms  # io imports rosbags only in read_tf_bag
 from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._transform import CoordTf, mapCS, tf_series
@@ -45,6 +45,7 @@ __all__ = [
     "Model",
     "Joint",
     "load_urdf",
+    "io",
 ]
 
 

@@ -10,6 +10,7 @@ pose of every frame in one pass over the tree, in C without the GIL
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterable, Iterator
 from typing import Any
 
@@ -18,6 +19,8 @@ import numpy.typing as npt
 
 from ninpos import _poses
 from ninpos._coordsys import Coordsys, WCS_t
+from ninpos._interop import _get, from_ros
+from ninpos._status import _check_stamp
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
 from ninpos.traits import Rigid3, Traits
@@ -41,6 +44,10 @@ class Frames:
         handle of ``traits``.
     traits : Traits, optional
         Backend of every frame (default ``Rigid3``).
+    cache_time : float, optional
+        ``cache_time`` of every frame this registry creates (default 10.0 s,
+        as tf2; ``float("inf")`` keeps every sample).  NaN or a negative
+        value raises ``ValueError``.
 
     Notes
     -----
@@ -58,6 +65,12 @@ class Frames:
     * ``fr.poses()`` composes each frame once from its parent's pose (one
       pass, no hop limit, no recursion); a locked frame's pose is its cache,
       as in a walk, so ``poses()[i]`` equals ``fr[names[i]].tf_to_WCS()``.
+    * Time (docs/design.md, "Named frames and robot models"): ``set(...,
+      stamp=t)`` records a sample (``Coordsys.set_tf``), ``lookup(...,
+      stamp=t)`` and ``poses(stamp=t)`` use each frame's ``tf_at(t)``, locks
+      not used.  ``set`` that re-parents a frame clears its history: its
+      samples were relative to the old parent.  ``set_msg`` takes a ROS
+      ``TransformStamped``.
 
     Examples
     --------
@@ -74,15 +87,22 @@ class Frames:
     (3, 4, 4)
     """
 
-    def __init__(self, root: str = "world", *, traits: Traits = Rigid3) -> None:
+    def __init__(self, root: str = "world", *, traits: Traits = Rigid3,
+                 cache_time: float = 10.0) -> None:
         _check_name(root, "root")
         if not isinstance(traits, Traits):
             raise TypeError(f"traits must be a ninpos.traits.Traits, got {type(traits).__name__}")
-        self._setup(root, Coordsys(traits=traits), traits)
+        root_cs = Coordsys(traits=traits)
+        # The node's own setter is the one rule for a valid cache_time.
+        probe = Coordsys(root_cs, traits.identity())
+        probe.cache_time = cache_time
+        self._setup(root, root_cs, traits, probe.cache_time)
 
-    def _setup(self, root: str, root_cs: Coordsys, traits: Traits) -> None:
+    def _setup(self, root: str, root_cs: Coordsys, traits: Traits,
+               cache_time: float = 10.0) -> None:
         self._root = root
         self._traits = traits
+        self._cache_time = cache_time
         self._identity = traits.identity()
         self._is_4x4 = traits.tf_shape == (4, 4)
         self._cs: dict[str, Coordsys] = {root: root_cs}
@@ -121,6 +141,18 @@ class Frames:
     def traits(self) -> Traits:
         """The traits of every frame."""
         return self._traits
+
+    @property
+    def cache_time(self) -> float:
+        """``cache_time`` given to each frame this registry creates (each
+        frame's own ``Coordsys.cache_time`` may be changed afterwards)."""
+        return self._cache_time
+
+    def _new(self, parent: Coordsys, tf: Any, name: str) -> Coordsys:
+        cs = Coordsys(parent, tf, name=name)
+        if self._cache_time != 10.0:
+            cs.cache_time = self._cache_time
+        return cs
 
     @property
     def names(self) -> list[str]:
@@ -196,20 +228,26 @@ class Frames:
                 raise ValueError(f"frame {name!r} already exists")
             self._place(name, pcs, self._identity if tf is None else tf)
             return frames[name]
-        cs = Coordsys(pcs, self._identity if tf is None else tf, name=name)
+        cs = self._new(pcs, self._identity if tf is None else tf, name)
         frames[name] = cs                   # _register, inline: the build loop
         self._name_of[cs] = name
         self._tree = None
         return cs
 
-    def set(self, child: str, parent: str, tf: Any) -> Coordsys:
+    def set(self, child: str, parent: str, tf: Any, *, stamp: float | None = None) -> Coordsys:
         """tf2's ``setTransform``: the frame ``child`` becomes ``parent``'s
         child with local transform ``tf``; returns its ``Coordsys``.
 
         ``child`` is created if new and re-parented if its parent changed (the
-        world pose is not kept).  An unknown ``parent`` is created as an
-        unconnected frame under the root.  ``child`` becomes connected.  A
-        rejected call (bad ``tf``, a cycle, the root as ``child``) raises
+        world pose is not kept, and its history is cleared: the samples were
+        relative to the old parent).  An unknown ``parent`` is created as an
+        unconnected frame under the root.  ``child`` becomes connected.
+
+        With ``stamp`` (float seconds), ``tf`` is recorded as a sample
+        (``Coordsys.set_tf``): the present transform follows it only when it
+        is the newest, and a sample older than ``cache_time`` behind the
+        newest is not recorded.  A rejected call (bad ``tf``, a NaN or
+        infinite ``stamp``, a cycle, the root as ``child``) raises
         ``ValueError`` and changes nothing.
         """
         _check_name(child, "child")
@@ -219,24 +257,66 @@ class Frames:
         if child == parent:
             raise ValueError(f"frame {child!r} cannot be its own parent")
         m = self._traits.validate(tf)
+        if stamp is not None:
+            stamp = _check_stamp(stamp)
         pcs = self._cs.get(parent)
+        made = None
         if pcs is None:
-            pcs = Coordsys(self._cs[self._root], self._identity, name=parent)
-            self._register(parent, pcs)
+            made = pcs = self._new(self._cs[self._root], self._identity, parent)
+        cs = self._cs.get(child)
+        if cs is not None and cs.parent != pcs:
+            cs.set_parent(pcs)          # refuses a cycle, changing nothing
+            cs.clear_history()          # samples relative to the old parent
+            self._tree = None
+        if made is not None:
+            self._register(parent, made)
             self._unconnected.add(parent)
-        if child in self._cs:
-            self._place(child, pcs, m)
-        else:
-            self._register(child, Coordsys(pcs, m, name=child))
-        return self._cs[child]
+        if cs is None:
+            cs = self._new(pcs, m, child)
+            self._register(child, cs)
+        elif stamp is None:
+            cs.tf = m
+        if stamp is not None:
+            cs.set_tf(m, stamp)
+        self._unconnected.discard(child)
+        return cs
+
+    def set_msg(self, msg: Any, *, static: bool = False) -> Coordsys:
+        """``set`` from a ROS ``geometry_msgs/TransformStamped``: an object or
+        mapping with ``header.frame_id`` (the parent), ``child_frame_id``,
+        ``header.stamp`` (``sec`` or ROS 1 ``secs``, ``nanosec`` or ``nsecs``)
+        and ``transform``.
+
+        It is ``set(child, parent, transforms.from_ros(msg),
+        stamp=ninpos.io.ros_stamp(sec, nanosec))``, without a stamp when
+        ``static`` (a ``/tf_static`` message).  A leading ``/`` is stripped
+        from the frame ids (ROS 1 style).  A missing or bad field raises
+        ``ValueError`` naming it, and nothing changes.
+        """
+        from ninpos.io import _msg_stamp  # the one stamp rule, beside ros_stamp
+
+        header = _get(msg, "header", "header")
+        parent = _frame_id(_get(header, "frame_id", "header.frame_id"), "header.frame_id")
+        child = _frame_id(_get(msg, "child_frame_id", "child_frame_id"), "child_frame_id")
+        tf = from_ros(msg)
+        stamp = None if static else _msg_stamp(_get(header, "stamp", "header.stamp"))
+        return self.set(child, parent, tf, stamp=stamp)
+
+    def clear_history(self) -> None:
+        """Drop every frame's samples (``Coordsys.clear_history``): for a bag
+        that loops or a simulation that resets.  Present transforms stay."""
+        for cs in self._cs.values():
+            cs.clear_history()
 
     def _place(self, name: str, pcs: Coordsys, tf: Any) -> None:
         """Move the registered ``name`` under ``pcs`` with ``tf``; connects it.
-        Nothing changes if ``tf`` or the new parent is refused."""
+        Nothing changes if ``tf`` or the new parent is refused.  A frame
+        re-parented loses its history (relative to the old parent)."""
         cs = self._cs[name]
         m = self._traits.validate(tf)
         if cs.parent != pcs:
             cs.set_parent(pcs)          # refuses a cycle, changing nothing
+            cs.clear_history()
             self._tree = None
         cs.tf = m
         self._unconnected.discard(name)
@@ -264,19 +344,48 @@ class Frames:
                 return path
             path.append(up)
 
-    def lookup(self, target: str, source: str) -> CoordTf:
-        """``mapCS(fr[source], fr[target])``: the transform from ``source`` to
-        ``target`` (tf2's ``lookupTransform(target, source, time)`` order).
+    def lookup(self, target: str, source: str, *, stamp: float | str | None = None,
+               src_stamp: float | None = None, fixed: str | None = None) -> CoordTf:
+        """``mapCS(fr[source], fr[target], stamp=stamp)``: the transform from
+        ``source`` to ``target`` (tf2's ``lookupTransform(target, source,
+        time)`` order).
 
-        Raises ``ConnectivityError`` when the path between the two frames uses
-        the edge from an unconnected frame to the root; ``KeyError`` for an
-        unknown name.
+        ``stamp`` (float seconds, or ``"latest"``) makes it a stamped walk:
+        each frame contributes ``tf_at(stamp)``, locks not used.  With
+        ``src_stamp`` and ``fixed`` (a frame name) it is tf2's time travel:
+        ``source`` at ``src_stamp``, through ``fixed``, to ``target`` at
+        ``stamp``.
+
+        Raises ``ConnectivityError`` when a path used crosses the edge from an
+        unconnected frame to the root; ``ExtrapolationError`` when a frame
+        holds no data at the stamp; ``KeyError`` for an unknown name.
         """
         src = self._frame(source)
         dst = self._frame(target)
+        if fixed is None:
+            if self._unconnected:
+                self._check_connected(target, source)
+            if src_stamp is None:
+                return mapCS(src, dst, stamp=stamp)
+            return mapCS(src, dst, stamp=stamp, src_stamp=src_stamp)   # mapCS refuses it
+        fcs = self._frame(fixed)
         if self._unconnected:
-            self._check_connected(target, source)
-        return mapCS(src, dst)
+            self._check_connected(fixed, source)
+            self._check_connected(target, fixed)
+        return mapCS(src, dst, stamp=stamp, src_stamp=src_stamp, fixed=fcs)
+
+    def can_lookup(self, target: str, source: str, *,
+                   stamp: float | str | None = None) -> bool:
+        """True when ``lookup(target, source, stamp=stamp)`` would succeed
+        (tf2's ``canTransform``).  It never raises a ``LookupError``: an
+        unknown name, an unconnected path, a hop limit or an extrapolation
+        give False.  A NaN or infinite ``stamp`` still raises ``ValueError``.
+        """
+        try:
+            self.lookup(target, source, stamp=stamp)
+        except LookupError:
+            return False
+        return True
 
     def _check_connected(self, target: str, source: str) -> None:
         self._structure()
@@ -292,7 +401,8 @@ class Frames:
                         f"unconnected (it was named as a parent but never set)")
 
     def poses(self, *, names: Iterable[str] | None = None,
-              out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+              out: npt.NDArray[np.float64] | None = None,
+              stamp: float | str | None = None) -> npt.NDArray[np.float64]:
         """World poses of the frames ``names`` (default: all, in ``iter``
         order), an array ``(n,) + traits.tf_shape``.
 
@@ -301,7 +411,14 @@ class Frames:
         GIL first).  A locked frame's pose is its cache, as in a walk, so each
         pose equals ``fr[name].tf_to_WCS()``; there is no hop limit.
         ``out`` is a C-contiguous float64 array of the result's shape.
+
+        With ``stamp`` these are the stamped poses: each frame's
+        ``tf_to_WCS(stamp=stamp)`` (every frame on the way contributes its
+        ``tf_at(stamp)``; locks are not used; ``"latest"`` is resolved per
+        frame).  An ``ExtrapolationError`` leaves ``out`` untouched.
         """
+        if stamp is not None:
+            return self._stamped_poses(names, out, stamp)
         if names is None and out is None and self._tree is not None and self._is_4x4:
             fresh = _poses.fresh_poses(self._tree)   # the common call, short
             if fresh is not None:
@@ -322,6 +439,25 @@ class Frames:
             if sel is not None:
                 sel = self._positions(names)  # type: ignore[arg-type]
         return buf if full else self._select(buf, sel, out)
+
+    def _stamped_poses(self, names: Iterable[str] | None,
+                       out: npt.NDArray[np.float64] | None,
+                       stamp: float | str) -> npt.NDArray[np.float64]:
+        if stamp != "latest":
+            stamp = _check_stamp(stamp)
+        self._structure()
+        sel = self._tree_names if names is None else \
+            [self._tree_names[k] for k in self._positions(names)]
+        shape = (len(sel),) + self._traits.tf_shape
+        if out is not None:
+            _check_out(out, shape)
+        res = np.empty(shape)
+        for k, name in enumerate(sel):     # the stamped walk of each frame
+            self._cs[name].tf_to_WCS(sys.maxsize, out=res[k], stamp=stamp)
+        if out is None:
+            return res
+        out[...] = res
+        return out
 
     def _positions(self, names: Iterable[str]) -> npt.NDArray[np.intp]:
         if isinstance(names, str):
@@ -372,14 +508,16 @@ class Frames:
                 parents.append(at[up])
             else:
                 parents.append(cs.parent)     # the world, or a Coordsys outside
-        return (self._root, self._traits, names, nodes, parents, sorted(self._unconnected))
+        return (self._root, self._traits, names, nodes, parents, sorted(self._unconnected),
+                self._cache_time)
 
     def _restore(self, state: tuple[Any, ...]) -> None:
-        root, traits, names, nodes, parents, unconnected = state
+        root, traits, names, nodes, parents, unconnected = state[:6]
+        cache_time = state[6] if len(state) > 6 else 10.0
         _poses.relink(nodes, parents)
         handles = [Coordsys(traits=traits) if node is None else _poses.wrap(node)
                    for node in nodes]
-        self._setup(root, handles[names.index(root)], traits)
+        self._setup(root, handles[names.index(root)], traits, cache_time)
         for name, cs in zip(names, handles, strict=True):
             if name != root:
                 self._register(name, cs)
@@ -398,6 +536,15 @@ def _restore_frames(cls: type[Frames], state: tuple[Any, ...]) -> Frames:
     fr = cls.__new__(cls)
     fr._restore(state)
     return fr
+
+
+def _frame_id(v: Any, path: str) -> str:
+    if not isinstance(v, str):
+        raise ValueError(f"the message field {path} must be a str, got {type(v).__name__}")
+    name = v[1:] if v.startswith("/") else v
+    if not name:
+        raise ValueError(f"the message field {path} is empty")
+    return name
 
 
 def _check_out(out: object, shape: tuple[int, ...]) -> None:

@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from ninpos import _poses, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t
+from ninpos._status import _check_stamp
 from ninpos.frames import Frames, _check_out
 from ninpos.traits import Rigid3
 
@@ -173,8 +174,9 @@ class Model(Frames):
         self._joint_names = tuple(j.name for j in actuated)
         qi = {j.name: i for i, j in enumerate(actuated)}
         moving = [j for j in joints if j.type in _MOVING]
+        self._moved = [self._cs[j.child] for j in moving]
         self._table = _poses.JointTable(
-            [self._cs[j.child] for j in moving],
+            list(self._moved),
             [_MOVING[j.type] for j in moving],
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
@@ -238,15 +240,38 @@ class Model(Frames):
             raise ValueError("q must be finite (NaN or inf given)")
         return a
 
-    def set_q(self, q: Any) -> None:
+    def set_q(self, q: Any, *, stamp: float | None = None) -> None:
         """Set every actuated joint at once (``(nq,)``, finite; ``ValueError``
         otherwise, and nothing changes).  Mimic joints follow; free links are
-        untouched."""
-        if self._table.set_q(q, self._q):
+        untouched.
+
+        With ``stamp`` (float seconds) it is the ``joint_states`` stream: a
+        sample at ``stamp`` is recorded on every actuated link and on every
+        mimic link that follows (``Coordsys.set_tf``).  The present ``q`` and
+        transforms follow only when ``stamp`` is the newest on every one of
+        those links; a NaN or infinite stamp raises ``ValueError`` and
+        records nothing.
+        """
+        if stamp is None:
+            if self._table.set_q(q, self._q):
+                return
+            a = self._as_q(q)
+            self._q[:] = a
+            self._table.apply(self._q)
             return
         a = self._as_q(q)
-        self._q[:] = a
-        self._table.apply(self._q)
+        t = _check_stamp(stamp)
+        moved = self._moved
+        before = [cs.tf for cs in moved]
+        self._table.apply(a)                 # the joint rule, once: local tfs for q
+        after = [cs.tf for cs in moved]
+        newest = True
+        for cs, old, new in zip(moved, before, after, strict=True):
+            cs.tf = old                      # set_tf decides whether the present follows
+            cs.set_tf(new, t)
+            newest = newest and np.array_equal(cs.tf, new)
+        if newest:
+            self._q[:] = a
 
     def _actuated_index(self, name: object) -> int:
         j = self._joint_by_name.get(name) if isinstance(name, str) else None
