@@ -141,7 +141,8 @@ def read_tf_bag(path: str | os.PathLike[str], *, topics: Iterable[str] = ("/tf",
                 if c.msgtype not in TF_MSGTYPES:
                     raise ValueError(f"{name!r}: topic {c.topic!r} holds {c.msgtype}, "
                                      f"not tf2_msgs/msg/TFMessage")
-            for conn, _, raw in reader.messages(connections=conns):
+            # (an empty connection list would mean every connection to rosbags)
+            for conn, _, raw in reader.messages(connections=conns) if conns else ():
                 msg = reader.deserialize(raw, conn.msgtype)
                 read.append((conn.topic, msg, conn.topic.endswith("_static")))
     except ValueError as e:
