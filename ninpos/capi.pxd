@@ -40,6 +40,7 @@ cdef enum:
     POS_ERR_REFLECTION "NINPOS_POS_ERR_REFLECTION" = 6      # orthonormal but det -1
     POS_ERR_NOT_PLANAR "NINPOS_POS_ERR_NOT_PLANAR" = 7      # Rigid2 embedding violated
     POS_ERR_NOMEM "NINPOS_POS_ERR_NOMEM" = 8                # out of memory
+    POS_ERR_EXTRAPOLATION "NINPOS_POS_ERR_EXTRAPOLATION" = 10  # a stamp outside a node's samples
     # Codes of the C API's own argument checks (>= 32, never used by kernels).
     POS_ERR_KIND "NINPOS_POS_ERR_KIND" = 32                 # traits mismatch or unknown kind
     POS_ERR_ARG "NINPOS_POS_ERR_ARG" = 33                   # NULL node/pointer, n < 0, limit < 0
@@ -70,7 +71,8 @@ cdef int pos_coordsys_kind(object cs) except -1
 
 # Raise the Python exception the Python API uses for ``status`` (takes the
 # GIL): HopLimitExceededError, ValueError (bad or singular transform, bad
-# argument), TypeError (POS_ERR_KIND), MemoryError.  Returns 0 for POS_OK.
+# argument), TypeError (POS_ERR_KIND), MemoryError, ExtrapolationError
+# (POS_ERR_EXTRAPOLATION).  Returns 0 for POS_OK.
 cdef int pos_raise_status(int status, long hop_limit, const char* what) except -1 nogil
 
 
@@ -166,3 +168,33 @@ cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept 
 # that is no Model or a wrong ``nq``, POS_ERR_NONFINITE for NaN or inf (the
 # model unchanged).  Checks without the GIL, takes it briefly to write.
 cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexcept nogil
+
+
+# -- stamped walks (time: histories of samples) -----------------------------------------
+
+# out16 = transform from ``src`` to ``dst`` (NULL: the world) at time ``t``,
+# float seconds: ``mapCS(a, b, hop_limit, stamp=t)``.  Each node on the path
+# contributes its transform at ``t`` (``tf_at``: a node without samples is
+# static); locks play no part.  POS_ERR_EXTRAPOLATION when a node holds no
+# data at ``t``; POS_ERR_ARG for a NaN or infinite ``t``, hop_limit < 0 or a
+# NULL out16; else as pos_map.  ``out16`` is unchanged after an error.  No GIL
+# taken: besides pos_map's contract, no thread may record, clear or prune
+# samples (set_tf, cache_time, clear_history, set_q(stamp=)) on a node of the
+# path meanwhile, since that may move the samples being read.
+cdef int pos_map_at(pos_node_t* src, pos_node_t* dst, double t, long hop_limit,
+                    double* out16) noexcept nogil
+# Checked variant: raises as the Python API (ExtrapolationError, ...).
+cdef int pos_map_at_checked(pos_node_t* src, pos_node_t* dst, double t, long hop_limit,
+                            double* out16) except -1 nogil
+
+# The transforms from ``src`` to ``dst`` at each of the ``T`` stamps into
+# ``out`` (T * 16 doubles, row-major 4x4 each: the embedding of every kind, as
+# pos_map writes): ``ninpos.tf_series(a, b, stamps)``, default hop limit.
+# Takes the GIL to copy the stamps and the samples the path needs, then walks
+# without it: safe against Python threads recording samples meanwhile; the
+# caller keeps a handle on both ends and ``stamps``/``out`` valid.
+# POS_ERR_ARG for T < 0, NULL stamps or out (T > 0), or a NaN or infinite
+# stamp; POS_ERR_EXTRAPOLATION, POS_ERR_KIND, POS_ERR_HOP_LIMIT,
+# POS_ERR_SINGULAR, POS_ERR_NOMEM.  ``out`` is untouched after an error.
+cdef int pos_tf_series(pos_node_t* src, pos_node_t* dst, const double* stamps,
+                       Py_ssize_t T, double* out) noexcept nogil

@@ -23,6 +23,9 @@ Error convention
   ``TypeError`` for ``POS_ERR_KIND``, ``MemoryError``).
 * The ``*_checked`` functions (``except -1 nogil``) raise that exception
   instead (they take the GIL only to raise).
+* ``pos_map_at`` (the stamped walk) returns ``POS_ERR_EXTRAPOLATION`` for a
+  stamp outside a node's samples, and ``pos_tf_series`` too (nothing
+  written).
 * ``pos_coordsys_node`` and ``pos_coordsys_kind`` need the GIL: they raise
   ``TypeError`` for an object that is not a ``Coordsys`` or ``WCS``.
   ``pos_coordsys_node`` returns NULL without an error for a WCS handle (the
@@ -48,18 +51,35 @@ Threading contract
 * The mutators (``pos_set_local``, ``pos_lock``, ``pos_unlock``) may be called
   without the GIL; they take it briefly so that the global version counter
   stays ordered with the mutations made from Python.
+* ``pos_map_at`` reads the nodes' samples in place, without the GIL: no
+  thread may record, clear or prune samples on a node of the path meanwhile
+  (``set_tf``, ``cache_time``, ``clear_history``, ``set_q(stamp=)``).
+  ``pos_tf_series`` follows the rule of ``ninpos.tf_series``: it copies what
+  it reads under the GIL first, then walks without it, so Python threads
+  recording samples meanwhile are safe.
 """
 
 from ninpos cimport _kernels as K
 from ninpos cimport _node as N
 from ninpos cimport _poses as P
+cimport numpy as cnp
+from cpython.mem cimport PyMem_RawFree
 from cpython.ref cimport PyObject
 from libc.math cimport isfinite
+from libc.string cimport memcpy
 from ninpos._cloud cimport cloud_map_contig3
-from ninpos._coordsys cimport Coordsys
+from ninpos._coordsys cimport Coordsys, coordsys_from_node
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, raise_status
+from ninpos.traits cimport Traits, traits_of_kind
 
+import numpy as np
+
+from ninpos._coordsys import WCS as _WCS
+from ninpos._transform import tf_series as _tf_series
+from ninpos.errors import ExtrapolationError, HopLimitExceededError
 from ninpos.frames import Frames as _Frames
+
+cnp.import_array()
 
 __all__ = []
 
@@ -69,10 +89,12 @@ __all__ = []
 if (K.POS_OK, K.POS_ERR_HOP_LIMIT, K.POS_ERR_SINGULAR, K.POS_ERR_NONFINITE,
         K.POS_ERR_LAST_ROW, K.POS_ERR_NOT_ORTHONORMAL, K.POS_ERR_REFLECTION,
         K.POS_ERR_NOT_PLANAR, K.POS_ERR_NOMEM, K.POS_ERR_KIND, K.POS_ERR_ARG,
+        N.POS_ERR_EXTRAPOLATION,
         K.POS_RIGID3, K.POS_AFFINE3, K.POS_OFFSET3, K.POS_RIGID2) != (
         POS_OK, POS_ERR_HOP_LIMIT, POS_ERR_SINGULAR, POS_ERR_NONFINITE,
         POS_ERR_LAST_ROW, POS_ERR_NOT_ORTHONORMAL, POS_ERR_REFLECTION,
         POS_ERR_NOT_PLANAR, POS_ERR_NOMEM, POS_ERR_KIND, POS_ERR_ARG,
+        POS_ERR_EXTRAPOLATION,
         POS_RIGID3, POS_AFFINE3, POS_OFFSET3, POS_RIGID2):
     raise ImportError("ninpos.capi: status codes or kinds differ from ninpos._kernels")
 
@@ -304,3 +326,117 @@ cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexc
             return POS_ERR_ARG
         P.model_set_q_from(_frames(fr), q)
     return POS_OK
+
+
+# -- stamped walks ----------------------------------------------------------------------
+
+cdef inline int _ends_kind(const pos_node_t* src, const pos_node_t* dst) noexcept nogil:
+    """The kind of a walk between ``src`` and ``dst`` (NULL: the world), or -1
+    across traits."""
+    if src != NULL:
+        if dst != NULL and _real(dst).kind != _real(src).kind:
+            return -1
+        return _real(src).kind
+    return _real(dst).kind if dst != NULL else POS_RIGID3
+
+
+cdef int pos_map_at(pos_node_t* src, pos_node_t* dst, double t, long hop_limit,
+                    double* out16) noexcept nogil:
+    if hop_limit < 0 or out16 == NULL or not isfinite(t):
+        return POS_ERR_ARG
+    cdef int kind = _ends_kind(src, dst)
+    if kind < 0:
+        return POS_ERR_KIND
+    cdef N.pos_hop buf[32]
+    cdef N.pos_hop* hops = buf
+    cdef Py_ssize_t na = 0, nb = 0, failed = 0
+    cdef int rc = N.node_path(_real(src), _real(dst), hop_limit, buf, 32, &hops, &na, &nb)
+    if rc == POS_OK:
+        rc = N.node_map_at(hops, na, nb, t, kind, out16, &failed)   # out16 kept on error
+    if hops != buf:
+        PyMem_RawFree(hops)
+    return rc
+
+
+cdef int pos_map_at_checked(pos_node_t* src, pos_node_t* dst, double t, long hop_limit,
+                            double* out16) except -1 nogil:
+    cdef int rc = pos_map_at(src, dst, t, hop_limit, out16)
+    if rc != POS_OK:
+        return pos_raise_status(rc, hop_limit, "mapCS")
+    return 0
+
+
+# A node pointer is the ``c`` field of its (final) Node object: the offset,
+# measured once on a real Node, leads back to the object under the GIL.
+cdef Py_ssize_t _node_c_offset():
+    cdef double m[16]
+    K.tf_identity(m)
+    cdef N.Node probe = N.node_new(None, POS_RIGID3, m, None)
+    return <char*>&probe.c - <char*><PyObject*>probe
+
+
+cdef Py_ssize_t _NODE_C_OFFSET = _node_c_offset()
+
+
+cdef object _handle(const pos_node_t* n, int kind):
+    if n == NULL:
+        return _WCS if kind == POS_RIGID3 else Coordsys(traits=traits_of_kind(kind))
+    cdef object node = <object><PyObject*>(<char*>n - _NODE_C_OFFSET)
+    return coordsys_from_node(<N.Node>node, kind)
+
+
+cdef int _status_of(BaseException e) noexcept:
+    """The status of an exception raised by the Python API (the inverse of
+    pos_raise_status for the errors a walk can raise)."""
+    if isinstance(e, ExtrapolationError):
+        return POS_ERR_EXTRAPOLATION
+    if isinstance(e, HopLimitExceededError):
+        return POS_ERR_HOP_LIMIT
+    if isinstance(e, MemoryError):
+        return POS_ERR_NOMEM
+    if isinstance(e, TypeError):
+        return POS_ERR_KIND
+    if isinstance(e, ValueError) and "singular" in str(e):
+        return POS_ERR_SINGULAR
+    return POS_ERR_ARG
+
+
+cdef int _series(const pos_node_t* src, const pos_node_t* dst, int kind,
+                 const double* stamps, Py_ssize_t T, double* out) noexcept:
+    """pos_tf_series with the GIL held: ``ninpos.tf_series`` (the copy under
+    the GIL, then the nogil walks), its result written into ``out`` only when
+    every stamp succeeded; a status, never an unraisable exception."""
+    cdef cnp.ndarray ts, res, emb
+    cdef Traits tr
+    cdef Py_ssize_t k
+    try:
+        ts = np.empty(T, dtype=np.float64)
+        if T:
+            memcpy(cnp.PyArray_DATA(ts), stamps, T * sizeof(double))
+        res = np.ascontiguousarray(_tf_series(_handle(src, kind), _handle(dst, kind), ts))
+        if kind != POS_RIGID3 and kind != POS_AFFINE3:
+            tr = traits_of_kind(kind)          # the kind's shape -> its 4x4 embedding
+            emb = np.empty((T, 16), dtype=np.float64)
+            for k in range(T):
+                tr.tf_to_c(res[k], <double*>cnp.PyArray_DATA(emb) + 16 * k, "tf")
+            res = emb
+        if T:
+            memcpy(out, cnp.PyArray_DATA(res), T * 16 * sizeof(double))
+    except BaseException as e:
+        return _status_of(e)
+    return POS_OK
+
+
+cdef int pos_tf_series(pos_node_t* src, pos_node_t* dst, const double* stamps,
+                       Py_ssize_t T, double* out) noexcept nogil:
+    if T < 0 or (T > 0 and (stamps == NULL or out == NULL)):
+        return POS_ERR_ARG
+    cdef int kind = _ends_kind(src, dst)
+    if kind < 0:
+        return POS_ERR_KIND
+    cdef Py_ssize_t k
+    for k in range(T):
+        if not isfinite(stamps[k]):
+            return POS_ERR_ARG
+    with gil:
+        return _series(src, dst, kind, stamps, T, out)

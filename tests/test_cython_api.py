@@ -365,3 +365,124 @@ def test_frames_and_model_through_capi(consumer):
     assert status[0, 0] == codes["POS_ERR_ARG"]
     status, _ = consumer.model_control_loop(fr, np.zeros((1, 2)))
     assert status[0, 0] == codes["POS_ERR_ARG"]
+
+
+# -- stamped walks (docs/design.md, "Named frames and robot models") ---------------------
+
+def _stamped_chain(rng, depth=4, kind=None):
+    """A chain with random samples at stamps 0..4 on every second node."""
+    from helpers import random_tf
+    tr = ninpos.Rigid3 if kind is None else kind
+    nodes, cs = [], Coordsys(traits=tr)
+    for d in range(depth):
+        cs = Coordsys(cs, random_tf(tr, rng))
+        if d % 2 == 0:
+            for t in (0.0, 2.0, 1.0, 4.0):
+                cs.set_tf(random_tf(tr, rng), t)
+        nodes.append(cs)
+    return nodes
+
+
+def test_extrapolation_code_and_raise(consumer):
+    assert consumer.extrapolation_code() == 10
+    with pytest.raises(ninpos.ExtrapolationError, match="consumer"):
+        consumer.raise_status(10)
+
+
+def test_map_at_matches_stamped_mapcs(consumer):
+    rng = np.random.default_rng(11)
+    nodes = _stamped_chain(rng)
+    other = Coordsys(nodes[1], rigid(rng))
+    other.set_tf(rigid(rng), 0.5)
+    other.set_tf(rigid(rng), 3.5)
+    nodes[2].lock()                                 # locks play no part in a stamped walk
+    for t in (0.5, 1.0, 1.7, 3.5):
+        for a, b in [(nodes[-1], WCS), (nodes[-1], other), (WCS, other), (other, nodes[0])]:
+            rc, m = consumer.map_at(a, b, t)
+            assert rc == 0
+            np.testing.assert_array_equal(m, mapCS(a, b, stamp=t).tf)
+        np.testing.assert_array_equal(consumer.map_at_checked(other, nodes[-1], t),
+                                      mapCS(other, nodes[-1], stamp=t).tf)
+    rc, m = consumer.map_at(nodes[-1], other, 4.0)  # other holds [0.5, 3.5]
+    assert rc == 10 and np.all(np.asarray(m) == 7.0)
+    with pytest.raises(ninpos.ExtrapolationError):
+        consumer.map_at_checked(nodes[-1], other, 4.0)
+    for t in (np.nan, np.inf):
+        rc, m = consumer.map_at(nodes[-1], WCS, t)
+        assert rc == 33 and np.all(np.asarray(m) == 7.0)
+    assert consumer.map_at(nodes[-1], WCS, 1.0, 1)[0] == 1          # hop limit
+    assert consumer.map_at(nodes[-1], Coordsys(Coordsys(traits=Affine3), np.eye(4)),
+                           1.0)[0] == 32
+
+
+@pytest.mark.parametrize("kind", [ninpos.Rigid3, ninpos.Affine3, ninpos.Offset3, Rigid2])
+def test_tf_series_matches_python_and_map_at(consumer, kind):
+    rng = np.random.default_rng(12)
+    nodes = _stamped_chain(rng, kind=kind)
+    stamps = np.sort(rng.uniform(0.0, 4.0, 50))
+    out = np.full((50, 4, 4), 7.0)
+    assert consumer.tf_series(nodes[-1], nodes[0], stamps, out) == 0
+    ref = ninpos.tf_series(nodes[-1], nodes[0], stamps)
+    for k, t in enumerate(stamps):
+        rc, m = consumer.map_at(nodes[-1], nodes[0], t)
+        assert rc == 0
+        np.testing.assert_allclose(out[k], m, rtol=0, atol=1e-12)
+    if kind.tf_shape == (4, 4):
+        np.testing.assert_array_equal(out, ref)
+    elif kind.tf_shape == (3,):
+        np.testing.assert_array_equal(out[:, :3, 3], ref)
+    else:
+        np.testing.assert_array_equal(out[:, [0, 1, 3]][:, :, [0, 1, 3]], ref)
+
+
+def test_tf_series_errors_leave_out_untouched(consumer):
+    rng = np.random.default_rng(13)
+    nodes = _stamped_chain(rng)
+    out = np.full((3, 4, 4), 7.0)
+    assert consumer.tf_series(nodes[-1], WCS, np.array([1.0, 9.0, 2.0]), out) == 10
+    assert consumer.tf_series(nodes[-1], WCS, np.array([1.0, np.nan, 2.0]), out) == 33
+    assert consumer.tf_series(nodes[-1], Coordsys(Coordsys(traits=Rigid2), np.eye(3)),
+                              np.ones(3), out) == 32
+    assert (out == 7.0).all()
+    assert consumer.tf_series_raw(nodes[-1], WCS, -1) == 33
+    assert consumer.tf_series_raw(nodes[-1], WCS, 2) == 33
+    assert consumer.tf_series_raw(nodes[-1], WCS, 0) == 0
+    assert consumer.tf_series(WCS, WCS, np.array([1.0]), out) == 0
+    np.testing.assert_array_equal(out[0], np.eye(4))
+
+
+def test_tf_series_while_python_records_samples(consumer):
+    # pos_tf_series copies under the GIL: a writer appending samples (and
+    # pruning the old ones) meanwhile never makes it read freed memory.
+    import threading
+    rng = np.random.default_rng(14)
+    leaf = Coordsys(WCS, rigid(rng))
+    leaf.cache_time = 1.0
+    for t in np.arange(0.0, 1.0, 0.01):
+        leaf.set_tf(rigid(rng), t)
+    tfs = [rigid(rng) for _ in range(64)]
+    stop = threading.Event()
+    start = threading.Barrier(2)
+
+    def writer():
+        start.wait()
+        t = 1.0
+        while not stop.is_set():
+            leaf.set_tf(tfs[int(t * 100) % 64], t)
+            t += 0.01
+    th = threading.Thread(target=writer)
+    th.start()
+    start.wait()
+    out = np.empty((200, 4, 4))
+    try:
+        for _ in range(200):
+            stamps = np.linspace(*leaf.history()[0][[0, -1]], 200)
+            rc = consumer.tf_series(leaf, WCS, stamps, out)
+            assert rc in (0, 10)           # 10: the range was pruned meanwhile
+            if rc == 0:
+                assert np.isfinite(out).all()
+                np.testing.assert_allclose(out[:, :3, :3] @ out[:, :3, :3].transpose(0, 2, 1),
+                                           np.broadcast_to(np.eye(3), (200, 3, 3)), atol=1e-9)
+    finally:
+        stop.set()
+        th.join()

@@ -335,3 +335,59 @@ def model_nq(fr):
     with nogil:
         nq = capi.pos_model_nq(h)
     return nq
+
+
+# -- stamped walks ----------------------------------------------------------------------
+
+def extrapolation_code():
+    return capi.POS_ERR_EXTRAPOLATION
+
+
+def map_at(a, b, double t, long hop_limit=-1):
+    """(status, 4x4 rows): ``pos_map_at`` without the GIL, into a buffer of 7s
+    (so that an untouched buffer shows)."""
+    cdef capi.pos_node_t* na = capi.pos_coordsys_node(a)
+    cdef capi.pos_node_t* nb = capi.pos_coordsys_node(b)
+    cdef double m[16]
+    cdef int rc, i
+    for i in range(16):
+        m[i] = 7.0
+    if hop_limit == -1:
+        hop_limit = capi.pos_default_hop_limit()
+    with nogil:
+        rc = capi.pos_map_at(na, nb, t, hop_limit, m)
+    return rc, _rows(m)
+
+
+def map_at_checked(a, b, double t):
+    cdef capi.pos_node_t* na = capi.pos_coordsys_node(a)
+    cdef capi.pos_node_t* nb = capi.pos_coordsys_node(b)
+    cdef double m[16]
+    with nogil:
+        capi.pos_map_at_checked(na, nb, t, capi.pos_default_hop_limit(), m)
+    return _rows(m)
+
+
+def tf_series(a, b, double[::1] stamps, double[:, :, ::1] out):
+    """Status of ``pos_tf_series`` from ``a`` to ``b`` into ``out`` ((T, 4, 4)),
+    called without the GIL."""
+    cdef capi.pos_node_t* na = capi.pos_coordsys_node(a)
+    cdef capi.pos_node_t* nb = capi.pos_coordsys_node(b)
+    cdef Py_ssize_t T = stamps.shape[0]
+    cdef int rc
+    if out.shape[0] < T or out.shape[1] != 4 or out.shape[2] != 4:
+        raise ValueError("out must be (T, 4, 4)")
+    with nogil:
+        rc = capi.pos_tf_series(na, nb, &stamps[0] if T else NULL, T,
+                                &out[0, 0, 0] if T else NULL)
+    return rc
+
+
+def tf_series_raw(a, b, Py_ssize_t T):
+    """Status of ``pos_tf_series`` with NULL stamps and out (argument checks)."""
+    cdef capi.pos_node_t* na = capi.pos_coordsys_node(a)
+    cdef capi.pos_node_t* nb = capi.pos_coordsys_node(b)
+    cdef int rc
+    with nogil:
+        rc = capi.pos_tf_series(na, nb, NULL, T, NULL)
+    return rc
