@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Iterable, Iterator
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +20,7 @@ import numpy.typing as npt
 from ninpos import _poses
 from ninpos._coordsys import Coordsys, WCS_t
 from ninpos._interop import _get, from_ros
-from ninpos._status import _check_stamp
+from ninpos._status import _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
 from ninpos.traits import Rigid3, Traits
@@ -344,7 +344,7 @@ class Frames:
                 return path
             path.append(up)
 
-    def lookup(self, target: str, source: str, *, stamp: float | str | None = None,
+    def lookup(self, target: str, source: str, *, stamp: float | Literal["latest"] | None = None,
                src_stamp: float | None = None, fixed: str | None = None) -> CoordTf:
         """``mapCS(fr[source], fr[target], stamp=stamp)``: the transform from
         ``source`` to ``target`` (tf2's ``lookupTransform(target, source,
@@ -375,7 +375,7 @@ class Frames:
         return mapCS(src, dst, stamp=stamp, src_stamp=src_stamp, fixed=fcs)
 
     def can_lookup(self, target: str, source: str, *,
-                   stamp: float | str | None = None) -> bool:
+                   stamp: float | Literal["latest"] | None = None) -> bool:
         """True when ``lookup(target, source, stamp=stamp)`` would succeed
         (tf2's ``canTransform``).  It never raises a ``LookupError``: an
         unknown name, an unconnected path, a hop limit or an extrapolation
@@ -402,7 +402,7 @@ class Frames:
 
     def poses(self, *, names: Iterable[str] | None = None,
               out: npt.NDArray[np.float64] | None = None,
-              stamp: float | str | None = None) -> npt.NDArray[np.float64]:
+              stamp: float | Literal["latest"] | None = None) -> npt.NDArray[np.float64]:
         """World poses of the frames ``names`` (default: all, in ``iter``
         order), an array ``(n,) + traits.tf_shape``.
 
@@ -442,7 +442,7 @@ class Frames:
 
     def _stamped_poses(self, names: Iterable[str] | None,
                        out: npt.NDArray[np.float64] | None,
-                       stamp: float | str) -> npt.NDArray[np.float64]:
+                       stamp: float | Literal["latest"]) -> npt.NDArray[np.float64]:
         if stamp != "latest":
             stamp = _check_stamp(stamp)
         self._structure()

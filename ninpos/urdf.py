@@ -21,15 +21,14 @@ import os
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
 from ninpos import _poses, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t
-from ninpos._status import _check_stamp
-from ninpos.frames import Frames, _check_out
+from ninpos.frames import Frames, _check_out, _check_stamp
 from ninpos.traits import Rigid3
 
 __all__ = ["Joint", "Model", "load_urdf"]
@@ -316,10 +315,14 @@ class Model(Frames):
     # -- poses --------------------------------------------------------------------------
 
     def poses(self, q: Any = None, *, names: Iterable[str] | None = None,
-              out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+              out: npt.NDArray[np.float64] | None = None,
+              stamp: float | Literal["latest"] | None = None) -> npt.NDArray[np.float64]:
         """World poses of the links (default: all, in ``iter`` order).
 
-        With ``q=None``: the present poses, as ``Frames.poses`` (locks used).
+        With ``q=None``: the present poses, as ``Frames.poses`` (locks used),
+        or with ``stamp`` the stamped poses (``Frames.poses(stamp=)``, e.g.
+        of a ``set_q(q, stamp=)`` stream); ``q`` and ``stamp`` together raise
+        ``ValueError``.
         With ``q`` of shape ``(nq,)``: ``(n, 4, 4)`` computed for ``q``; with
         ``(B, nq)``: ``(B, n, 4, 4)``, many configurations in one call, in C
         without the GIL.  For a given ``q`` the model is not changed and locks
@@ -329,7 +332,9 @@ class Model(Frames):
         product of its ancestors' local transforms (locks ignored there too).
         """
         if q is None:
-            return Frames.poses(self, names=names, out=out)
+            return Frames.poses(self, names=names, out=out, stamp=stamp)
+        if stamp is not None:
+            raise ValueError("poses(q) is computed for q, not at a stamp: give one of them")
         a = self._as_q(q, (1, 2))
         Q = a[None, :] if a.ndim == 1 else a
         B = Q.shape[0]

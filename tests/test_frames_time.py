@@ -287,10 +287,12 @@ def test_model_set_q_stamp_is_a_joint_states_stream():
         assert len(mdl[name].history()[0]) == 0
     for t, q in qs.items():
         ref = reference_poses(mdl, q)
-        p = Frames.poses(mdl, stamp=t)
+        p = mdl.poses(stamp=t)
         for k, name in enumerate(mdl.names):
             np.testing.assert_allclose(p[k], ref[name], atol=1e-12)
     present = mdl.poses()
+    with pytest.raises(ValueError, match="stamp"):
+        mdl.poses(qs[0.0], stamp=1.0)
     with pytest.raises(ValueError):
         mdl.set_q(qs[0.0], stamp=float("nan"))
     with pytest.raises(ValueError):
