@@ -260,26 +260,18 @@ class Frames:
         if stamp is not None:
             stamp = _check_stamp(stamp)
         pcs = self._cs.get(parent)
-        made = None
-        if pcs is None:
-            made = pcs = self._new(self._cs[self._root], self._identity, parent)
-        cs = self._cs.get(child)
-        if cs is not None and cs.parent != pcs:
-            cs.set_parent(pcs)          # refuses a cycle, changing nothing
-            cs.clear_history()          # samples relative to the old parent
-            self._tree = None
-        if made is not None:
-            self._register(parent, made)
+        if pcs is None:                 # a new parent cannot close a cycle
+            pcs = self._new(self._cs[self._root], self._identity, parent)
+            self._register(parent, pcs)
             self._unconnected.add(parent)
-        if cs is None:
+        if child in self._cs:
+            self._place(child, pcs, m, stamp)
+        else:
             cs = self._new(pcs, m, child)
+            if stamp is not None:
+                cs.set_tf(m, stamp)
             self._register(child, cs)
-        elif stamp is None:
-            cs.tf = m
-        if stamp is not None:
-            cs.set_tf(m, stamp)
-        self._unconnected.discard(child)
-        return cs
+        return self._cs[child]
 
     def set_msg(self, msg: Any, *, static: bool = False) -> Coordsys:
         """``set`` from a ROS ``geometry_msgs/TransformStamped``: an object or
@@ -308,17 +300,21 @@ class Frames:
         for cs in self._cs.values():
             cs.clear_history()
 
-    def _place(self, name: str, pcs: Coordsys, tf: Any) -> None:
-        """Move the registered ``name`` under ``pcs`` with ``tf``; connects it.
-        Nothing changes if ``tf`` or the new parent is refused.  A frame
-        re-parented loses its history (relative to the old parent)."""
+    def _place(self, name: str, pcs: Coordsys, tf: Any, stamp: float | None = None) -> None:
+        """Move the registered ``name`` under ``pcs`` with ``tf`` (a sample at
+        ``stamp`` when given); connects it.  Nothing changes if ``tf`` or the
+        new parent is refused.  A frame re-parented loses its history: its
+        samples were relative to the old parent."""
         cs = self._cs[name]
         m = self._traits.validate(tf)
         if cs.parent != pcs:
             cs.set_parent(pcs)          # refuses a cycle, changing nothing
             cs.clear_history()
             self._tree = None
-        cs.tf = m
+        if stamp is None:
+            cs.tf = m
+        else:
+            cs.set_tf(m, stamp)
         self._unconnected.discard(name)
 
     def remove(self, name: str) -> None:
