@@ -6,7 +6,7 @@ backend.  A transform "from A to B" maps coordinates expressed in A to the
 same point expressed in B: ``p_B = T @ p_A``.
 """
 
-from ninpos import traits, transforms
+from ninpos import io, traits, transforms  # io imports rosbags only in read_tf_bag
 from ninpos._bridge import Bridge
 from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._show import plot_frames, show_tree, to_dot
@@ -39,6 +39,7 @@ __all__ = [
     "WCS",
     "WCS_t",
     "get_include",
+    "io",
     "load_urdf",
     "mapCS",
     "plot_frames",
