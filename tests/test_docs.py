@@ -11,6 +11,7 @@ import ninpos._bridge
 import ninpos._coordsys
 import ninpos._transform
 import ninpos.frames
+import ninpos.io
 import ninpos.transforms
 import ninpos.urdf
 import ninpos.values
@@ -19,7 +20,7 @@ import ninpos.values
 @pytest.mark.parametrize(
     "module",
     [ninpos._coordsys, ninpos._transform, ninpos._bridge, ninpos.values, ninpos.transforms,
-     ninpos.frames, ninpos.urdf],
+     ninpos.frames, ninpos.urdf, ninpos.io],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module):
