@@ -76,6 +76,8 @@ def to_scipy(tf: Any) -> Any:
         row, rotation block), naming which one.
     TypeError
         A non-numeric ``tf``.
+    ImportError
+        SciPy older than 1.16 (no ``RigidTransform``).
 
     Examples
     --------
@@ -84,12 +86,15 @@ def to_scipy(tf: Any) -> Any:
     >>> rt.apply([0.0, 0.0, 0.0])
     array([1., 2., 3.])
     """
-    from scipy.spatial.transform import (  # type: ignore[import-untyped, unused-ignore]
-        RigidTransform,
-    )
+    import scipy
+    from scipy.spatial import transform as st  # type: ignore[import-untyped, unused-ignore]
 
+    rigid = getattr(st, "RigidTransform", None)
+    if rigid is None:
+        raise ImportError(f"to_scipy needs scipy.spatial.transform.RigidTransform "
+                          f"(SciPy >= 1.16); this is SciPy {scipy.__version__}")
     arr = _rigid_stack(tf, "tf")
-    return RigidTransform.from_matrix(arr[0] if np.ndim(tf) == 2 else arr)
+    return rigid.from_matrix(arr[0] if np.ndim(tf) == 2 else arr)
 
 
 def _get(obj: Any, key: str, path: str) -> Any:

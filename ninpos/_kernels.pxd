@@ -55,6 +55,12 @@ cdef extern from "ninpos/src/pos_status.h":
 # elsewhere) and the AVX accumulator chosen at run time by ``pos_cpu_simd()``
 # (0 portable, 1 AVX), all bit-identical.  ``pos_acc4`` is used only inside
 # the C walks and clouds, so it is not declared here.
+# The rotation check (max |R^T R - I| and det R, row stride given), shared
+# with the transform helpers.
+cdef extern from "ninpos/src/pos_rotations.h":
+    int pos_rotation_error(const double* m, int stride, double* err,
+                           double* det) noexcept nogil
+
 cdef extern from "ninpos/src/pos_acc.h":
     const bint POS_HAVE_SSE2
     const bint POS_HAVE_AVX_DISPATCH
@@ -179,7 +185,7 @@ cdef inline void tf_apply_vector(double* out, const double* m, const double* v) 
 
 cdef inline int tf_check(const double* m, int kind) noexcept nogil:
     """Status of ``m`` as a transform of ``kind`` (``POS_OK`` if acceptable)."""
-    cdef int i, j, k
+    cdef int i
     cdef double s
     for i in range(16):
         if not isfinite(m[i]):
@@ -195,15 +201,13 @@ cdef inline int tf_check(const double* m, int kind) noexcept nogil:
         if (m[2] != 0.0 or m[6] != 0.0 or m[8] != 0.0 or m[9] != 0.0
                 or m[10] != 1.0 or m[11] != 0.0):
             return POS_ERR_NOT_PLANAR
-    # R^T R = I within the tolerance: columns orthonormal.
-    for i in range(3):
-        for j in range(i, 3):
-            s = 0.0
-            for k in range(3):
-                s += m[4 * k + i] * m[4 * k + j]
-            if fabs(s - (1.0 if i == j else 0.0)) > POS_ORTHO_TOL:
-                return POS_ERR_NOT_ORTHONORMAL
-    if tf_det3(m) < 0.0:
+    # R^T R = I within the tolerance (columns orthonormal), then det > 0: the
+    # deviation and the determinant of the rotation kernels' one check.
+    cdef double err, det
+    pos_rotation_error(m, 4, &err, &det)
+    if not err <= POS_ORTHO_TOL:
+        return POS_ERR_NOT_ORTHONORMAL
+    if det < 0.0:
         return POS_ERR_REFLECTION
     return POS_OK
 
@@ -211,14 +215,6 @@ cdef inline int tf_check(const double* m, int kind) noexcept nogil:
 cdef inline double tf_ortho_deviation(const double* m) noexcept nogil:
     """``max |R^T R - I|`` over the entries, R the rotation part (what
     ``tf_check`` compares with ``POS_ORTHO_TOL``)."""
-    cdef int i, j, k
-    cdef double s, worst = 0.0
-    for i in range(3):
-        for j in range(i, 3):
-            s = 0.0
-            for k in range(3):
-                s += m[4 * k + i] * m[4 * k + j]
-            s = fabs(s - (1.0 if i == j else 0.0))
-            if s > worst:
-                worst = s
-    return worst
+    cdef double err, det
+    pos_rotation_error(m, 4, &err, &det)
+    return err

@@ -23,7 +23,8 @@ from helpers import planar, rigid
 # dask, distributed and zarr are in the ``test`` extra: missing, these tests
 # fail rather than skip.
 
-ROOT = str(Path(ninpos.__file__).resolve().parent.parent)
+ROOT = str(Path(ninpos.__file__).resolve().parent.parent)   # where ninpos is imported from
+REPO = Path(__file__).resolve().parent.parent                # examples/ and benchmarks/
 
 
 @pytest.fixture
@@ -297,8 +298,8 @@ def _run(args, cwd):
 def test_example_runs_small(tmp_path):
     # The gallery example, on a 2-process cluster, with its own spot check;
     # the stores it leaves hold the mapped cloud.
-    r = _run([str(Path(ROOT) / "examples" / "chunked_cloud.py"), "--points", "20000",
-              "--chunk", "3001", "--store", str(tmp_path)], ROOT)
+    r = _run([str(REPO / "examples" / "chunked_cloud.py"), "--points", "20000",
+              "--chunk", "3001", "--store", str(tmp_path)], REPO)
     assert r.returncode == 0, r.stderr
     assert "identical to the in-memory map" in r.stdout
     src, dst = zarr.open_array(str(tmp_path / "lidar.zarr"), mode="r"), zarr.open_array(
@@ -309,6 +310,6 @@ def test_example_runs_small(tmp_path):
 
 def test_benchmark_runs_small():
     r = _run(["-m", "benchmarks.dask_clouds", "--points", "20000", "--chunk", "3001",
-              "--repeat", "1", "--no-cluster"], ROOT)
+              "--repeat", "1", "--no-cluster"], REPO)
     assert r.returncode == 0, r.stderr
     assert "threads=2 vs threads=1 speed-up" in r.stdout and "in-memory" in r.stdout

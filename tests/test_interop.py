@@ -9,8 +9,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import pytransform3d.rotations as pr
+import scipy
+import scipy.spatial.transform as sst
 from rosbags.typesys import Stores, get_typestore
-from scipy.spatial.transform import RigidTransform, Rotation
+from scipy.spatial.transform import Rotation
 
 from ninpos import WCS, Bridge, Coordsys, Offset3, mapCS, transforms
 
@@ -25,6 +27,13 @@ Header = TYPES["std_msgs/msg/Header"]
 Time = TYPES["builtin_interfaces/msg/Time"]
 
 
+#: RigidTransform appeared in SciPy 1.16 (1.15 is the newest for Python 3.10):
+#: what needs it is tested where SciPy has it.
+RigidTransform = getattr(sst, "RigidTransform", None)
+needs_rigid_transform = pytest.mark.skipif(
+    RigidTransform is None, reason=f"SciPy {scipy.__version__} has no RigidTransform")
+
+
 def _embed(r, t=(0.0, 0.0, 0.0)):
     m = np.eye(4)
     m[:3, :3] = r
@@ -34,6 +43,7 @@ def _embed(r, t=(0.0, 0.0, 0.0)):
 
 # -- SciPy --------------------------------------------------------------------------
 
+@needs_rigid_transform
 def test_from_scipy_one_and_many():
     r = Rotation.random(5, rng=1)
     t = np.random.default_rng(1).normal(size=(5, 3))
@@ -59,6 +69,7 @@ def test_from_scipy_refuses_other_objects(bad):
         transforms.from_scipy(bad)
 
 
+@needs_rigid_transform
 def test_to_scipy_round_trips_and_takes_mappings():
     rng = np.random.default_rng(2)
     tfs = np.stack([rigid(rng) for _ in range(4)])
@@ -80,6 +91,7 @@ def test_to_scipy_round_trips_and_takes_mappings():
                                    atol=1e-12)
 
 
+@needs_rigid_transform
 def test_to_scipy_refuses_what_is_not_rigid():
     rng = np.random.default_rng(3)
     good = rigid(rng)
@@ -250,6 +262,7 @@ def test_from_ros_refuses_non_messages():
         transforms.from_ros({"transform": None})
 
 
+@needs_rigid_transform
 def test_docstring_examples_run():
     import doctest
 

@@ -28,9 +28,9 @@
 
 #include "pos_status.h"
 
-/* Rotation check of the readers and builders: |R^T R - I| <= 1e-6 entry-wise
-   and |det R - 1| <= 1e-6. */
-#define POS_ROT_TOL 1e-6
+/* Rotation check of the readers and builders: |R^T R - I| <= POS_ORTHO_TOL
+   entry-wise (the nodes' rigid check, pos_status.h) and |det R - 1| too. */
+#define POS_ROT_TOL POS_ORTHO_TOL
 /* Last-row check of the readers: |row - (0 0 0 1)| <= 1e-6 entry-wise. */
 #define POS_LAST_ROW_TOL 1e-6
 /* as_euler: gimbal lock when the middle angle is within this of 0 or pi
