@@ -101,7 +101,7 @@ ax.plot(robot[:, 0], robot[:, 1], color="0.5", label="base_link")
 sc = ax.scatter(lidar[:, 0], lidar[:, 1], c=ts - T0, s=3, cmap="viridis", label="lidar")
 ax.scatter(*lidar_in_odom.tf[:2, 3], color="tab:red", s=50, zorder=3,
            label="lidar at 2.25 s (lookup)")
-fig.colorbar(sc, ax=ax, label="time in the bag (s)")
+fig.colorbar(sc, ax=ax, shrink=0.7, label="time in the bag (s)")
 ax.set_aspect("equal")
 ax.set_xlabel("x in odom (m)")
 ax.set_ylabel("y in odom (m)")
