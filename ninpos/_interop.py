@@ -86,7 +86,7 @@ def to_scipy(tf: Any) -> Any:
     >>> rt.apply([0.0, 0.0, 0.0])
     array([1., 2., 3.])
     """
-    import scipy
+    import scipy  # type: ignore[import-untyped, unused-ignore]
     from scipy.spatial import transform as st  # type: ignore[import-untyped, unused-ignore]
 
     rigid = getattr(st, "RigidTransform", None)
