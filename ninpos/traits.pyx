@@ -88,7 +88,7 @@ cdef inline double* _check_out(object out, int ndim, cnp.npy_intp d0, cnp.npy_in
     ``(d0,)`` or ``(d0, d1)``.  The checks read the array's C fields (no
     dtype or shape objects), so that filling ``out`` costs less than making
     a new array."""
-    if not isinstance(out, np.ndarray):
+    if not isinstance(out, cnp.ndarray):   # a C type check, no module lookup
         raise TypeError(f"{what} must be a numpy.ndarray, got {type(out).__name__}")
     cdef cnp.ndarray a = <cnp.ndarray>out
     cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
