@@ -40,10 +40,9 @@ from libc.stdint cimport uint64_t
 
 from ninpos._coordsys cimport (
     Coordsys,
-    as_coordsys,
+    as_end,
     coordsys_map,
     coordsys_traits,
-    ends_kind,
 )
 from ninpos._node cimport node_depth, pos_common_ancestor, pos_epoch, pos_node
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
@@ -112,7 +111,7 @@ cdef class Bridge(Mapping):
     """
 
     cdef long _hop_limit
-    cdef uint64_t _stamp       # epoch at which ``m`` was last known current
+    cdef uint64_t _epoch       # epoch at which ``m`` was last known current
     cdef bint _valid
     cdef _watch* _path         # side a's entries, side b's, the ancestor's walk
     cdef Py_ssize_t _n
@@ -136,9 +135,8 @@ cdef class Bridge(Mapping):
         self._path = NULL
 
     def __init__(self, a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
-        cdef int kind = ends_kind(a, b)
-        cdef Coordsys src = as_coordsys(a, "a", kind)
-        cdef Coordsys dst = as_coordsys(b, "b", kind)
+        cdef Coordsys src = as_end(a, b, "a")
+        cdef Coordsys dst = as_end(b, a, "b")
         cdef long limit = as_hop_limit(hop_limit)
         if src._kind != dst._kind:
             raise TypeError(f"cannot bridge traits {coordsys_traits(src).name} and "
@@ -170,7 +168,7 @@ cdef class Bridge(Mapping):
             w = &self._path[i]
             if n != w.n:
                 return _PATH
-            if w.what == _VALUE and n.version > self._stamp:
+            if w.what == _VALUE and n.version > self._epoch:
                 if n.locked != w.locked:
                     return _PATH
                 found = _VALUES
@@ -197,17 +195,17 @@ cdef class Bridge(Mapping):
         cdef uint64_t e = pos_epoch()
         cdef int found
         if self._valid:
-            if e == self._stamp:
+            if e == self._epoch:
                 return 0
             found = self._check()
             if found == _SAME:
-                self._stamp = e
+                self._epoch = e
                 return 0
             if found == _VALUES:
                 # Same path, new values: compute again, no need to record.
                 self._valid = False
                 coordsys_map(self.src_handle(), self.dst_handle(), self._hop_limit, self.m)
-                self._stamp = e
+                self._epoch = e
                 self._valid = True
                 self._count += 1
                 return 0
@@ -270,7 +268,7 @@ cdef class Bridge(Mapping):
                 if lca.locked:
                     break
                 lca = lca.parent
-        self._stamp = pos_epoch()
+        self._epoch = pos_epoch()
         self._valid = True
         self._count += 1
         return 0

@@ -14,7 +14,7 @@ cdef Traits coordsys_traits(Coordsys cs)
 cdef Coordsys coordsys_from_node(Node node, int kind)
 cdef Coordsys coordsys_linked(Coordsys cs)
 cdef Coordsys as_coordsys(object x, str what, int kind)
-cdef int ends_kind(object a, object b) noexcept
+cdef Coordsys as_end(object x, object other, str what)
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1
 cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object stamp,

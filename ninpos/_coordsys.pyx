@@ -131,6 +131,14 @@ cdef Coordsys as_coordsys(object x, str what, int kind):
     raise TypeError(f"{what} must be a Coordsys or WCS, got {type(x).__name__}")
 
 
+cdef Coordsys as_end(object x, object other, str what):
+    """End ``x`` of a map between ``x`` and ``other``, as a handle: ``WCS`` is
+    the world of ``other``'s traits (Rigid3 when both are worlds)."""
+    if type(x) is Coordsys:   # the common case, without a traits look-up
+        return <Coordsys>x
+    return as_coordsys(x, what, ends_kind(x, other))
+
+
 cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
     """``out`` = transform from ``cs`` to the world (``hop_limit`` checked >= 0)."""
     if cs.node is None:

@@ -13,6 +13,8 @@ cdef class Mapping:
     cdef int _kind           # the ends' traits id
     cdef Coordsys _src       # linked copies of the ends, made at first use of
     cdef Coordsys _dst       # ``src``/``dst`` (at once for subclass handles)
+    cdef object _stamp       # CoordTf: the time at dst's end (a float), None: the present
+    cdef object _src_stamp   # CoordTf: the time at src's end (differs after time travel)
     cdef const double* current(self) except NULL   # ``m``, brought up to date
     cdef void set_ends(self, Coordsys src, Coordsys dst) noexcept
     cdef Coordsys src_handle(self)
@@ -20,8 +22,9 @@ cdef class Mapping:
 
 
 cdef class CoordTf(Mapping):
-    cdef object _stamp       # the time at dst's end (a float), None: the present
-    cdef object _src_stamp   # the time at src's end (differs after time travel)
+    # No fields of its own: a CoordTf has Mapping's size, so that Mapping's
+    # freelist serves it (Cython keeps a freelist per base class and size).
+    pass
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m)

@@ -11,12 +11,12 @@ import numpy as np
 from ninpos._coordsys cimport (
     Coordsys,
     as_coordsys,
+    as_end,
     coordsys_from_node,
     coordsys_check_kinds,
     coordsys_map,
     coordsys_map_at,
     coordsys_traits,
-    ends_kind,
     hop_extrapolation,
     tfs_from_c,
 )
@@ -34,7 +34,6 @@ from ninpos._kernels cimport (
     tf_apply_point,
     tf_apply_vector,
     tf_compose,
-    tf_identity,
     tf_invert,
 )
 from ninpos._cloud cimport cloud_input, cloud_map
@@ -121,9 +120,8 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp
     """
     # No tuple and no Python method calls on this path: at small depths the
     # call overhead, not the walk, is the cost.
-    cdef int kind = ends_kind(a, b)
-    cdef Coordsys src = as_coordsys(a, "a", kind)
-    cdef Coordsys dst = as_coordsys(b, "b", kind)
+    cdef Coordsys src = as_end(a, b, "a")
+    cdef Coordsys dst = as_end(b, a, "b")
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     if stamp is None and src_stamp is None and fixed is None:
         coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
@@ -131,7 +129,7 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp
         t._stamp = coordsys_map_at(src, dst, as_hop_limit(hop_limit), stamp, "mapCS", t.m)
         t._src_stamp = t._stamp
     else:
-        _time_travel(t, src, dst, as_hop_limit(hop_limit), stamp, src_stamp, fixed, kind)
+        _time_travel(t, src, dst, as_hop_limit(hop_limit), stamp, src_stamp, fixed, src._kind)
     t.set_ends(src, dst)
     return t
 
@@ -197,10 +195,10 @@ def tf_series(a, b, stamps, *, out=None):
         A stamp is outside the samples of a node on the path; nothing is
         written into ``out``.
     """
-    cdef int kind = ends_kind(a, b)
-    cdef Coordsys src = as_coordsys(a, "a", kind)
-    cdef Coordsys dst = as_coordsys(b, "b", kind)
+    cdef Coordsys src = as_end(a, b, "a")
+    cdef Coordsys dst = as_end(b, a, "b")
     coordsys_check_kinds(src, dst)
+    cdef int kind = src._kind
     cdef cnp.ndarray ts = _stamps_array(stamps)
     cdef Py_ssize_t T = ts.shape[0]
     cdef tuple shape = (T,) + coordsys_traits(src).tf_shape
@@ -310,7 +308,9 @@ cdef class Mapping:
     def __cinit__(self):
         # ``__new__`` alone skips every constructor: that object is a valid
         # identity from the world to the world of Rigid3 (ends None, kind 0).
-        tf_identity(self.m)
+        # A new object's memory is zeroed (tp_alloc, and Cython's freelist),
+        # so the diagonal is all that is left to write.
+        self.m[0] = self.m[5] = self.m[10] = self.m[15] = 1.0
 
     cdef void set_ends(self, Coordsys src, Coordsys dst) noexcept:
         # Plain handles are made again at first use of ``src``/``dst``, which
