@@ -15,10 +15,29 @@
 
 /* One side of the map walk. */
 typedef struct {
-    POS_WALK_ACC acc;
+    POS_WALK_ACC acc;   /* the product so far, valid once ``started`` */
     long hops;
     int in_world;
+    int started;        /* 0: no hop yet (the side is the identity) */
 } POS_WALK_FN(pos_side);
+
+/* s = m @ s; the first matrix is copied, not composed with the identity. */
+static inline POS_WALK_TARGET void POS_WALK_FN(pos_side_mul)(
+        POS_WALK_FN(pos_side)* s, const double* m) {
+    if (s->started) {
+        POS_WALK_LMUL(&s->acc, m);
+    } else {
+        POS_WALK_LOAD(&s->acc, m);
+        s->started = 1;
+    }
+}
+
+/* out = the side's product (the identity when it made no hop). */
+static inline POS_WALK_TARGET void POS_WALK_FN(pos_side_store)(
+        double* out, const POS_WALK_FN(pos_side)* s) {
+    if (s->started) POS_WALK_STORE(out, &s->acc);
+    else pos_walk_identity(out);
+}
 
 static inline POS_WALK_TARGET int POS_WALK_FN(pos_walk_to)(
         const pos_node* n, const pos_node* stop, long hop_limit, double* out, int* in_world) {
@@ -60,13 +79,13 @@ static inline POS_WALK_TARGET int POS_WALK_FN(pos_climb)(
         POS_WALK_FN(pos_side)* s, const pos_node* n, long hop_limit) {
     if (s->in_world) return POS_OK;
     if (n->locked) {
-        POS_WALK_LMUL(&s->acc, n->cache);
+        POS_WALK_FN(pos_side_mul)(s, n->cache);
         s->in_world = 1;
         return POS_OK;
     }
     if (s->hops >= hop_limit) return POS_ERR_HOP_LIMIT;
     s->hops += 1;
-    POS_WALK_LMUL(&s->acc, n->local);
+    POS_WALK_FN(pos_side_mul)(s, n->local);
     return POS_OK;
 }
 
@@ -81,11 +100,9 @@ static inline POS_WALK_TARGET int POS_WALK_FN(pos_map_climb)(
     double up[16];
     int up_world;
     int rc;
-    pos_walk_identity(up);
-    POS_WALK_LOAD(&a.acc, up);
-    POS_WALK_LOAD(&b.acc, up);
     a.hops = b.hops = 0;
     a.in_world = b.in_world = 0;
+    a.started = b.started = 0;
     while (src != lca || dst != lca) {
         if (src != lca) {
             rc = POS_WALK_FN(pos_climb)(&a, src, hop_limit);
@@ -104,11 +121,10 @@ static inline POS_WALK_TARGET int POS_WALK_FN(pos_map_climb)(
            world (with the same limit) joins them. */
         rc = POS_WALK_FN(pos_walk_to)(lca, NULL, hop_limit, up, &up_world);
         if (rc != POS_OK) return rc;
-        if (a.in_world) POS_WALK_LMUL(&b.acc, up);
-        else POS_WALK_LMUL(&a.acc, up);
+        POS_WALK_FN(pos_side_mul)(a.in_world ? &b : &a, up);
     }
-    POS_WALK_STORE(ma, &a.acc);
-    POS_WALK_STORE(mb, &b.acc);
+    POS_WALK_FN(pos_side_store)(ma, &a);
+    POS_WALK_FN(pos_side_store)(mb, &b);
     return POS_OK;
 }
 
