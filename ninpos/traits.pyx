@@ -26,6 +26,8 @@ silent re-orthonormalisation.  The last row must be exactly ``0 0 0 1``
 """
 
 cimport numpy as cnp
+from cpython.object cimport PyObject, PyTypeObject
+from cpython.ref cimport Py_INCREF
 from libc.string cimport memcpy
 
 import numpy as np
@@ -78,8 +80,23 @@ cdef inline bint _is_plain_f64(object x, int ndim, cnp.npy_intp d0, cnp.npy_intp
     return dims[0] == d0 and (ndim == 1 or dims[1] == d1)
 
 
+cdef extern from *:   # declared by numpy/arrayobject.h (cimport numpy), typed here
+    object PyArray_NewFromDescr(PyTypeObject* subtype, cnp.dtype descr, int nd,
+                                cnp.npy_intp* dims, cnp.npy_intp* strides, void* data,
+                                int flags, PyObject* obj)
+
+cdef cnp.dtype _F64 = np.dtype(np.float64)
+
+
 cdef inline cnp.ndarray _new_array(int nd, cnp.npy_intp* dims):
-    return cnp.PyArray_EMPTY(nd, dims, cnp.NPY_DOUBLE, 0)
+    """A new C-contiguous float64 array of shape ``dims``.
+
+    The descriptor is made once (a 4x4 result is about half of what a depth-1
+    walk costs); NumPy's own strides are cheaper than given ones, which it
+    would check."""
+    Py_INCREF(_F64)   # NewFromDescr takes a reference to the descriptor
+    return PyArray_NewFromDescr(<PyTypeObject*>cnp.ndarray, _F64, nd, dims, NULL, NULL, 0,
+                                NULL)
 
 
 cdef inline double* _check_out(object out, int ndim, cnp.npy_intp d0, cnp.npy_intp d1,
