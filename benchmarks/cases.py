@@ -7,6 +7,10 @@ run inside C).  Calling ``case.fn()`` returns the numeric answer (a 4x4 matrix
 or an array), so the smoke test can check that every peer agrees with ninpos
 on the shared data.  A peer that is not installed, or a ninpos feature that
 this build does not have, is a ``Skip`` carrying the reason.
+
+Every timed callable is a ``lambda`` (or a small ``def``) around the
+expression a user writes, for ninpos as for its peers, never a bound method
+handed over as is: each implementation pays the same one Python frame a call.
 """
 
 from __future__ import annotations
@@ -146,7 +150,8 @@ def pin_model(branches, root_tf=None):
 def frame_to_world(depth):
     """frame -> world, a new 4x4 each call."""
     ch = Chain(depth)
-    cases = {"ninpos": Case(ch.leaf.tf_to_WCS)}
+    frame = ch.leaf
+    cases = {"ninpos": Case(lambda: frame.tf_to_WCS())}
     tfs = ch.tfs
     cases["numpy"] = Case(lambda: np_chain(tfs))
     if pt3d_tm is None:
@@ -178,14 +183,10 @@ def frame_to_world(depth):
 def frame_to_world_out(depth):
     """frame -> world into a preallocated ``out=``."""
     ch = Chain(depth)
+    frame = ch.leaf
     out = np.empty((4, 4))
-    f = ch.leaf.tf_to_WCS
-
-    def run():
-        f(out=out)
-        return out
-
-    return {"ninpos out=": Case(run), "numpy": Case(lambda: np_chain(ch.tfs))}
+    return {"ninpos out=": Case(lambda: frame.tf_to_WCS(out=out)),
+            "numpy": Case(lambda: np_chain(ch.tfs))}
 
 
 def frame_to_world_locked(depth):
@@ -195,8 +196,9 @@ def frame_to_world_locked(depth):
     ch2 = Chain(depth)
     if depth > 1:
         ch2.frames[-2].lock()
-    cases = {"ninpos locked": Case(ch.leaf.tf_to_WCS)}
-    cases["ninpos locked parent"] = (Case(ch2.leaf.tf_to_WCS) if depth > 1
+    leaf, leaf2 = ch.leaf, ch2.leaf
+    cases = {"ninpos locked": Case(lambda: leaf.tf_to_WCS())}
+    cases["ninpos locked parent"] = (Case(lambda: leaf2.tf_to_WCS()) if depth > 1
                                      else Skip("depth 1 has no ancestor to lock"))
     cases["numpy"] = Case(lambda: np_chain(ch.tfs))
     return cases
@@ -208,6 +210,9 @@ def leaf_to_leaf(depth):
     a, b = tb.a, tb.b
     cases = {"ninpos": Case(lambda: mapCS(a, b).tf)}
     cases["ninpos np.asarray"] = Case(lambda: np.asarray(mapCS(a, b)))
+    # The snapshot alone, as made to map points or clouds (no 4x4 array).
+    cases["ninpos snapshot mapCS(a, b)"] = Case(lambda: mapCS(a, b),
+                                                answer=lambda: mapCS(a, b).tf)
 
     def numpy_run():
         return rigid_inv(np_chain(tb.b_tfs)) @ np_chain(tb.a_tfs)
