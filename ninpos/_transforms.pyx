@@ -20,6 +20,7 @@ import warnings
 import numpy as np
 
 from ninpos._kernels cimport POS_RIGID3, tf_check, tf_compose, tf_invert_affine, tf_invert_rigid
+from ninpos.traits cimport is_plain_f64, new_f64, real_dtype
 
 cnp.import_array()
 
@@ -70,19 +71,6 @@ cdef double RAD = 180.0 / M_PI
 # Arguments
 # --------------------------------------------------------------------------- #
 
-cdef inline cnp.ndarray _new(int nd, cnp.npy_intp* dims):
-    return cnp.PyArray_EMPTY(nd, dims, cnp.NPY_DOUBLE, 0)
-
-
-cdef inline bint _is_plain_f64(object x):
-    """An exact float64 ndarray, aligned, C-contiguous, native byte order."""
-    if type(x) is not np.ndarray:
-        return False
-    cdef cnp.ndarray a = <cnp.ndarray>x
-    return (cnp.PyArray_TYPE(a) == cnp.NPY_DOUBLE and cnp.PyArray_ISCARRAY_RO(a)
-            and cnp.PyArray_ISNOTSWAPPED(a))
-
-
 cdef cnp.ndarray _as_f64(object x, str name):
     """``x`` as a C-contiguous float64 array (``x`` itself when it is one).
 
@@ -90,7 +78,7 @@ cdef cnp.ndarray _as_f64(object x, str name):
     check), longdouble (would round silently), bool, complex, object and
     strings raise ``TypeError``, ragged sequences ``ValueError``.
     """
-    if _is_plain_f64(x):
+    if is_plain_f64(x):
         return <cnp.ndarray>x
     if x is None:
         raise TypeError(f"{name} must be a numeric array, got None")
@@ -101,7 +89,7 @@ cdef cnp.ndarray _as_f64(object x, str name):
         a = np.asarray(x)
     except ValueError as exc:  # ragged nested sequences
         raise ValueError(f"{name} must be a rectangular numeric array: {exc}") from None
-    if not (a.dtype.kind in "iu" or (a.dtype.kind == "f" and a.dtype.itemsize in (4, 8))):
+    if not real_dtype(a.dtype):
         raise TypeError(f"{name} must be a real numeric array, got dtype {a.dtype} "
                         "(integer, float32 or float64 expected)")
     return a.astype(np.float64, order="C", copy=False)
@@ -113,7 +101,7 @@ cdef inline bint _read_small(object x, int k, double* out):
     cdef Py_ssize_t i
     cdef object item
     cdef const double* p
-    if _is_plain_f64(x):
+    if is_plain_f64(x):
         if cnp.PyArray_NDIM(<cnp.ndarray>x) != 1 or cnp.PyArray_DIMS(<cnp.ndarray>x)[0] != k:
             return False
         p = <const double*>cnp.PyArray_DATA(<cnp.ndarray>x)
@@ -211,15 +199,15 @@ cdef Py_ssize_t _broadcast(Py_ssize_t n, Py_ssize_t m, str a, str b) except -2:
 
 
 cdef cnp.ndarray _tfs_out(Py_ssize_t n):
-    cdef cnp.npy_intp dims[3]
+    cdef Py_ssize_t dims[3]
     if n < 0:
         dims[0] = 4
         dims[1] = 4
-        return _new(2, dims)
+        return new_f64(2, dims)
     dims[0] = n
     dims[1] = 4
     dims[2] = 4
-    return _new(3, dims)
+    return new_f64(3, dims)
 
 
 cdef int _parse_seq(object seq, bint reader, int* axes, bint* intrinsic) except -1:
@@ -708,7 +696,7 @@ def from_rotvec(v, t=None):
     cdef const double* data
     cdef Py_ssize_t n
     cdef cnp.ndarray out
-    if t is None and _is_plain_f64(v) and cnp.PyArray_NDIM(<cnp.ndarray>v) == 1 \
+    if t is None and is_plain_f64(v) and cnp.PyArray_NDIM(<cnp.ndarray>v) == 1 \
             and cnp.PyArray_DIMS(<cnp.ndarray>v)[0] == 3:
         data = <const double*>cnp.PyArray_DATA(<cnp.ndarray>v)
         if pos_check_finite(data, 3) == POS_STATUS_OK:
@@ -989,17 +977,17 @@ cdef object _read(object tf, int kind, int width, int* axes, int intrinsic,
     cdef Py_ssize_t n, bad
     cdef int dim, locked = 0
     cdef cnp.ndarray a = _tf_input(tf, "tf", False, &n, &dim)
-    cdef cnp.npy_intp dims[3]
+    cdef Py_ssize_t dims[3]
     cdef cnp.ndarray out
     if width == 16:
         out = _tfs_out(n)
     elif n < 0:
         dims[0] = width
-        out = _new(1, dims)
+        out = new_f64(1, dims)
     else:
         dims[0] = n
         dims[1] = width
-        out = _new(2, dims)
+        out = new_f64(2, dims)
     cdef const double* m = <const double*>cnp.PyArray_DATA(a)
     cdef double* o = <double*>cnp.PyArray_DATA(out)
     with nogil:

@@ -15,3 +15,11 @@ cdef class Traits:
     cdef object q_from_c(self, const double* p)
 
 cdef Traits traits_of_kind(int kind)
+
+
+# What every module that reads or makes float64 arrays shares (the transform
+# helpers too): one rule each.  No numpy cimport here, so that a consumer of
+# these declarations needs no NumPy headers.
+cdef bint is_plain_f64(object x) noexcept   # read in place as is
+cdef bint real_dtype(object dtype)          # converts to float64 without loss or doubt
+cdef object new_f64(int nd, Py_ssize_t* dims)   # a new C-contiguous float64 array

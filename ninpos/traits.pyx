@@ -52,6 +52,23 @@ cnp.import_array()
 __all__ = ["Traits", "Rigid3", "Affine3", "Offset3", "Rigid2"]
 
 
+cdef bint is_plain_f64(object x) noexcept:
+    """An exact float64 ndarray, aligned, C-contiguous, native byte order:
+    one that can be read in place as is."""
+    if type(x) is not np.ndarray:
+        return False
+    cdef cnp.ndarray a = <cnp.ndarray>x
+    return (cnp.PyArray_TYPE(a) == cnp.NPY_DOUBLE and cnp.PyArray_ISCARRAY_RO(a)
+            and cnp.PyArray_ISNOTSWAPPED(a))
+
+
+cdef bint real_dtype(object dtype):
+    """Integers (exact), float32 and float64.  float16 is too coarse for a 1e-6
+    rotation check and longdouble would be rounded silently: refused, like
+    bool, complex, object and strings."""
+    return dtype.kind in "iu" or (dtype.kind == "f" and dtype.itemsize in (4, 8))
+
+
 cdef cnp.ndarray _real_array(object x, str what):
     """``x`` as a float64 ndarray, refusing non-real dtypes (complex, object...)."""
     cdef cnp.ndarray a
@@ -59,24 +76,17 @@ cdef cnp.ndarray _real_array(object x, str what):
         a = np.asarray(x)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{what} must be a real numeric array: {exc}") from None
-    # Integers convert exactly; float16 (too coarse for a 1e-6 rotation check)
-    # and longdouble (would be rounded silently) are refused, like complex.
-    if not (a.dtype.kind in "iu" or (a.dtype.kind == "f" and a.dtype.itemsize in (4, 8))):
+    if not real_dtype(a.dtype):
         raise TypeError(f"{what} must be a real numeric array (integer, float32 or "
                         f"float64), got dtype {a.dtype}")
     return a.astype(np.float64, order="C", copy=False)
 
 
-cdef inline bint _is_plain_f64(object x, int ndim, cnp.npy_intp d0, cnp.npy_intp d1):
-    """True for an exact ndarray of float64, aligned and C-contiguous, of shape
-    ``(d0,)`` or ``(d0, d1)``: one that can be read in place as is."""
-    if type(x) is not np.ndarray:
+cdef inline bint _is_plain_shaped(object x, int ndim, cnp.npy_intp d0, cnp.npy_intp d1):
+    """``is_plain_f64`` of shape ``(d0,)`` or ``(d0, d1)``."""
+    if not is_plain_f64(x) or cnp.PyArray_NDIM(<cnp.ndarray>x) != ndim:
         return False
-    cdef cnp.ndarray a = <cnp.ndarray>x
-    if (cnp.PyArray_TYPE(a) != cnp.NPY_DOUBLE or cnp.PyArray_NDIM(a) != ndim
-            or not cnp.PyArray_ISCARRAY_RO(a) or not cnp.PyArray_ISNOTSWAPPED(a)):
-        return False
-    cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
+    cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(<cnp.ndarray>x)
     return dims[0] == d0 and (ndim == 1 or dims[1] == d1)
 
 
@@ -88,15 +98,16 @@ cdef extern from *:   # declared by numpy/arrayobject.h (cimport numpy), typed h
 cdef cnp.dtype _F64 = np.dtype(np.float64)
 
 
-cdef inline cnp.ndarray _new_array(int nd, cnp.npy_intp* dims):
-    """A new C-contiguous float64 array of shape ``dims``.
+cdef object new_f64(int nd, Py_ssize_t* dims):
+    """A new C-contiguous float64 array of shape ``dims`` (npy_intp is
+    Py_ssize_t's size wherever NumPy builds).
 
     The descriptor is made once (a 4x4 result is about half of what a depth-1
     walk costs); NumPy's own strides are cheaper than given ones, which it
     would check."""
     Py_INCREF(_F64)   # NewFromDescr takes a reference to the descriptor
-    return PyArray_NewFromDescr(<PyTypeObject*>cnp.ndarray, _F64, nd, dims, NULL, NULL, 0,
-                                NULL)
+    return PyArray_NewFromDescr(<PyTypeObject*>cnp.ndarray, _F64, nd, <cnp.npy_intp*>dims,
+                                NULL, NULL, 0, NULL)
 
 
 cdef inline double* _check_out(object out, int ndim, cnp.npy_intp d0, cnp.npy_intp d1,
@@ -153,7 +164,7 @@ cdef class Traits:
         """Validate ``tf`` and write its 4x4 embedding into ``out``."""
         cdef cnp.ndarray a
         cdef tuple shape
-        if _is_plain_f64(tf, self.tf_ndim, self.tf_dim0, self.tf_dim1):
+        if _is_plain_shaped(tf, self.tf_ndim, self.tf_dim0, self.tf_dim1):
             # Fast path (building trees, moving frames): an aligned, C-contiguous
             # float64 ndarray of the right shape is read in place, skipping
             # asarray/astype and the shape tuple; tf_check below still runs.
@@ -192,13 +203,13 @@ cdef class Traits:
 
     cdef object tf_from_c(self, const double* m, object out):
         """``m`` as this traits' tf_data_type: a new array, or written into ``out``."""
-        cdef cnp.npy_intp dims[2]
+        cdef Py_ssize_t dims[2]
         cdef double* d
         if self.kind == POS_RIGID3 or self.kind == POS_AFFINE3:
             if out is None:
                 dims[0] = 4
                 dims[1] = 4
-                out = _new_array(2, dims)
+                out = new_f64(2, dims)
                 d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
             else:
                 d = _check_out(out, 2, 4, 4, "out")
@@ -206,7 +217,7 @@ cdef class Traits:
         elif self.kind == POS_OFFSET3:
             if out is None:
                 dims[0] = 3
-                out = _new_array(1, dims)
+                out = new_f64(1, dims)
                 d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
             else:
                 d = _check_out(out, 1, 3, 1, "out")
@@ -217,7 +228,7 @@ cdef class Traits:
             if out is None:
                 dims[0] = 3
                 dims[1] = 3
-                out = _new_array(2, dims)
+                out = new_f64(2, dims)
                 d = <double*>cnp.PyArray_DATA(<cnp.ndarray>out)
             else:
                 d = _check_out(out, 2, 3, 3, "out")
@@ -248,9 +259,9 @@ cdef class Traits:
         return 0
 
     cdef object q_from_c(self, const double* p):
-        cdef cnp.npy_intp dims[1]
+        cdef Py_ssize_t dims[1]
         dims[0] = self.qdim
-        cdef cnp.ndarray a = _new_array(1, dims)
+        cdef cnp.ndarray a = new_f64(1, dims)
         memcpy(cnp.PyArray_DATA(a), p, self.qdim * sizeof(double))
         return a
 
