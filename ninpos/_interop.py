@@ -46,14 +46,19 @@ def _rigid_stack(tf: Any, what: str) -> np.ndarray:
     if arr.ndim not in (2, 3) or arr.shape[-2:] != (4, 4):
         raise ValueError(f"{what} must have shape (4, 4) or (N, 4, 4), got {arr.shape}")
     stack = arr.reshape(-1, 4, 4)
-    out = np.empty(stack.shape)
-    for i, m in enumerate(stack):
-        label = what if arr.ndim == 2 else f"{what}[{i}]"
+    try:   # the whole stack checked in C
+        return T.from_rotation(T.rotation_part(stack), T.translation_part(stack))
+    except ValueError as exc:
+        error = exc
+    for i, m in enumerate(stack):   # name the first item that is not rigid
         try:
-            out[i] = T.from_rotation(T.rotation_part(m), T.translation_part(m))
+            T.from_rotation(T.rotation_part(m), T.translation_part(m))
         except ValueError as exc:
-            raise ValueError(f"{label} is not a rigid transform: {exc}") from None
-    return out
+            error = exc
+            if arr.ndim == 3:
+                what = f"{what}[{i}]"
+            break
+    raise ValueError(f"{what} is not a rigid transform: {error}") from None
 
 
 def to_scipy(tf: Any) -> Any:
