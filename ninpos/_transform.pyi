@@ -52,7 +52,6 @@ class Mapping:
         self, x: npt.ArrayLike, *, vector: bool = False, out: npt.NDArray[Any] | None = None
     ) -> npt.NDArray[Any]: ...
 
-@disjoint_base
 class CoordTf(Mapping):
     """A snapshot of the transform from ``src`` to ``dst`` (see ``mapCS``)."""
 
