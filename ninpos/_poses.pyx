@@ -22,9 +22,9 @@ from cpython.mem cimport PyMem_Free, PyMem_Malloc
 from libc.limits cimport LONG_MAX
 from libc.math cimport isfinite
 
-from ninpos._coordsys cimport Coordsys, coordsys_from_node
-from ninpos._kernels cimport tf_compose, tf_copy, tf_identity
-from ninpos._node cimport Node, node_attach, node_touch, node_walk, pos_node
+from ninpos._coordsys cimport Coordsys, coordsys_from_node, coordsys_map_at
+from ninpos._kernels cimport POS_OK, tf_compose, tf_copy, tf_identity
+from ninpos._node cimport Node, node_attach, node_touch, node_tf_at, node_walk, pos_node
 
 import numpy as np
 
@@ -258,6 +258,82 @@ cdef int _tree_poses(Tree t, double* o) except -1:
     finally:
         PyMem_Free(eff)
     return 1
+
+
+cdef int _fill_at(Tree t, double stamp, const unsigned char* need, double* out,
+                  Py_ssize_t* eff) except -1:
+    """``_fill`` at ``stamp``: ``out[k]`` = node k's transform at that time (a
+    root's: its stamped walk to the world), for the positions ``need``
+    marks; locks play no part.  Returns 1 if the tree is stale, 2 if a node
+    holds no data at ``stamp`` (nothing raised: see ``tree_poses_at``), else 0."""
+    cdef pos_node** ptr = _ptrs(t.ptr)
+    cdef pos_node** up = _ptrs(t.up)
+    cdef Py_ssize_t* pidx = _idx(t.pidx)
+    cdef pos_node* nd
+    cdef Py_ssize_t k
+    for k in range(t.n):
+        eff[k] = -1
+        nd = ptr[k]
+        if not need[k]:
+            continue
+        if nd == NULL:
+            tf_identity(out + 16 * k)
+        elif nd.parent != up[k]:
+            return 1
+        elif pidx[k] < 0 and nd.parent != NULL:
+            # A root under a frame that is not registered: its own stamped walk.
+            try:
+                coordsys_map_at(coordsys_from_node(t.nodes[k], nd.kind),
+                                coordsys_from_node(None, nd.kind), _NO_LIMIT, stamp, "poses",
+                                out + 16 * k)
+            except LookupError:    # ExtrapolationError
+                return 2
+        elif node_tf_at(nd, stamp, out + 16 * k) != POS_OK:
+            return 2
+        elif pidx[k] >= 0:
+            eff[k] = pidx[k]
+    return 0
+
+
+def tree_poses_at(Tree t, cnp.ndarray out, double stamp, object sel):
+    """Fill ``out`` (as ``tree_poses``) with the world poses at ``stamp`` of
+    the positions ``sel`` (an intp array; None: every node) and of their
+    ancestors, in one pass; the other entries are left as they were.
+
+    Returns 1 when done, 0 if the tree is stale, 2 if a node that the pass
+    needs holds no data at ``stamp``: the caller's per-frame walks then raise
+    the ``ExtrapolationError`` that names it.
+    """
+    assert out.flags.c_contiguous and out.dtype == np.float64 and out.size == 16 * t.n
+    cdef Py_ssize_t n = t.n, i, k
+    cdef Py_ssize_t* pidx = _idx(t.pidx)
+    cdef cnp.ndarray need = np.zeros(max(n, 1), dtype=np.uint8) if sel is not None \
+        else np.ones(max(n, 1), dtype=np.uint8)
+    cdef unsigned char* nd = <unsigned char*>cnp.PyArray_DATA(need)
+    cdef Py_ssize_t[:] picked
+    if sel is not None:
+        picked = sel
+        for i in range(picked.shape[0]):
+            k = picked[i]
+            while k >= 0 and not nd[k]:   # a selected frame and its ancestors
+                nd[k] = 1
+                k = pidx[k]
+    cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
+    if eff == NULL:
+        raise MemoryError()
+    cdef double* o = _f64(out)
+    cdef int rc
+    pos_poses_zeroupper()
+    try:
+        rc = _fill_at(t, stamp, nd, o, eff)
+        if rc == 0:
+            with nogil:
+                _pass(o, eff, n)
+    finally:
+        PyMem_Free(eff)
+    if rc == 1:
+        return 0
+    return 2 if rc == 2 else 1
 
 
 def tree_poses(Tree t, cnp.ndarray out):

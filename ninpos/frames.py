@@ -410,8 +410,11 @@ class Frames:
 
         With ``stamp`` these are the stamped poses: each frame's
         ``tf_to_WCS(stamp=stamp)`` (every frame on the way contributes its
-        ``tf_at(stamp)``; locks are not used; ``"latest"`` is resolved per
-        frame).  An ``ExtrapolationError`` leaves ``out`` untouched.
+        ``tf_at(stamp)``; locks are not used).  A time in seconds is one pass
+        as well, over the selected frames and their ancestors only.
+        ``"latest"`` is resolved per frame, so that each frame is at its own
+        path's newest common time: one stamped walk per frame.  An
+        ``ExtrapolationError`` leaves ``out`` untouched.
         """
         if stamp is not None:
             return self._stamped_poses(names, out, stamp)
@@ -439,8 +442,29 @@ class Frames:
     def _stamped_poses(self, names: Iterable[str] | None,
                        out: npt.NDArray[np.float64] | None,
                        stamp: float | Literal["latest"]) -> npt.NDArray[np.float64]:
-        if stamp != "latest":
-            stamp = _check_stamp(stamp)
+        if stamp == "latest":
+            # Resolved per frame: each frame's pose is at its own path's time,
+            # so a parent's pose cannot be shared.
+            return self._walked_poses(names, out, stamp)
+        t = _check_stamp(stamp)
+        tree = self._structure()
+        sel = None if names is None else self._positions(names)
+        shape = (tree.n if sel is None else len(sel),) + self._traits.tf_shape
+        if out is not None:
+            _check_out(out, shape)
+        buf = np.empty((tree.n, 4, 4))
+        while (done := _poses.tree_poses_at(tree, buf, t, sel)) == 0:
+            tree = self._structure()        # re-parented meanwhile: a new order
+            if sel is not None:
+                sel = self._positions(names)  # type: ignore[arg-type]
+        if done == 2:   # a frame has no data at t: its walk raises, naming it
+            return self._walked_poses(names, out, t)
+        return self._select(buf, sel, out)
+
+    def _walked_poses(self, names: Iterable[str] | None,
+                      out: npt.NDArray[np.float64] | None,
+                      stamp: float | Literal["latest"]) -> npt.NDArray[np.float64]:
+        """The stamped walk of each frame (``tf_to_WCS(stamp=stamp)``)."""
         self._structure()
         sel = self._tree_names if names is None else \
             [self._tree_names[k] for k in self._positions(names)]
@@ -448,7 +472,7 @@ class Frames:
         if out is not None:
             _check_out(out, shape)
         res = np.empty(shape)
-        for k, name in enumerate(sel):     # the stamped walk of each frame
+        for k, name in enumerate(sel):
             self._cs[name].tf_to_WCS(sys.maxsize, out=res[k], stamp=stamp)
         if out is None:
             return res

@@ -15,7 +15,16 @@ from scipy.spatial.transform import Rotation, Slerp
 from test_urdf import ARM, reference_poses
 
 import ninpos
-from ninpos import ConnectivityError, ExtrapolationError, Frames, load_urdf, transforms
+from ninpos import (
+    WCS,
+    ConnectivityError,
+    Coordsys,
+    ExtrapolationError,
+    Frames,
+    load_urdf,
+    mapCS,
+    transforms,
+)
 from ninpos.io import ros_stamp
 
 
@@ -318,3 +327,44 @@ def test_model_mimic_links_follow_stamped_q():
     want = np.eye(4)
     want[:3, :3] = Rotation.from_euler("z", 2 * 0.3 + 0.1).as_matrix()
     np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_stamped_poses_read_only_the_selection_and_its_ancestors(stamped):
+    """One pass over the selected frames and their ancestors (docs/design.md,
+    "Named frames and robot models"): a frame elsewhere without data at the
+    stamp does not stop it; asked for, it raises naming that frame."""
+    fr, ref = stamped
+    rng = np.random.default_rng(11)
+    fr.set("late", "odom", rigid(rng), stamp=4.0)       # no data before 4.0
+    fr.set("late", "odom", rigid(rng), stamp=4.5)
+    got = fr.poses(names=["cam", "arm"], stamp=2.0)
+    np.testing.assert_allclose(got[0], ref.world("cam", 2.0), atol=1e-12)
+    np.testing.assert_allclose(got[1], ref.world("arm", 2.0), atol=1e-12)
+    out = np.full((len(fr), 4, 4), 7.0)
+    with pytest.raises(ExtrapolationError, match="late"):
+        fr.poses(out=out, stamp=2.0)
+    assert (out == 7.0).all()
+    whole = fr.poses(stamp=4.2)        # every frame has data here
+    for k, name in enumerate(fr.names):
+        np.testing.assert_allclose(whole[k], fr[name].tf_to_WCS(stamp=4.2), atol=1e-12)
+
+
+def test_stamped_poses_of_frames_under_an_unregistered_parent():
+    """A root of the registry whose parent is a node outside it walks that
+    node's history too."""
+    rng = np.random.default_rng(5)
+    outside = Coordsys(WCS, rigid(rng))
+    outside.set_tf(rigid(rng), 1.0)
+    outside.set_tf(rigid(rng), 3.0)
+    fr = Frames()
+    fr.add("a", "world", rigid(rng)).set_parent(outside)
+    fr.set("b", "a", rigid(rng), stamp=1.0)
+    fr.set("b", "a", rigid(rng), stamp=3.0)
+    for t in (1.0, 2.2, 3.0):
+        got = fr.poses(stamp=t)
+        for k, name in enumerate(fr.names):
+            want = (np.eye(4) if name == "world" else
+                    mapCS(fr[name], WCS, stamp=t).tf)
+            np.testing.assert_allclose(got[k], want, atol=1e-12)
+    with pytest.raises(ExtrapolationError):
+        fr.poses(stamp=0.5)
