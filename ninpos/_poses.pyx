@@ -243,21 +243,30 @@ cdef void _pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil
             tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
 
 
-cdef int _tree_poses(Tree t, double* o) except -1:
-    """The pass into ``o`` (``t.n * 16`` doubles): 1 done, 0 if ``t`` is stale."""
+cdef int _poses_into(Tree t, double* o, const unsigned char* need, double stamp) except -1:
+    """The pass into ``o`` (``t.n * 16`` doubles): the present poses when
+    ``need`` is NULL, else those at ``stamp`` of the positions ``need`` marks
+    (``_fill_at``).  Returns what the fill returned: 0 done, 1 if ``t`` is
+    stale, 2 if a node has no data at ``stamp``."""
     cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(t.n, 1) * sizeof(Py_ssize_t))
     if eff == NULL:
         raise MemoryError()
     cdef Py_ssize_t n = t.n
+    cdef int rc
     pos_poses_zeroupper()
     try:
-        if _fill(t, o, eff):
-            return 0
-        with nogil:
-            _pass(o, eff, n)
+        rc = _fill(t, o, eff) if need == NULL else _fill_at(t, stamp, need, o, eff)
+        if rc == 0:
+            with nogil:
+                _pass(o, eff, n)
     finally:
         PyMem_Free(eff)
-    return 1
+    return rc
+
+
+cdef int _tree_poses(Tree t, double* o) except -1:
+    """The present poses into ``o``: 1 done, 0 if ``t`` is stale."""
+    return _poses_into(t, o, NULL, 0.0) == 0
 
 
 cdef int _fill_at(Tree t, double stamp, const unsigned char* need, double* out,
@@ -318,19 +327,7 @@ def tree_poses_at(Tree t, cnp.ndarray out, double stamp, object sel):
             while k >= 0 and not nd[k]:   # a selected frame and its ancestors
                 nd[k] = 1
                 k = pidx[k]
-    cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
-    if eff == NULL:
-        raise MemoryError()
-    cdef double* o = _f64(out)
-    cdef int rc
-    pos_poses_zeroupper()
-    try:
-        rc = _fill_at(t, stamp, nd, o, eff)
-        if rc == 0:
-            with nogil:
-                _pass(o, eff, n)
-    finally:
-        PyMem_Free(eff)
+    cdef int rc = _poses_into(t, _f64(out), nd, stamp)
     if rc == 1:
         return 0
     return 2 if rc == 2 else 1
