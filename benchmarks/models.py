@@ -30,16 +30,14 @@ import importlib.util
 import io
 import os
 import re
-import site
 import sys
-import sysconfig
 import time
 import timeit
-from pathlib import Path
 
 import numpy as np
 
 import ninpos
+from ninpos.urdf import example_robots
 
 ROBOTS = {
     "UR5": "ur_description/urdf/ur5_robot.urdf",
@@ -48,14 +46,6 @@ ROBOTS = {
 MOVING = ("revolute", "continuous", "prismatic")
 
 
-def robots_dir():
-    places = [sysconfig.get_paths()["purelib"], *sys.path]
-    places += site.getsitepackages() if hasattr(site, "getsitepackages") else []
-    for place in places:
-        d = Path(place) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        if d.is_dir():
-            return d
-    return None
 
 
 def best(fn, number, repeat):
@@ -264,7 +254,7 @@ def main(argv=None):
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes, fewer repeats")
     args = ap.parse_args(argv)
-    d = robots_dir()
+    d = example_robots()
     skipped: dict[str, str] = {}
     rows = []
     if d is None:

@@ -9,9 +9,6 @@ each link to its parent).  Then the same for a real robot, the UR5 of
 ``example-robot-data``, when that package is installed.
 """
 
-import site
-import sys
-import sysconfig
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -19,6 +16,7 @@ import numpy as np
 
 import ninpos
 from ninpos import load_urdf, plot_frames, show_tree
+from ninpos.urdf import example_robots
 
 arm = load_urdf(Path(ninpos.__file__).with_name("data") / "arm.urdf")
 print(show_tree(arm))
@@ -48,17 +46,9 @@ print(poses.shape, "- the tool's row equals its own walk:",
 # A real robot: the UR5
 # ---------------------
 # ``example-robot-data`` installs the URDFs of common robots under
-# ``cmeel.prefix/share/example-robot-data/robots`` in site-packages.
-def robots_dir():
-    places = [sysconfig.get_paths()["purelib"], *sys.path, *site.getsitepackages()]
-    for place in places:
-        d = Path(place) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        if d.is_dir():
-            return d
-    return None
-
-
-robots = robots_dir()
+# ``cmeel.prefix/share/example-robot-data/robots`` in site-packages;
+# ``ninpos.urdf.example_robots()`` finds that folder.
+robots = example_robots()
 if robots is None:
     print("example-robot-data is not installed: pip install example-robot-data")
 else:

@@ -309,9 +309,9 @@ def tree_poses_at(Tree t, cnp.ndarray out, double stamp, object sel):
     the positions ``sel`` (an intp array; None: every node) and of their
     ancestors, in one pass; the other entries are left as they were.
 
-    Returns 1 when done, 0 if the tree is stale, 2 if a node that the pass
-    needs holds no data at ``stamp``: the caller's per-frame walks then raise
-    the ``ExtrapolationError`` that names it.
+    Returns what ``_fill_at`` does: 0 when done, 1 if the tree is stale, 2 if
+    a node that the pass needs holds no data at ``stamp`` (the caller's
+    per-frame walks then raise the ``ExtrapolationError`` that names it).
     """
     assert out.flags.c_contiguous and out.dtype == np.float64 and out.size == 16 * t.n
     cdef Py_ssize_t n = t.n, i, k
@@ -327,10 +327,7 @@ def tree_poses_at(Tree t, cnp.ndarray out, double stamp, object sel):
             while k >= 0 and not nd[k]:   # a selected frame and its ancestors
                 nd[k] = 1
                 k = pidx[k]
-    cdef int rc = _poses_into(t, _f64(out), nd, stamp)
-    if rc == 1:
-        return 0
-    return 2 if rc == 2 else 1
+    return _poses_into(t, _f64(out), nd, stamp)
 
 
 def tree_poses(Tree t, cnp.ndarray out):

@@ -453,11 +453,11 @@ class Frames:
         if out is not None:
             _check_out(out, shape)
         buf = np.empty((tree.n, 4, 4))
-        while (done := _poses.tree_poses_at(tree, buf, t, sel)) == 0:
+        while (rc := _poses.tree_poses_at(tree, buf, t, sel)) == 1:
             tree = self._structure()        # re-parented meanwhile: a new order
             if sel is not None:
                 sel = self._positions(names)  # type: ignore[arg-type]
-        if done == 2:   # a frame has no data at t: its walk raises, naming it
+        if rc == 2:   # a frame has no data at t: its walk raises, naming it
             return self._walked_poses(names, out, t)
         return self._select(buf, sel, out)
 

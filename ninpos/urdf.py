@@ -19,8 +19,12 @@ from __future__ import annotations
 import math
 import os
 import re
+import site
+import sys
+import sysconfig
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -31,7 +35,7 @@ from ninpos._coordsys import WCS, Coordsys, WCS_t
 from ninpos.frames import Frames, _check_out, _check_stamp
 from ninpos.traits import Rigid3
 
-__all__ = ["Joint", "Model", "load_urdf"]
+__all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
 _MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1}     # JointTable motion types
@@ -515,6 +519,31 @@ def _read_source(source: Any) -> tuple[str | bytes, str]:
         _refuse_dtd(text, "URDF string")
         return text, "URDF string"
     raise TypeError(f"source must be a path or a URDF XML string, got {type(source).__name__}")
+
+
+def example_robots() -> Path | None:
+    """The folder of robot descriptions that the ``example-robot-data``
+    package installs (``cmeel.prefix/share/example-robot-data/robots`` in
+    site-packages), or None when it is not installed.
+
+    It holds real URDFs to try ``load_urdf`` on: the UR5, Panda, Talos, PR2,
+    Solo and more.
+
+    Examples
+    --------
+    >>> from ninpos.urdf import example_robots, load_urdf
+    >>> robots = example_robots()
+    >>> if robots is not None:
+    ...     ur5 = load_urdf(robots / "ur_description" / "urdf" / "ur5_robot.urdf")
+    """
+    paths = sysconfig.get_paths()
+    places = [paths["purelib"], paths["platlib"], *sys.path]
+    places += site.getsitepackages() if hasattr(site, "getsitepackages") else []
+    for place in places:
+        d = Path(place) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if d.is_dir():
+            return d
+    return None
 
 
 def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS) -> Model:

@@ -126,3 +126,26 @@ def test_capi_consumer_agrees(cases):
     # to the identity.
     assert mod.consumer_walk(ninpos.WCS, 1, out) == 0
     np.testing.assert_array_equal(out.reshape(4, 4), np.eye(4))
+
+
+def test_direct_times_every_implementation_in_turns(cases, monkeypatch, capsys):
+    """``benchmarks.direct`` prints one row per implementation of each case
+    named, with its ratio to ninpos, and warms the CPU up first."""
+    import benchmarks.direct as direct
+
+    spun = []
+    real = direct.time.perf_counter
+    monkeypatch.setattr(direct.time, "perf_counter", lambda: spun.append(1) or real())
+    direct.main(["frame_to_world_out,leaf_to_leaf", "1", "--number", "3", "--repeat", "2"])
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+    assert len(spun) > 2                              # the busy warm-up ran
+    assert [r[2] for r in rows if r[0] == "frame_to_world_out"] == ["ninpos", "numpy"]
+    names = [" ".join(r[2:-3]) for r in rows if r[0] == "leaf_to_leaf" and "skipped" not in r]
+    assert names[:3] == ["ninpos", "ninpos np.asarray", "ninpos snapshot mapCS(a, b)"]
+    for r in rows:
+        if "skipped" not in " ".join(r):
+            assert r[-2] == "ns" and float(r[-3]) > 0 and r[-1].endswith("x")
+    firsts = {}
+    for r in rows:
+        firsts.setdefault(r[0], r)
+    assert [r[-1] for r in firsts.values()] == ["1.00x", "1.00x"]   # ratios to ninpos

@@ -10,15 +10,12 @@ from ``poses()``, ``poses(q)``, ``poses(Q)`` and ``model[link].tf_to_WCS()``,
 must agree within 1e-10 for random configurations.
 """
 
-import site
-import sys
-import sysconfig
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ninpos import load_urdf
+from ninpos.urdf import example_robots
 
 ROBOTS = {
     "ur5": "ur_description/urdf/ur5_robot.urdf",
@@ -30,17 +27,9 @@ MOVING = ("revolute", "continuous", "prismatic")
 TOL = 1e-10
 
 
-def _robots_dir():
-    places = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *sys.path]
-    places += site.getsitepackages() if hasattr(site, "getsitepackages") else []
-    for place in places:
-        d = Path(place) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        if d.is_dir():
-            return d
-    return None
 
 
-ROBOTS_DIR = _robots_dir()
+ROBOTS_DIR = example_robots()
 needs_robots = pytest.mark.skipif(
     ROBOTS_DIR is None, reason="example-robot-data is not installed (pip install "
     "example-robot-data): it ships the UR5, Panda, Talos and PR2 URDFs")
@@ -131,3 +120,25 @@ def test_against_pytransform3d(robot):
                                        rtol=0, err_msg=name)
             compared += 1
         assert compared >= len(model) - 4
+
+
+def test_example_robots_finds_the_folder_or_says_none(tmp_path, monkeypatch):
+    """``example_robots`` looks in site-packages and on ``sys.path``."""
+    import site
+    import sys
+    import sysconfig
+
+    empty = str(tmp_path / "empty")
+    monkeypatch.setattr(sysconfig, "get_paths", lambda: {"purelib": empty, "platlib": empty})
+    monkeypatch.setattr(site, "getsitepackages", lambda: [empty])
+    monkeypatch.setattr(sys, "path", [empty])
+    assert example_robots() is None
+    robots = tmp_path / "sp" / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+    robots.mkdir(parents=True)
+    monkeypatch.setattr(sys, "path", [empty, str(tmp_path / "sp")])
+    assert example_robots() == robots
+
+
+@needs_robots
+def test_example_robots_holds_the_ur5():
+    assert (example_robots() / ROBOTS["ur5"]).is_file()
