@@ -4,16 +4,18 @@
  * exactly 0 0 0 1 (checked before they reach a node), so only the top 3x4 is
  * computed.  The walks multiply one node's local transform into an
  * accumulator per hop: a chain of dependent 3x4 products, so a walk costs the
- * latency of one product per hop.
+ * latency of one product per hop.  Every entry is summed as a tree,
+ *     (a_i0 b_0j + a_i1 b_1j) + (a_i2 b_2j + a_i3 [j == 3]),
+ * one multiply and two adds deep where a left-to-right sum is three adds
+ * deep: one add less on the chain of each hop.
  *
  * pos_acc (any CPU): rows are held as pairs of doubles, (c0, c1) and
  * (c2, c3).  On x86-64 each pair is one SSE2 register (SSE2 is part of the
  * x86-64 baseline: no -march flag and no run-time dispatch), elsewhere the
  * same formula runs on scalars.  Both paths evaluate every entry with the
- * same operations in the same order,
- *     ((a_i0 b_0j + a_i1 b_1j) + a_i2 b_2j) + a_i3 [j == 3],
- * so results are bit-identical across architectures (adding -0.0 to
- * columns 0..2 is exact).  Build with -ffp-contract=off: a fused
+ * same operations in the same order, so results are bit-identical across
+ * architectures (adding -0.0 to columns 0..2 is exact, and the (c0, c1)
+ * pair leaves that add out).  Build with -ffp-contract=off: a fused
  * multiply-add would change the bits.
  *
  * pos_acc4 (x86 with GCC or Clang, chosen at run time): one 256-bit register
@@ -93,9 +95,8 @@ static inline void pos_acc_lmul(pos_acc* s, const double* a) {
                                                POS_PAIR_MUL(y, s->r[2])),
                                   POS_PAIR_MUL(z, s->r[4]));
         r.r[2 * i + 1] = POS_PAIR_ADD(
-            POS_PAIR_ADD(POS_PAIR_ADD(POS_PAIR_MUL(x, s->r[1]), POS_PAIR_MUL(y, s->r[3])),
-                         POS_PAIR_MUL(z, s->r[5])),
-            t);
+            POS_PAIR_ADD(POS_PAIR_MUL(x, s->r[1]), POS_PAIR_MUL(y, s->r[3])),
+            POS_PAIR_ADD(POS_PAIR_MUL(z, s->r[5]), t));
     }
     *s = r;
 }
@@ -149,9 +150,8 @@ static inline POS_TARGET_AVX void pos_acc4_lmul(pos_acc4* s, const double* a) {
         const __m256d t = _mm256_blend_pd(_mm256_set1_pd(-0.0),
                                           _mm256_broadcast_sd(a + 4 * i + 3), 8);
         r.r[i] = _mm256_add_pd(
-            _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x, s->r[0]), _mm256_mul_pd(y, s->r[1])),
-                          _mm256_mul_pd(z, s->r[2])),
-            t);
+            _mm256_add_pd(_mm256_mul_pd(x, s->r[0]), _mm256_mul_pd(y, s->r[1])),
+            _mm256_add_pd(_mm256_mul_pd(z, s->r[2]), t));
     }
     *s = r;
 }

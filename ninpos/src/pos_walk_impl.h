@@ -100,9 +100,10 @@ static inline POS_WALK_TARGET int POS_WALK_FN(pos_map_climb)(
     double up[16];
     int up_world;
     int rc;
-    a.hops = b.hops = 0;
-    a.in_world = b.in_world = 0;
-    a.started = b.started = 0;
+    /* All zero: no hop yet, and an accumulator the compiler can see is
+       initialized (it is read only once ``started``). */
+    memset(&a, 0, sizeof a);
+    memset(&b, 0, sizeof b);
     while (src != lca || dst != lca) {
         if (src != lca) {
             rc = POS_WALK_FN(pos_climb)(&a, src, hop_limit);
@@ -121,7 +122,10 @@ static inline POS_WALK_TARGET int POS_WALK_FN(pos_map_climb)(
            world (with the same limit) joins them. */
         rc = POS_WALK_FN(pos_walk_to)(lca, NULL, hop_limit, up, &up_world);
         if (rc != POS_OK) return rc;
-        POS_WALK_FN(pos_side_mul)(a.in_world ? &b : &a, up);
+        /* Not ``mul(a.in_world ? &b : &a, up)``: a pointer to either side
+           would keep both sides in memory instead of in registers. */
+        if (a.in_world) POS_WALK_FN(pos_side_mul)(&b, up);
+        else POS_WALK_FN(pos_side_mul)(&a, up);
     }
     POS_WALK_FN(pos_side_store)(ma, &a);
     POS_WALK_FN(pos_side_store)(mb, &b);
