@@ -54,6 +54,25 @@ static inline const pos_node* pos_common_ancestor(const pos_node* a, Py_ssize_t 
     return a;
 }
 
+/* One hop of a walk, at *n below its end stop: returns the node's local
+   transform and climbs *n to its parent, or, for a locked node, returns its
+   cache, which ends the walk in the world (*in_world = 1, *n = stop: nothing
+   is left to climb).  NULL when the walk would need more than hop_limit
+   hops.  *hops counts the hops so far. */
+static inline const double* pos_walk_hop(const pos_node** n, const pos_node* stop, long* hops,
+                                    int* in_world, long hop_limit) {
+    const pos_node* p = *n;
+    if (p->locked) {
+        *in_world = 1;
+        *n = stop;
+        return p->cache;
+    }
+    if (*hops >= hop_limit) return NULL;
+    *hops += 1;
+    *n = p->parent;
+    return p->local;
+}
+
 #define POS_WALK_CAT2(a, b) a##_##b
 #define POS_WALK_CAT(a, b) POS_WALK_CAT2(a, b)
 /* POS_WALK_FN(pos_walk_to) is pos_walk_to_base or pos_walk_to_avx. */
