@@ -24,7 +24,9 @@
  *       the world when either side ended there.
  *
  * Each node whose local transform is multiplied in is one hop; a walk that
- * would need more than hop_limit hops returns POS_ERR_HOP_LIMIT.  Outputs
+ * would need more than hop_limit hops returns POS_ERR_HOP_LIMIT.  Both walks
+ * take their hops through pos_walk_hop, the one statement of that rule and
+ * of what a lock does.  Outputs
  * are unchanged after an error.  Declared for Cython in ninpos/_node.pyx.
  */
 #ifndef NINPOS_POS_WALK_H
@@ -59,8 +61,8 @@ static inline const pos_node* pos_common_ancestor(const pos_node* a, Py_ssize_t 
    cache, which ends the walk in the world (*in_world = 1, *n = stop: nothing
    is left to climb).  NULL when the walk would need more than hop_limit
    hops.  *hops counts the hops so far. */
-static inline const double* pos_walk_hop(const pos_node** n, const pos_node* stop, long* hops,
-                                    int* in_world, long hop_limit) {
+static inline const double* pos_walk_hop(const pos_node** n, const pos_node* stop,
+                                         long* hops, int* in_world, long hop_limit) {
     const pos_node* p = *n;
     if (p->locked) {
         *in_world = 1;
