@@ -204,35 +204,83 @@ def build_tree(list handles):
     return t
 
 
-cdef int _fill(Tree t, double* out, Py_ssize_t* eff) noexcept:
+# What a pass's fill returns (and ``tree_poses``): the pass ran, the tree is
+# stale (a node was re-parented since it was built), or a node the pass
+# needs holds no data at the stamp.
+cdef enum:
+    _DONE = 0
+    _STALE = 1
+    _NO_DATA = 2
+
+# What a node's start returns: compose it with its parent's pose, or it is
+# already its world pose (or _NO_DATA).
+cdef enum:
+    _COMPOSE = 0
+    _WORLD = 1
+
+
+cdef inline int _start_now(pos_node* nd, bint root, double* o) noexcept:
+    """``o`` = what node ``nd``'s present pose starts from: a locked node's
+    cache, a root's walk to the world, else its local transform."""
+    if nd.locked:
+        tf_copy(o, nd.cache)
+        return _WORLD
+    if root and nd.parent != NULL:
+        node_walk(nd, _NO_LIMIT, o)
+    else:
+        tf_copy(o, nd.local)
+    return _WORLD if root else _COMPOSE
+
+
+cdef int _start_at(Node node, bint root, double stamp, double* o) except -1:
+    """``_start_now`` at ``stamp``, where locks play no part: the node's
+    transform at that time, or a root's stamped walk to the world."""
+    cdef pos_node* nd = &node.c
+    if root and nd.parent != NULL:
+        try:
+            coordsys_map_at(coordsys_from_node(node, nd.kind), coordsys_from_node(None, nd.kind),
+                            _NO_LIMIT, stamp, "poses", o)
+        except LookupError:    # ExtrapolationError: the caller's walks name it
+            return _NO_DATA
+        return _WORLD
+    if node_tf_at(nd, stamp, o) != POS_OK:
+        return _NO_DATA
+    return _WORLD if root else _COMPOSE
+
+
+cdef int _fill(Tree t, double* out, Py_ssize_t* eff, const unsigned char* need,
+               const double* stamp) except -1:
     """Under the GIL: ``out[k]`` = what position k starts from, ``eff[k]`` the
-    position to compose it with (-1: ``out[k]`` is already its world pose).
-    Returns 1 if the tree is stale (a node was re-parented), else 0."""
+    position to compose it with (-1: ``out[k]`` is already its world pose, or
+    is not needed), for the positions ``need`` marks (NULL: all), at
+    ``*stamp`` (NULL: the present).  Returns _DONE, _STALE or _NO_DATA."""
     cdef pos_node** ptr = _ptrs(t.ptr)
     cdef pos_node** up = _ptrs(t.up)
     cdef Py_ssize_t* pidx = _idx(t.pidx)
     cdef pos_node* nd
     cdef Py_ssize_t k
+    cdef int start
     for k in range(t.n):
         if k + _AHEAD < t.n and ptr[k + _AHEAD] != NULL:
             POS_PREFETCH_NODE(ptr[k + _AHEAD])
         nd = ptr[k]
         eff[k] = -1
+        if need != NULL and not need[k]:
+            continue
         if nd == NULL:
             tf_identity(out + 16 * k)
-        elif nd.parent != up[k]:
-            return 1
-        elif nd.locked:
-            tf_copy(out + 16 * k, nd.cache)     # a locked node's pose is its cache
-        elif pidx[k] < 0:
-            if nd.parent == NULL:
-                tf_copy(out + 16 * k, nd.local)     # under the world: its walk
-            else:
-                node_walk(nd, _NO_LIMIT, out + 16 * k)
+            continue
+        if nd.parent != up[k]:
+            return _STALE
+        if stamp == NULL:
+            start = _start_now(nd, pidx[k] < 0, out + 16 * k)
         else:
-            tf_copy(out + 16 * k, nd.local)
+            start = _start_at(t.nodes[k], pidx[k] < 0, stamp[0], out + 16 * k)
+        if start == _NO_DATA:
+            return _NO_DATA
+        if start == _COMPOSE:
             eff[k] = pidx[k]
-    return 0
+    return _DONE
 
 
 cdef void _pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil:
@@ -243,11 +291,10 @@ cdef void _pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil
             tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
 
 
-cdef int _poses_into(Tree t, double* o, const unsigned char* need, double stamp) except -1:
-    """The pass into ``o`` (``t.n * 16`` doubles): the present poses when
-    ``need`` is NULL, else those at ``stamp`` of the positions ``need`` marks
-    (``_fill_at``).  Returns what the fill returned: 0 done, 1 if ``t`` is
-    stale, 2 if a node has no data at ``stamp``."""
+cdef int _poses_into(Tree t, double* o, const unsigned char* need,
+                     const double* stamp) except -1:
+    """The fill and then the pass into ``o`` (``t.n * 16`` doubles); returns
+    what the fill returned (the pass runs only on _DONE)."""
     cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(t.n, 1) * sizeof(Py_ssize_t))
     if eff == NULL:
         raise MemoryError()
@@ -255,8 +302,8 @@ cdef int _poses_into(Tree t, double* o, const unsigned char* need, double stamp)
     cdef int rc
     pos_poses_zeroupper()
     try:
-        rc = _fill(t, o, eff) if need == NULL else _fill_at(t, stamp, need, o, eff)
-        if rc == 0:
+        rc = _fill(t, o, eff, need, stamp)
+        if rc == _DONE:
             with nogil:
                 _pass(o, eff, n)
     finally:
@@ -264,78 +311,34 @@ cdef int _poses_into(Tree t, double* o, const unsigned char* need, double stamp)
     return rc
 
 
-cdef int _tree_poses(Tree t, double* o) except -1:
-    """The present poses into ``o``: 1 done, 0 if ``t`` is stale."""
-    return _poses_into(t, o, NULL, 0.0) == 0
-
-
-cdef int _fill_at(Tree t, double stamp, const unsigned char* need, double* out,
-                  Py_ssize_t* eff) except -1:
-    """``_fill`` at ``stamp``: ``out[k]`` = node k's transform at that time (a
-    root's: its stamped walk to the world), for the positions ``need``
-    marks; locks play no part.  Returns 1 if the tree is stale, 2 if a node
-    holds no data at ``stamp`` (nothing raised: see ``tree_poses_at``), else 0."""
-    cdef pos_node** ptr = _ptrs(t.ptr)
-    cdef pos_node** up = _ptrs(t.up)
-    cdef Py_ssize_t* pidx = _idx(t.pidx)
-    cdef pos_node* nd
-    cdef Py_ssize_t k
-    for k in range(t.n):
-        eff[k] = -1
-        nd = ptr[k]
-        if not need[k]:
-            continue
-        if nd == NULL:
-            tf_identity(out + 16 * k)
-        elif nd.parent != up[k]:
-            return 1
-        elif pidx[k] < 0 and nd.parent != NULL:
-            # A root under a frame that is not registered: its own stamped walk.
-            try:
-                coordsys_map_at(coordsys_from_node(t.nodes[k], nd.kind),
-                                coordsys_from_node(None, nd.kind), _NO_LIMIT, stamp, "poses",
-                                out + 16 * k)
-            except LookupError:    # ExtrapolationError
-                return 2
-        elif node_tf_at(nd, stamp, out + 16 * k) != POS_OK:
-            return 2
-        elif pidx[k] >= 0:
-            eff[k] = pidx[k]
-    return 0
-
-
-def tree_poses_at(Tree t, cnp.ndarray out, double stamp, object sel):
-    """Fill ``out`` (as ``tree_poses``) with the world poses at ``stamp`` of
+def tree_poses(Tree t, cnp.ndarray out, object stamp=None, object sel=None):
+    """Fill ``out`` (C-contiguous float64, ``t.n * 16`` values) with the world
+    poses in ``t.order``, at ``stamp`` (float seconds; None: the present), of
     the positions ``sel`` (an intp array; None: every node) and of their
     ancestors, in one pass; the other entries are left as they were.
 
-    Returns what ``_fill_at`` does: 0 when done, 1 if the tree is stale, 2 if
-    a node that the pass needs holds no data at ``stamp`` (the caller's
-    per-frame walks then raise the ``ExtrapolationError`` that names it).
+    Returns 0 when done, 1 if the tree is stale, 2 if a node that the pass
+    needs holds no data at ``stamp`` (the caller's per-frame walks then raise
+    the ``ExtrapolationError`` that names it); ``out`` is partly written
+    unless 0.
     """
     assert out.flags.c_contiguous and out.dtype == np.float64 and out.size == 16 * t.n
-    cdef Py_ssize_t n = t.n, i, k
+    cdef double at = 0.0 if stamp is None else stamp
+    cdef Py_ssize_t i, k
     cdef Py_ssize_t* pidx = _idx(t.pidx)
-    cdef cnp.ndarray need = np.zeros(max(n, 1), dtype=np.uint8) if sel is not None \
-        else np.ones(max(n, 1), dtype=np.uint8)
-    cdef unsigned char* nd = <unsigned char*>cnp.PyArray_DATA(need)
+    cdef cnp.ndarray need
+    cdef unsigned char* nd = NULL
     cdef Py_ssize_t[:] picked
     if sel is not None:
+        need = np.zeros(max(t.n, 1), dtype=np.uint8)
+        nd = <unsigned char*>cnp.PyArray_DATA(need)
         picked = sel
         for i in range(picked.shape[0]):
             k = picked[i]
             while k >= 0 and not nd[k]:   # a selected frame and its ancestors
                 nd[k] = 1
                 k = pidx[k]
-    return _poses_into(t, _f64(out), nd, stamp)
-
-
-def tree_poses(Tree t, cnp.ndarray out):
-    """Fill ``out`` (C-contiguous float64, ``t.n * 16`` values) with the world
-    pose of every node in ``t.order``; False (``out`` partly written) if the
-    tree is stale."""
-    assert out.flags.c_contiguous and out.dtype == np.float64 and out.size == 16 * t.n
-    return _tree_poses(t, _f64(out)) == 1
+    return _poses_into(t, _f64(out), nd, NULL if stamp is None else &at)
 
 
 cdef Py_ssize_t frames_count(object frames) except -1:
@@ -348,11 +351,9 @@ cdef Py_ssize_t model_nq(object frames) noexcept:
 
 
 cdef int frames_poses_into(object frames, double* out) except -1:
-    cdef Tree t
-    while True:
-        t = frames._structure()
-        if _tree_poses(t, out):
-            return 0
+    while _poses_into(frames._structure(), out, NULL, NULL) != _DONE:
+        pass            # re-parented meanwhile: a new order
+    return 0
 
 
 cdef int model_set_q_from(object model, const double* q) except -1:
@@ -374,7 +375,7 @@ def fresh_poses(Tree t):
     dims[1] = 4
     dims[2] = 4
     cdef cnp.ndarray out = cnp.PyArray_EMPTY(3, dims, cnp.NPY_FLOAT64, 0)
-    return out if tree_poses(t, out) else None
+    return out if _poses_into(t, _f64(out), NULL, NULL) == _DONE else None
 
 
 def relink(list nodes, list parents):

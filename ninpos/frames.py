@@ -416,15 +416,21 @@ class Frames:
         path's newest common time: one stamped walk per frame.  An
         ``ExtrapolationError`` leaves ``out`` untouched.
         """
-        if stamp is not None:
-            return self._stamped_poses(names, out, stamp)
-        if names is None and out is None and self._tree is not None and self._is_4x4:
+        if stamp == "latest":
+            # Resolved per frame: each frame's pose is at its own path's time,
+            # so a parent's pose cannot be shared.
+            return self._walked_poses(names, out, stamp)
+        t = None if stamp is None else _check_stamp(stamp)
+        if (t is None and names is None and out is None and self._tree is not None
+                and self._is_4x4):
             fresh = _poses.fresh_poses(self._tree)   # the common call, short
             if fresh is not None:
                 return fresh
         tree = self._structure()
         sel = None if names is None else self._positions(names)
-        full = self._is_4x4 and sel is None
+        # Into ``out`` directly only where the pass cannot stop for want of
+        # data (``out`` is left untouched then).
+        full = self._is_4x4 and sel is None and t is None
         n = tree.n if sel is None else len(sel)
         shape = (n,) + self._traits.tf_shape
         if out is not None:
@@ -433,33 +439,14 @@ class Frames:
             buf = out if out is not None else np.empty(shape)
         else:
             buf = np.empty((tree.n, 4, 4))
-        while not _poses.tree_poses(tree, buf):
-            tree = self._structure()        # re-parented meanwhile: a new order
-            if sel is not None:
-                sel = self._positions(names)  # type: ignore[arg-type]
-        return buf if full else self._select(buf, sel, out)
-
-    def _stamped_poses(self, names: Iterable[str] | None,
-                       out: npt.NDArray[np.float64] | None,
-                       stamp: float | Literal["latest"]) -> npt.NDArray[np.float64]:
-        if stamp == "latest":
-            # Resolved per frame: each frame's pose is at its own path's time,
-            # so a parent's pose cannot be shared.
-            return self._walked_poses(names, out, stamp)
-        t = _check_stamp(stamp)
-        tree = self._structure()
-        sel = None if names is None else self._positions(names)
-        shape = (tree.n if sel is None else len(sel),) + self._traits.tf_shape
-        if out is not None:
-            _check_out(out, shape)
-        buf = np.empty((tree.n, 4, 4))
-        while (rc := _poses.tree_poses_at(tree, buf, t, sel)) == 1:
+        while (rc := _poses.tree_poses(tree, buf, t, sel)) == 1:
             tree = self._structure()        # re-parented meanwhile: a new order
             if sel is not None:
                 sel = self._positions(names)  # type: ignore[arg-type]
         if rc == 2:   # a frame has no data at t: its walk raises, naming it
+            assert t is not None            # only a stamped pass can lack data
             return self._walked_poses(names, out, t)
-        return self._select(buf, sel, out)
+        return buf if full else self._select(buf, sel, out)
 
     def _walked_poses(self, names: Iterable[str] | None,
                       out: npt.NDArray[np.float64] | None,

@@ -10,7 +10,6 @@ from ``poses()``, ``poses(q)``, ``poses(Q)`` and ``model[link].tf_to_WCS()``,
 must agree within 1e-10 for random configurations.
 """
 
-
 import numpy as np
 import pytest
 
@@ -25,10 +24,6 @@ ROBOTS = {
 }
 MOVING = ("revolute", "continuous", "prismatic")
 TOL = 1e-10
-
-
-
-
 ROBOTS_DIR = example_robots()
 needs_robots = pytest.mark.skipif(
     ROBOTS_DIR is None, reason="example-robot-data is not installed (pip install "
