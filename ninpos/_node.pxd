@@ -82,6 +82,9 @@ cdef class Node:
 # is "every node's version <= s", and "nothing anywhere changed" is
 # "pos_epoch() == s".
 cdef uint64_t pos_epoch() noexcept nogil
+# Re-parentings anywhere (every node_attach), counted: a registry that saw
+# the same count saw every parent as it is (ninpos/_registry.pyx).
+cdef uint64_t node_reparents() noexcept nogil
 cdef void node_touch(pos_node* n) noexcept nogil
 
 # SIMD level of the walks and clouds: 0 portable, 1 AVX (see _node.pyx).

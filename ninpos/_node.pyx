@@ -48,6 +48,9 @@ import warnings
 # The walk loops, in C (ninpos/src/pos_walk.h: one copy per SIMD level,
 # returning POS_OK or POS_ERR_HOP_LIMIT); node_walk_to and node_map below
 # dispatch to them.
+cdef extern from "ninpos/src/pos_defaults.h":
+    const long POS_NO_HOP_LIMIT
+
 cdef extern from "ninpos/src/pos_walk.h":
     int pos_walk_to_base(const pos_node* n, const pos_node* stop, long hop_limit,
                          double* out, bint* in_world) noexcept nogil
@@ -109,6 +112,11 @@ if _env_simd:
 
 cdef uint64_t _epoch = 0
 cdef uint64_t _topology = 1     # node depth_stamps start at 0: never valid
+cdef uint64_t _reparents = 0    # every node_attach: a registry's cue to read parents again
+
+
+cdef uint64_t node_reparents() noexcept nogil:
+    return _reparents
 
 
 cdef uint64_t pos_epoch() noexcept nogil:
@@ -254,7 +262,8 @@ cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
 cdef void node_attach(Node n, Node parent) noexcept:
     """Set the parent of ``n`` with no cycle check (the caller guarantees the
     tree stays acyclic: ``n`` is new, or the check was made)."""
-    global _topology
+    global _topology, _reparents
+    _reparents += 1
     n.parent = parent
     n.c.parent = &parent.c if parent is not None else NULL
     # Valid depth caches are closed under "ancestor of": if n's is invalid, so
@@ -425,9 +434,9 @@ cdef int node_set_parent(Node n, Node parent, bint keep_world) except -1:
             p = p.parent
     if keep_world:
         # No hop limit: the tree is acyclic, so these walks end.
-        rc = node_walk(&n.c, 1 << 62, w_self)
+        rc = node_walk(&n.c, POS_NO_HOP_LIMIT, w_self)
         if rc == POS_OK and parent is not None:
-            rc = node_walk(&parent.c, 1 << 62, w_parent)
+            rc = node_walk(&parent.c, POS_NO_HOP_LIMIT, w_parent)
             if rc == POS_OK:
                 rc = tf_invert(w_parent, w_parent, n.c.kind)
             if rc == POS_OK:

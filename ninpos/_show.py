@@ -83,14 +83,10 @@ def _forest(x: Any) -> _Forest:
 
 
 def _registry_forest(fr: Frames) -> _Forest:
-    names = fr.names
-    at = {n: i for i, n in enumerate(names)}
-    parent = []
-    for n in names:
-        p = fr.parent_of(n)
-        parent.append(-1 if p is None else at[p])
-    marks = [[] if fr.is_connected(n) else ["unconnected"] for n in names]
-    return _Forest(names, parent, [fr[n] for n in names], marks)
+    # One state of the registry, read in one call: O(n).
+    names, parent, handles, unconnected = fr._reg_forest()
+    marks = [["unconnected"] if u else [] for u in unconnected]
+    return _Forest(names, parent, handles, marks)
 
 
 def _children(parent: list[int]) -> tuple[list[int], list[list[int]]]:

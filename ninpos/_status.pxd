@@ -3,6 +3,7 @@
 
 cdef extern from "ninpos/src/pos_defaults.h":
     const long POS_OFFSET_DEFAULT_HOP_LIMIT
+    const long POS_NO_HOP_LIMIT
 
 cdef str status_message(int rc)
 cdef int raise_status(int rc, long hop_limit, str what, const double* m=*) except -1

@@ -61,7 +61,6 @@ Threading contract
 
 from ninpos cimport _kernels as K
 from ninpos cimport _node as N
-from ninpos cimport _poses as P
 cimport numpy as cnp
 from cpython.mem cimport PyMem_RawFree
 from cpython.ref cimport PyObject
@@ -69,6 +68,7 @@ from libc.math cimport isfinite
 from libc.string cimport memcpy
 from ninpos._cloud cimport cloud_map_contig3
 from ninpos._coordsys cimport Coordsys, coordsys_from_node
+from ninpos._registry cimport Registry
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, raise_status
 from ninpos.traits cimport Traits, traits_of_kind
 
@@ -77,7 +77,6 @@ import numpy as np
 from ninpos._coordsys import WCS as _WCS
 from ninpos._transform import tf_series as _tf_series
 from ninpos.errors import ExtrapolationError, HopLimitExceededError
-from ninpos.frames import Frames as _Frames
 
 cnp.import_array()
 
@@ -275,12 +274,12 @@ cdef pos_node_t* pos_parent(const pos_node_t* n) noexcept nogil:
 
 # -- registries and robot models --------------------------------------------------------
 
-cdef inline object _frames(pos_frames_t* fr):
-    return <object><PyObject*>fr
+cdef inline Registry _frames(pos_frames_t* fr):
+    return <Registry><PyObject*>fr
 
 
 cdef pos_frames_t* pos_frames_handle(object frames) except NULL:
-    if not isinstance(frames, _Frames):
+    if not isinstance(frames, Registry):
         raise TypeError(f"expected a ninpos Frames or Model, got {type(frames).__name__}")
     return <pos_frames_t*><PyObject*>frames
 
@@ -289,14 +288,14 @@ cdef Py_ssize_t pos_frames_count(pos_frames_t* fr) noexcept nogil:
     if fr == NULL:
         return -1
     with gil:
-        return len(<object>_frames(fr))
+        return _frames(fr).nlive
 
 
 cdef Py_ssize_t pos_model_nq(pos_frames_t* fr) noexcept nogil:
     if fr == NULL:
         return -1
     with gil:
-        return P.model_nq(_frames(fr))
+        return _frames(fr).nq if _frames(fr).q != NULL else -1
 
 
 cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept nogil:
@@ -304,9 +303,7 @@ cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept 
         return POS_ERR_ARG
     with gil:
         try:
-            if P.frames_count(_frames(fr)) != n:
-                return POS_ERR_ARG
-            P.frames_poses_into(_frames(fr), out)
+            _frames(fr).poses_c(out, n)
         except MemoryError:
             return POS_ERR_NOMEM
         except Exception:       # a status, never an unraisable exception
@@ -322,9 +319,14 @@ cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexc
         if not isfinite(q[i]):
             return POS_ERR_NONFINITE
     with gil:
-        if P.model_nq(_frames(fr)) != nq or nq < 0:
+        if _frames(fr).q == NULL or _frames(fr).nq != nq or nq < 0:
             return POS_ERR_ARG
-        P.model_set_q_from(_frames(fr), q)
+        try:
+            _frames(fr).set_q_c(q, nq)
+        except MemoryError:
+            return POS_ERR_NOMEM
+        except Exception:       # a joint transform would not be finite
+            return POS_ERR_NONFINITE
     return POS_OK
 
 

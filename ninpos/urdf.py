@@ -30,9 +30,9 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from ninpos import _poses, transforms
+from ninpos import _registry, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t
-from ninpos.frames import Frames, _check_out, _check_stamp
+from ninpos.frames import Frames, _check_out
 from ninpos.traits import Rigid3
 
 __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
@@ -148,8 +148,19 @@ class Model(Frames):
     joints load as free frames at their origin: never changed by ``set_q``,
     moved by setting ``model[link].tf``.  Values outside the limits are
     accepted, as Pinocchio does.  A link's ``tf`` set by hand holds until the
-    next ``set_q``.
+    next ``set_q``.  Joint values are real numbers: ``bool``, ``str``,
+    ``bytes``, ``complex``, ``datetime64`` and object arrays raise
+    ``TypeError``; values whose joint transform would not be finite raise
+    ``ValueError``, and nothing changes.
+
+    ``model.set(model.root, parent, tf)`` places the root link under another
+    frame (as ``/tf`` does with ``odom -> base_link``); unknown parents are
+    created as unconnected frames under the model's own parent, never under
+    the root link.
     """
+
+    #: The root link may be given a parent (``model.set(model.root, ...)``).
+    _may_move_root = True
 
     # -- construction (load_urdf) -------------------------------------------------------
 
@@ -162,14 +173,13 @@ class Model(Frames):
         by_child = {j.child: j for j in joints}
         for link in links[1:]:
             j = by_child[link]
-            self._register(link, Coordsys(self._cs[j.parent], j.origin, name=link))
+            self.add(link, j.parent, j.origin)
         self._joints_in_c(links)
-        self._q = np.zeros(self.nq)
-        self._table.apply(self._q)
+        self.set_q(np.zeros(self.nq))
 
     def _joints_in_c(self, links: list[str]) -> None:
-        """The joint table over the registered links, and what derives from
-        the joints: actuated names, limits."""
+        """The joint rows over the registered links, and what derives from
+        the joints: actuated names, limits, the rows each value moves."""
         self._links = frozenset(links)
         joints = self._joints
         self._joint_by_name = {j.name: j for j in joints}
@@ -177,19 +187,23 @@ class Model(Frames):
         self._joint_names = tuple(j.name for j in actuated)
         qi = {j.name: i for i, j in enumerate(actuated)}
         moving = [j for j in joints if j.type in _MOVING]
-        self._moved = [self._cs[j.child] for j in moving]
-        self._table = _poses.JointTable(
-            list(self._moved),
+        reads = [qi[j.mimic[0] if j.mimic else j.name] for j in moving]
+        self._reg_set_joints(
+            [j.child for j in moving],
             [_MOVING[j.type] for j in moving],
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
-            [qi[j.mimic[0] if j.mimic else j.name] for j in moving],
+            reads,
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
+            [j.mimic is None for j in moving],
             len(actuated))
+        self._nrows = len(moving)
+        # The rows each entry of q moves: its joint's and its mimics'.
+        self._rows_of_q = [np.flatnonzero(np.asarray(reads, dtype=np.intp) == i)
+                           for i in range(len(actuated))]
         self._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
         self._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
-        self._rows: Any = None          # (tree, rows of its positions) for poses(q)
 
     # -- description --------------------------------------------------------------------
 
@@ -228,53 +242,49 @@ class Model(Frames):
 
     @property
     def q(self) -> npt.NDArray[np.float64]:
-        """Current joint values ``(nq,)``, a copy."""
-        return self._q.copy()
+        """Current joint values ``(nq,)``, a copy (the present: a sample at
+        an older stamp leaves it unchanged)."""
+        return self._reg_q()
 
     def _as_q(self, q: Any, ndim: tuple[int, ...] = (1,)) -> npt.NDArray[np.float64]:
-        try:
-            a = np.ascontiguousarray(q, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"q must be real numbers, got {type(q).__name__}") from None
+        if isinstance(q, Mapping):
+            raise TypeError("q must be an array of nq joint values; to set joints by name, "
+                            "use set_joints({name: value, ...})")
+        a = _real_f64(q, "q")
         if a.ndim not in ndim or a.shape[-1] != self.nq:
             want = "(nq,)" if ndim == (1,) else "(nq,) or (B, nq)"
             raise ValueError(f"q must have shape {want} with nq={self.nq}, got {a.shape}")
-        if not _poses.all_finite(a):
+        if not _registry.all_finite(a):
             raise ValueError("q must be finite (NaN or inf given)")
         return a
 
     def set_q(self, q: Any, *, stamp: float | None = None) -> None:
-        """Set every actuated joint at once (``(nq,)``, finite; ``ValueError``
-        otherwise, and nothing changes).  Mimic joints follow; free links are
-        untouched.
+        """Set every actuated joint at once, in one step.
 
-        With ``stamp`` (float seconds) it is the ``joint_states`` stream: a
-        sample at ``stamp`` is recorded on every actuated link and on every
-        mimic link that follows (``Coordsys.set_tf``).  The present ``q`` and
-        transforms follow only when ``stamp`` is the newest on every one of
-        those links; a NaN or infinite stamp raises ``ValueError`` and
-        records nothing.
+        Parameters
+        ----------
+        q : array_like, shape (nq,)
+            Finite real joint values.  Mimic joints follow; free links are
+            untouched.
+        stamp : float, optional
+            Seconds: the ``joint_states`` stream.  A sample at ``stamp`` is
+            recorded on every actuated link and on every mimic link that
+            follows (``Coordsys.set_tf``); the present transforms and ``q``
+            follow only where ``stamp`` is the newest, so that no reader sees
+            the present move to an older configuration.
+
+        Raises
+        ------
+        TypeError
+            ``q`` is not real numbers (bool, str, bytes, complex, datetime64,
+            objects), or a mapping (use ``set_joints``).
+        ValueError
+            A wrong shape, a NaN or infinite value or stamp, or values whose
+            joint transform would not be finite; nothing changes.
         """
-        if stamp is None:
-            if self._table.set_q(q, self._q):
-                return
-            a = self._as_q(q)
-            self._q[:] = a
-            self._table.apply(self._q)
+        if stamp is None and self._reg_set_q_fast(q):
             return
-        a = self._as_q(q)
-        t = _check_stamp(stamp)
-        moved = self._moved
-        before = [cs.tf for cs in moved]
-        self._table.apply(a)                 # the joint rule, once: local tfs for q
-        after = [cs.tf for cs in moved]
-        newest = True
-        for cs, old, new in zip(moved, before, after, strict=True):
-            cs.tf = old                      # set_tf decides whether the present follows
-            cs.set_tf(new, t)
-            newest = newest and np.array_equal(cs.tf, new)
-        if newest:
-            self._q[:] = a
+        self._reg_set_q(self._as_q(q), stamp, None)
 
     def _actuated_index(self, name: object) -> int:
         j = self._joint_by_name.get(name) if isinstance(name, str) else None
@@ -286,26 +296,29 @@ class Model(Frames):
             raise ValueError(f"joint {name!r} is {j.type}: it has no value to set")
         return self._joint_names.index(j.name)
 
-    def set_joint(self, name: str, value: float) -> None:
+    def set_joint(self, name: str, value: float, *, stamp: float | None = None) -> None:
         """Set one actuated joint by name (``KeyError`` if unknown,
-        ``ValueError`` for a mimic, fixed or free joint or a non-finite value)."""
-        self.set_joints({name: value})
+        ``ValueError`` for a mimic, fixed or free joint or a non-finite value,
+        ``TypeError`` for a value that is not a real number); ``stamp`` as
+        for ``set_q``, for this joint's link and its mimics only."""
+        self.set_joints({name: value}, stamp=stamp)
 
-    def set_joints(self, mapping: Mapping[str, float]) -> None:
-        """Set actuated joints by name; all are checked before any is set."""
-        q = self._q.copy()
+    def set_joints(self, mapping: Mapping[str, float], *, stamp: float | None = None) -> None:
+        """Set actuated joints by name, in one step; all are checked before
+        any is set.  With ``stamp``, samples are recorded for the named
+        joints' links and the mimic links that follow them only (as a
+        partial ``JointState`` message); the other joints keep their own
+        histories."""
+        if not isinstance(mapping, Mapping):
+            raise TypeError(f"set_joints takes a mapping of joint names to values, got "
+                            f"{type(mapping).__name__}")
+        q = self._reg_q()
+        rows = np.zeros(max(self._nrows, 1), dtype=np.uint8)
         for name, value in mapping.items():
             i = self._actuated_index(name)
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"value of joint {name!r} must be a real number, "
-                                 f"got {value!r}") from None
-            if not math.isfinite(v):
-                raise ValueError(f"value of joint {name!r} must be finite, got {v}")
-            q[i] = v
-        self._q[:] = q
-        self._table.apply(self._q)
+            q[i] = _joint_value(value, name)
+            rows[self._rows_of_q[i]] = 1
+        self._reg_set_q(q, stamp, rows)
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
         """Uniform joint values within the limits (within [-pi, pi] on a side
@@ -320,7 +333,8 @@ class Model(Frames):
 
     def poses(self, q: Any = None, *, names: Iterable[str] | None = None,
               out: npt.NDArray[np.float64] | None = None,
-              stamp: float | Literal["latest"] | None = None) -> npt.NDArray[np.float64]:
+              stamp: float | Literal["latest"] | None = None,
+              hop_limit: int | None = None) -> npt.NDArray[np.float64]:
         """World poses of the links (default: all, in ``iter`` order).
 
         With ``q=None``: the present poses, as ``Frames.poses`` (locks used),
@@ -329,39 +343,29 @@ class Model(Frames):
         ``ValueError``.
         With ``q`` of shape ``(nq,)``: ``(n, 4, 4)`` computed for ``q``; with
         ``(B, nq)``: ``(B, n, 4, 4)``, many configurations in one call, in C
-        without the GIL.  For a given ``q`` the model is not changed and locks
-        are ignored (a cache of the present says nothing about another
-        configuration); links not moved by ``q`` (fixed, free, frames added
-        by hand) contribute their present local transforms, and the root the
-        product of its ancestors' local transforms (locks ignored there too).
+        without the GIL (answering Ctrl-C between chunks of configurations:
+        ``out`` may then be partly written).  For a given ``q`` the model is
+        not changed and locks are ignored (a cache of the present says
+        nothing about another configuration); links not moved by ``q``
+        (fixed, free, frames added by hand) contribute their present local
+        transforms, and the root the product of its ancestors' local
+        transforms (locks ignored there too).
         """
         if q is None:
-            return Frames.poses(self, names=names, out=out, stamp=stamp)
+            return Frames.poses(self, names=names, out=out, stamp=stamp, hop_limit=hop_limit)
         if stamp is not None:
             raise ValueError("poses(q) is computed for q, not at a stamp: give one of them")
+        if isinstance(names, str):
+            raise TypeError("names must be an iterable of frame names, not a str")
         a = self._as_q(q, (1, 2))
-        Q = a[None, :] if a.ndim == 1 else a
-        B = Q.shape[0]
-        if out is not None:
-            n = self._structure().n if names is None else len(self._positions(names))
-            _check_out(out, (n, 4, 4) if a.ndim == 1 else (B, n, 4, 4))
-        while True:
-            tree = self._structure()
-            if self._rows is None or self._rows[0] is not tree:
-                self._rows = (tree, self._table.rows_for(tree))
-            sel = None if names is None else self._positions(names)
-            direct = sel is None and out is not None
-            buf = (out.reshape(B, tree.n, 4, 4) if direct and out is not None
-                   else np.empty((B, tree.n, 4, 4)))
-            if self._table.poses(tree, self._rows[1], Q, buf):
-                break                       # else re-parented meanwhile: a new order
+        buf, sel = self._reg_poses_q(a[None, :] if a.ndim == 1 else a, names)
         res = buf if sel is None else buf[:, sel]
         if a.ndim == 1:
             res = res[0]
         if out is None:
-            return res
-        if not direct:
-            out[...] = res
+            return res if sel is None else np.ascontiguousarray(res)
+        _check_out(out, res.shape)
+        out[...] = res
         return out
 
     # -- registry rules specific to a model ---------------------------------------------
@@ -373,8 +377,7 @@ class Model(Frames):
         super().remove(name)
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (_restore_model, (self._state(), self._robot_name, self._joints,
-                                 self._q.copy()))
+        return (_restore_model, (self._state(), self._robot_name, self._joints, self.q))
 
     def __repr__(self) -> str:
         return (f"<Model {self._robot_name!r} {len(self._links)} links, nq={self.nq}, "
@@ -388,10 +391,48 @@ def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
     m._robot_name = name
     m._joints = tuple(joints)
     # The links' nodes (with any hand-set tf and locks) come from the state;
-    # the joint table is rebuilt over them.
+    # the joint rows are rebuilt over them.
     m._joints_in_c([m._root] + [j.child for j in m._joints])
-    m._q = np.array(q, dtype=np.float64)
+    m._reg_restore_q(np.array(q, dtype=np.float64))
     return m
+
+
+def _check_real_dtype(dtype: np.dtype[Any], what: str) -> None:
+    """Joint values are real numbers: NumPy ints and floats (not bool,
+    complex, datetime64, str, bytes or objects)."""
+    if dtype.kind not in "iuf" or dtype == np.longdouble:
+        raise TypeError(f"{what} must be real numbers, got dtype {dtype}")
+
+
+def _real_f64(q: Any, what: str) -> npt.NDArray[np.float64]:
+    """``q`` as a C-contiguous float64 array, refusing what is not real numbers."""
+    if isinstance(q, (str, bytes, bool)):
+        raise TypeError(f"{what} must be real numbers, got {type(q).__name__}")
+    if isinstance(q, np.ndarray):
+        _check_real_dtype(q.dtype, what)
+        return np.ascontiguousarray(q, dtype=np.float64)
+    try:
+        a = np.asarray(q)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be an array of real numbers, got "
+                         f"{type(q).__name__}") from None
+    if a.dtype == object and a.ndim and all(isinstance(v, (list, tuple)) for v in a.flat):
+        raise ValueError(f"{what} is ragged: rows of different lengths")
+    _check_real_dtype(a.dtype, what)
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _joint_value(value: Any, name: str) -> float:
+    """One joint value: a finite real number (``TypeError``, ``ValueError``)."""
+    if isinstance(value, (bool, np.bool_, str, bytes, complex, np.complexfloating)) or \
+            not isinstance(value, (int, float, np.integer, np.floating)) or \
+            isinstance(value, np.longdouble):
+        raise TypeError(f"value of joint {name!r} must be a real number, got "
+                        f"{type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"value of joint {name!r} must be finite, got {v}")
+    return v
 
 
 # -- parsing ----------------------------------------------------------------------------

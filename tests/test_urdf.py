@@ -109,9 +109,10 @@ def test_set_q_poses_against_reference(arm):
 def test_rejected_set_q_changes_nothing(arm):
     arm.set_q([0.1, 0.2, 0.3, 0.4, 0.01])
     before = arm.poses().copy()
-    for bad in ([0.0] * 4, [0.0] * 6, [np.nan, 0, 0, 0, 0], [0, 0, np.inf, 0, 0],
-                "abcde", [[0.0] * 5], None):
-        with pytest.raises(ValueError):
+    for bad, error in ([([0.0] * 4, ValueError), ([0.0] * 6, ValueError),
+                        ([np.nan, 0, 0, 0, 0], ValueError), ([0, 0, np.inf, 0, 0], ValueError),
+                        ("abcde", TypeError), ([[0.0] * 5], ValueError), (None, TypeError)]):
+        with pytest.raises(error):
             arm.set_q(bad)
         np.testing.assert_array_equal(arm.poses(), before)
         np.testing.assert_array_equal(arm.q, [0.1, 0.2, 0.3, 0.4, 0.01])

@@ -10,6 +10,18 @@
 
 #ifndef POS_OFFSET_DEFAULT_HOP_LIMIT
 #define POS_OFFSET_DEFAULT_HOP_LIMIT 1024
+/* "No hop limit": the one spelling, in C and (ninpos.NO_HOP_LIMIT) in
+   Python.  LONG_MAX, the largest hop_limit a C long holds on every platform
+   (32-bit longs included); walks over an acyclic tree end before it. */
+#include <limits.h>
+#define POS_NO_HOP_LIMIT LONG_MAX
+
 #endif
+
+/* "No hop limit": the one spelling, in C and (ninpos.NO_HOP_LIMIT) in
+   Python.  LONG_MAX, the largest hop_limit a C long holds on every platform
+   (32-bit longs included); walks over an acyclic tree end before it. */
+#include <limits.h>
+#define POS_NO_HOP_LIMIT LONG_MAX
 
 #endif

@@ -1,0 +1,1381 @@
+# cython: language_level=3
+"""The registry of named frames in C: the structure ``Frames`` and ``Model`` keep.
+
+A ``Registry`` (the base class of ``Frames``) holds one ``pos_slot`` per
+frame, in registration order (ninpos/src/pos_registry.h): the frame's node,
+its parent slot and its children as a linked list, so that ``fr[name]``,
+``parent_of``, adding and re-parenting are O(1), ``children_of(x)`` and
+``remove(x)`` O(1 + children of x), and the drawings and pickling O(n).  The
+parents-first order that ``poses()`` walks (the *plan*) is rebuilt only after
+the structure changed.
+
+Threads (docs/threading.md).  Every call takes the registry's lock for its
+critical section, and a critical section never runs Python code of anybody
+else's: what it allocates as Python objects (new nodes, output arrays) is
+allocated before, and what it reads of the nodes is read in C, so that
+under the GIL nothing else runs between the first read and the last write.
+A frame re-parented behind the registry's back (a direct
+``Coordsys.set_parent``) is noticed through ``pos_reparents()``, the count
+of re-parentings anywhere, and the parents are read again.  A pass (poses
+for the present, at a stamp, or for joint values) copies what it needs under
+the lock and computes without the GIL, reading only that copy.
+
+A model's joints are ``pos_joint`` rows: ``set_q`` writes each moving link's
+local transform ``origin @ motion(value)`` from C, and ``poses(Q)`` computes
+world poses for many configurations without touching the nodes.
+"""
+
+cimport cython
+cimport numpy as cnp
+from cpython.exc cimport PyErr_CheckSignals
+from cpython.mem cimport PyMem_Free, PyMem_Malloc, PyMem_RawFree, PyMem_Realloc
+from cpython.pythread cimport (
+    NOWAIT_LOCK,
+    WAIT_LOCK,
+    PyThread_acquire_lock,
+    PyThread_allocate_lock,
+    PyThread_free_lock,
+    PyThread_release_lock,
+)
+from libc.math cimport isfinite
+from libc.stdint cimport uint64_t
+from libc.string cimport memcpy, memset
+
+from ninpos._coordsys cimport Coordsys, coordsys_from_node, coordsys_map_at
+from ninpos._kernels cimport POS_ERR_HOP_LIMIT, POS_OK, tf_compose, tf_copy, tf_identity
+from ninpos._node cimport (
+    POS_ERR_EXTRAPOLATION,
+    Node,
+    node_attach,
+    node_history,
+    node_map_at,
+    node_new,
+    node_path,
+    node_reparents,
+    node_tf_at,
+    node_touch,
+    node_walk,
+    pos_history,
+    pos_history_clear,
+    pos_history_insert,
+    pos_hop,
+)
+from ninpos._status cimport POS_NO_HOP_LIMIT, as_stamp, raise_status
+from ninpos.traits cimport Traits, traits_of_kind
+
+import numpy as np
+
+cnp.import_array()
+
+cdef extern from "ninpos/src/pos_rotations.h":
+    void pos_about_axis(double* out16, const double* unit_axis3, double angle) noexcept nogil
+    void pos_translation(double* out16, const double* t3) noexcept nogil
+
+cdef extern from "ninpos/src/pos_registry.h":
+    void POS_PREFETCH_NODE(const void* p) noexcept nogil
+
+cdef enum:
+    _AHEAD = 8          # nodes prefetched ahead of a pass
+    _CHUNK = 4096       # configurations of poses(Q) between two looks at Ctrl-C
+
+# What a fill returns: done, the registry changed size since the caller
+# allocated, or a node was re-parented behind the registry's back since it
+# last looked (read the parents again); POS_ERR_* codes besides.
+cdef enum:
+    _DONE = 0
+    _RESIZED = -1
+    _STALE = -2
+    _NO_DATA = -3
+
+
+cdef inline double* _f64(cnp.ndarray a) noexcept:
+    return <double*>cnp.PyArray_DATA(a)
+
+
+cdef inline void _joint_local(double* out, const pos_joint* j, double v) noexcept nogil:
+    """``out`` = origin @ motion(v) of joint row ``j``."""
+    cdef double m[16]
+    cdef double t[3]
+    if j.type == POS_JOINT_REVOLUTE:
+        pos_about_axis(m, j.axis, v)
+        pos_zeroupper()
+    else:
+        t[0] = v * j.axis[0]
+        t[1] = v * j.axis[1]
+        t[2] = v * j.axis[2]
+        pos_translation(m, t)
+    tf_compose(out, j.origin, m)
+
+
+cdef inline bint _finite16(const double* m) noexcept nogil:
+    cdef int i
+    for i in range(16):
+        if not isfinite(m[i]):
+            return False
+    return True
+
+
+cdef inline long _present_hops(const pos_node* n) noexcept nogil:
+    """Hops of the present walk from ``n`` to the world: the unlocked nodes
+    up to the first locked one (whose cache ends the walk) or the world."""
+    cdef long h = 0
+    while n != NULL and not n.locked:
+        h += 1
+        n = n.parent
+    return h
+
+
+cdef inline long _all_hops(const pos_node* n) noexcept nogil:
+    """Hops of a stamped walk from ``n`` to the world (locks play no part)."""
+    cdef long h = 0
+    while n != NULL:
+        h += 1
+        n = n.parent
+    return h
+
+
+cdef int _walk_at(pos_node* n, double t, long hop_limit, double* out) noexcept nogil:
+    """``out`` = the stamped walk of ``n`` to the world at ``t``; a status."""
+    cdef pos_hop buf[32]
+    cdef pos_hop* hops = buf
+    cdef Py_ssize_t na = 0, nb = 0, failed = 0
+    cdef int rc = node_path(n, NULL, hop_limit, buf, 32, &hops, &na, &nb)
+    if rc == POS_OK:
+        rc = node_map_at(hops, na, nb, t, n.kind, out, &failed)
+    if hops != buf:
+        PyMem_RawFree(hops)
+    return rc
+
+
+def _no_data():
+    """Marker of a value never returned: see _run."""
+
+
+@cython.final
+cdef class _Held:
+    """``with`` block of a registry's lock (for the Python layer)."""
+    cdef Registry reg
+
+    def __enter__(self):
+        self.reg._lock()
+        return self.reg
+
+    def __exit__(self, *exc):
+        self.reg._unlock()
+        return False
+
+
+@cython.auto_pickle(False)
+cdef class Registry:
+    """Names, nodes and structure of a registry of frames (see the module
+    docstring); ``Frames`` is its Python face."""
+    # (attributes in _registry.pxd)
+
+    def __cinit__(self, *args, **kwargs):
+        self.lock = PyThread_allocate_lock()
+        if self.lock == NULL:
+            raise MemoryError()
+        self.handles = []
+        self.slot_names = []
+        self.slot_of = {}
+        self.slot_of_node = {}
+        self.seen_reparents = node_reparents()
+        self.version = 1
+        self.plan_version = 0
+
+    def __dealloc__(self):
+        PyMem_Free(self.slots)
+        PyMem_Free(self.plan)
+        PyMem_Free(self.pos_of)
+        PyMem_Free(self.joints)
+        PyMem_Free(self.q)
+        if self.lock != NULL:
+            PyThread_free_lock(self.lock)
+
+    # -- the lock -------------------------------------------------------------------------
+
+    cdef int _lock(self) except -1:
+        if PyThread_acquire_lock(self.lock, NOWAIT_LOCK):
+            return 0
+        with nogil:             # held by another thread: wait without the GIL
+            PyThread_acquire_lock(self.lock, WAIT_LOCK)
+        return 0
+
+    cdef void _unlock(self) noexcept:
+        PyThread_release_lock(self.lock)
+
+    def _held(self):
+        """A ``with`` block holding the lock (Python code that must see one
+        state of the registry, e.g. pickling)."""
+        cdef _Held h = _Held.__new__(_Held)
+        h.reg = self
+        return h
+
+    # -- slots ----------------------------------------------------------------------------
+
+    cdef int _grow(self, Py_ssize_t need) except -1:
+        if need <= self.cap:
+            return 0
+        cdef Py_ssize_t cap = max(need, 2 * self.cap, 16)
+        cdef pos_slot* s = <pos_slot*>PyMem_Realloc(self.slots, cap * sizeof(pos_slot))
+        if s == NULL:
+            raise MemoryError()
+        self.slots = s
+        self.cap = cap
+        return 0
+
+    cdef void _link(self, Py_ssize_t s, Py_ssize_t p) noexcept:
+        """Make slot ``s`` a child of slot ``p`` (-1: of none)."""
+        cdef pos_slot* sl = &self.slots[s]
+        sl.parent = p
+        sl.prev_kid = -1
+        sl.next_kid = -1
+        if p < 0:
+            return
+        sl.next_kid = self.slots[p].first_kid
+        if sl.next_kid >= 0:
+            self.slots[sl.next_kid].prev_kid = s
+        self.slots[p].first_kid = s
+        if p > s:
+            self.ninv += 1
+
+    cdef void _unlink(self, Py_ssize_t s) noexcept:
+        cdef pos_slot* sl = &self.slots[s]
+        cdef Py_ssize_t p = sl.parent
+        if p < 0:
+            return
+        if sl.prev_kid >= 0:
+            self.slots[sl.prev_kid].next_kid = sl.next_kid
+        else:
+            self.slots[p].first_kid = sl.next_kid
+        if sl.next_kid >= 0:
+            self.slots[sl.next_kid].prev_kid = sl.prev_kid
+        if p > s:
+            self.ninv -= 1
+        sl.parent = -1
+        sl.prev_kid = -1
+        sl.next_kid = -1
+
+    cdef Py_ssize_t _append(self, str name, Coordsys cs, Py_ssize_t parent,
+                            bint unconnected) except -1:
+        """A new slot for ``cs`` (whose node is already under ``parent``'s, or
+        outside the registry for ``parent`` -1).  Under the lock."""
+        self._grow(self.nslots + 1)
+        cdef Py_ssize_t s = self.nslots
+        cdef pos_slot* sl = &self.slots[s]
+        sl.node = &cs.node.c if cs.node is not None else NULL
+        sl.up = sl.node.parent if sl.node != NULL else NULL
+        sl.first_kid = -1
+        sl.jrow = -1
+        sl.flags = POS_SLOT_LIVE | (POS_SLOT_UNCONNECTED if unconnected else 0)
+        self._link(s, parent)
+        self.handles.append(cs)
+        self.slot_names.append(name)
+        self.slot_of[name] = s
+        self.slot_of_node[cs.node] = s
+        self.nslots += 1
+        self.nlive += 1
+        self.version += 1
+        return s
+
+    cdef Py_ssize_t _slot(self, object name, str what) except -1:
+        """The slot of ``name``; ``KeyError`` naming ``what`` if unknown."""
+        cdef object s = None
+        if type(name) is str:
+            s = self.slot_of.get(name)
+        elif isinstance(name, str):             # numpy.str_ and the like
+            s = self.slot_of.get(str(name))
+        if s is None:
+            raise KeyError(f"unknown {what} {name!r}")
+        return <Py_ssize_t>s
+
+    cdef int _rescan(self) except -1:
+        """Read every frame's parent from its node again (a direct
+        ``Coordsys.set_parent`` moved one).  Under the lock."""
+        cdef Py_ssize_t s, p
+        cdef pos_slot* sl
+        for s in range(self.nslots):
+            sl = &self.slots[s]
+            if not (sl.flags & POS_SLOT_LIVE) or sl.node == NULL or sl.node.parent == sl.up:
+                continue
+            p = self.slot_of_node.get((<Coordsys>self.handles[s]).node.parent, -1)
+            self._unlink(s)
+            self._link(s, p)
+            sl.up = sl.node.parent
+            self.version += 1
+        return 0
+
+    cdef int _sync(self) except -1:
+        cdef uint64_t now = node_reparents()
+        if now != self.seen_reparents:
+            self._rescan()
+            self.seen_reparents = now
+        return 0
+
+    cdef int _compact(self) except -1:
+        """Drop the dead slots, keeping the order of the live ones.  Under
+        the lock; slots held by a caller are invalid afterwards."""
+        cdef Py_ssize_t* new = <Py_ssize_t*>PyMem_Malloc(max(self.nslots, 1) * sizeof(Py_ssize_t))
+        if new == NULL:
+            raise MemoryError()
+        cdef Py_ssize_t s, k = 0, j
+        cdef pos_slot* sl
+        for s in range(self.nslots):
+            new[s] = k if self.slots[s].flags & POS_SLOT_LIVE else -1
+            if new[s] >= 0:
+                k += 1
+        cdef list handles = []
+        cdef list names = []
+        for s in range(self.nslots):
+            if new[s] < 0:
+                continue
+            sl = &self.slots[s]
+            if sl.parent >= 0:
+                sl.parent = new[sl.parent]
+            if sl.first_kid >= 0:
+                sl.first_kid = new[sl.first_kid]
+            if sl.next_kid >= 0:
+                sl.next_kid = new[sl.next_kid]
+            if sl.prev_kid >= 0:
+                sl.prev_kid = new[sl.prev_kid]
+            self.slots[new[s]] = sl[0]
+            handles.append(self.handles[s])
+            names.append(self.slot_names[s])
+        for j in range(self.nj):
+            self.joints[j].slot = new[self.joints[j].slot]
+        PyMem_Free(new)
+        self.nslots = k
+        self.handles = handles
+        self.slot_names = names
+        self.slot_of = {name: i for i, name in enumerate(names)}
+        self.slot_of_node = {(<Coordsys>cs).node: i for i, cs in enumerate(handles)}
+        self.ninv = 0
+        for s in range(k):
+            if 0 <= s < self.slots[s].parent:
+                self.ninv += 1
+        self.version += 1
+        return 0
+
+    # -- the plan -------------------------------------------------------------------------
+
+    cdef int _ensure_plan(self) except -1:
+        """Positions parents first: registration order wherever that puts
+        parents first (always, unless frames were re-parented under frames
+        registered after them), else the topological order that keeps it as
+        far as possible (each step takes the earliest registered frame whose
+        parent is placed).  Under the lock; no recursion."""
+        if self.plan_version == self.version:
+            return 0
+        cdef Py_ssize_t n = self.nlive, s, k = 0, p
+        if self.plan_cap < max(self.nslots, 1):
+            PyMem_Free(self.plan)
+            PyMem_Free(self.pos_of)
+            self.plan = NULL
+            self.pos_of = NULL
+            self.plan_cap = 0
+            self.plan = <pos_plan*>PyMem_Malloc(max(self.nslots, 1) * sizeof(pos_plan))
+            self.pos_of = <Py_ssize_t*>PyMem_Malloc(max(self.nslots, 1) * sizeof(Py_ssize_t))
+            if self.plan == NULL or self.pos_of == NULL:
+                raise MemoryError()
+            self.plan_cap = max(self.nslots, 1)
+        if self.ninv == 0:
+            for s in range(self.nslots):
+                if self.slots[s].flags & POS_SLOT_LIVE:
+                    self.pos_of[s] = k
+                    self.plan[k].slot = s
+                    k += 1
+                else:
+                    self.pos_of[s] = -1
+        else:
+            self._topological()
+        for k in range(n):
+            p = self.slots[self.plan[k].slot].parent
+            # A parent that is a WCS handle adds nothing: its child's walk is
+            # its local transform, so the child is a root of the pass.
+            self.plan[k].ppos = self.pos_of[p] if p >= 0 and self.slots[p].node != NULL else -1
+        self.plan_version = self.version
+        return 0
+
+    cdef int _topological(self) except -1:
+        """The plan's slots in earliest-registered topological order: a
+        binary heap of the slots whose parent is placed."""
+        cdef Py_ssize_t* heap = <Py_ssize_t*>PyMem_Malloc(max(self.nlive, 1) * sizeof(Py_ssize_t))
+        if heap == NULL:
+            raise MemoryError()
+        cdef Py_ssize_t m = 0, s, k = 0, c
+        for s in range(self.nslots):
+            self.pos_of[s] = -1
+            if self.slots[s].flags & POS_SLOT_LIVE and self.slots[s].parent < 0:
+                _heap_push(heap, &m, s)
+        while m > 0:
+            s = _heap_pop(heap, &m)
+            self.pos_of[s] = k
+            self.plan[k].slot = s
+            k += 1
+            c = self.slots[s].first_kid
+            while c >= 0:
+                _heap_push(heap, &m, c)
+                c = self.slots[c].next_kid
+        PyMem_Free(heap)
+        return 0
+
+    # -- queries (Python layer) ------------------------------------------------------------
+
+    def _reg_len(self):
+        return self.nlive
+
+    def _reg_get(self, name, what="frame"):
+        """The ``Coordsys`` of ``name`` (``KeyError`` naming ``what``)."""
+        self._lock()
+        try:
+            return self.handles[self._slot(name, what)]
+        finally:
+            self._unlock()
+
+    def _reg_contains(self, name):
+        if type(name) is not str:
+            return isinstance(name, str) and str(name) in self.slot_of
+        self._lock()
+        try:
+            return name in self.slot_of
+        finally:
+            self._unlock()
+
+    def _reg_name_of(self, cs):
+        """The name under which ``cs``'s node is registered, or None."""
+        if not isinstance(cs, Coordsys):
+            return None
+        self._lock()
+        try:
+            s = self.slot_of_node.get((<Coordsys>cs).node)
+            return None if s is None else self.slot_names[s]
+        finally:
+            self._unlock()
+
+    def _reg_parent_of(self, name):
+        """Name of the registered parent, or None."""
+        cdef Py_ssize_t s, p
+        self._lock()
+        try:
+            s = self._slot(name, "frame")
+            self._sync()
+            p = self.slots[s].parent
+            return self.slot_names[p] if p >= 0 else None
+        finally:
+            self._unlock()
+
+    def _reg_children_of(self, name):
+        """Names of the children of ``name``, in iteration order."""
+        cdef Py_ssize_t s, c
+        self._lock()
+        try:
+            s = self._slot(name, "frame")
+            self._sync()
+            self._ensure_plan()
+            kids = []
+            c = self.slots[s].first_kid
+            while c >= 0:
+                kids.append((self.pos_of[c], c))
+                c = self.slots[c].next_kid
+            kids.sort()
+            return [self.slot_names[c] for _, c in kids]
+        finally:
+            self._unlock()
+
+    def _reg_is_connected(self, name):
+        self._lock()
+        try:
+            return not self.slots[self._slot(name, "frame")].flags & POS_SLOT_UNCONNECTED
+        finally:
+            self._unlock()
+
+    def _reg_forest(self, bint states=False):
+        """One state of the registry, in iteration order: ``(names, parent
+        positions (-1: none), handles, unconnected flags)``, and with
+        ``states`` the pickled state of each node (None for a WCS handle),
+        taken in the same step."""
+        cdef Py_ssize_t k, s, p
+        self._lock()
+        try:
+            self._sync()
+            self._ensure_plan()
+            names = []
+            parents = []
+            handles = []
+            unconnected = []
+            for k in range(self.nlive):
+                s = self.plan[k].slot
+                p = self.slots[s].parent
+                names.append(self.slot_names[s])
+                parents.append(self.pos_of[p] if p >= 0 else -1)
+                handles.append(self.handles[s])
+                unconnected.append(bool(self.slots[s].flags & POS_SLOT_UNCONNECTED))
+            if not states:
+                return names, parents, handles, unconnected
+            node_states = [None if (<Coordsys>cs).node is None
+                           else (<Coordsys>cs).node.__reduce__()[1] for cs in handles]
+            return names, parents, handles, unconnected, node_states
+        finally:
+            self._unlock()
+
+    def _reg_names(self):
+        cdef Py_ssize_t k
+        self._lock()
+        try:
+            self._sync()
+            self._ensure_plan()
+            return [self.slot_names[self.plan[k].slot] for k in range(self.nlive)]
+        finally:
+            self._unlock()
+
+    def _reg_handles(self):
+        """Every frame's ``Coordsys``, in registration order."""
+        self._lock()
+        try:
+            return [cs for cs in self.handles if cs is not None]
+        finally:
+            self._unlock()
+
+    def _reg_unconnected_on_path(self, target, source):
+        """The first unconnected frame whose edge to its parent the path
+        from ``source`` to ``target`` uses, or None (``KeyError`` for an
+        unknown name).  Returns also the handles of both ends."""
+        cdef Py_ssize_t a, b, s
+        self._lock()
+        try:
+            a = self._slot(source, "frame")
+            b = self._slot(target, "frame")
+            self._sync()
+            up_a = []
+            s = a
+            while s >= 0:
+                up_a.append(s)
+                s = self.slots[s].parent
+            on_a = set(up_a)
+            up_b = []
+            s = b
+            while s >= 0 and s not in on_a:
+                up_b.append(s)
+                s = self.slots[s].parent
+            common = s
+            for s in up_a:
+                if s == common:
+                    break
+                if self.slots[s].flags & POS_SLOT_UNCONNECTED:
+                    return self.slot_names[s]
+            for s in up_b:
+                if self.slots[s].flags & POS_SLOT_UNCONNECTED:
+                    return self.slot_names[s]
+            return None
+        finally:
+            self._unlock()
+
+    # -- changes (Python layer) -----------------------------------------------------------
+
+    def _reg_setup(self, str root, Coordsys root_cs):
+        """Register the root frame (slot 0); the registry must be empty."""
+        self._lock()
+        try:
+            if self.nslots:
+                raise RuntimeError("registry already set up")
+            self._append(root, root_cs, -1, False)
+            self.outside = root_cs.node.parent if root_cs.node is not None else None
+        finally:
+            self._unlock()
+
+    def _reg_restore(self, list names, list handles, set unconnected):
+        """Register unpickled frames (their nodes linked already), in
+        order, after the root."""
+        cdef Coordsys cs
+        self._lock()
+        try:
+            for name, cs in zip(names, handles):
+                if name in self.slot_of:
+                    continue                # the root
+                p = self.slot_of_node.get(cs.node.parent, -1) if cs.node is not None else -1
+                self._append(name, cs, p, name in unconnected)
+        finally:
+            self._unlock()
+
+    cdef Coordsys _new_handle(self, str name, int kind, const double* m, double cache_time):
+        """A new node with ``m``, not yet under any parent (attached under
+        the lock), its history made with ``cache_time`` when not the
+        default."""
+        cdef Node node = node_new(None, kind, m, name)
+        cdef pos_history* h
+        if cache_time != 10.0:
+            h = node_history(node)
+            h.cache_time = cache_time
+        return coordsys_from_node(node, kind)
+
+    cdef int _attach(self, Coordsys cs, Py_ssize_t p) except -1:
+        """Attach the new node of ``cs`` under slot ``p``'s node (or, for
+        ``p`` -1, under the node of the root's parent)."""
+        cdef Node up
+        up = (<Coordsys>self.handles[p]).node if p >= 0 else self.outside
+        self._own_attach(cs.node, up)
+        return 0
+
+    cdef void _own_attach(self, Node node, Node up) noexcept:
+        """``node_attach``, keeping ``seen_reparents`` current when the
+        registry was in step before (so this move is not taken for one made
+        behind its back)."""
+        cdef uint64_t before = node_reparents()
+        node_attach(node, up)
+        if self.seen_reparents == before:
+            self.seen_reparents = node_reparents()
+
+    def _reg_add(self, str name, str parent, object tf, double cache_time):
+        """``Frames.add``: a new frame, or the connection of an unconnected
+        one.  Returns its ``Coordsys``."""
+        cdef Traits tr = traits_of_kind(self._kind())
+        cdef double m[16]
+        if tf is None:
+            tf_identity(m)
+        else:
+            tr.tf_to_c(tf, m, "tf")
+        cdef Coordsys cs = None
+        cdef Py_ssize_t p, s
+        while True:
+            self._lock()
+            try:
+                p = self._slot(parent, "parent frame")
+                s = self.slot_of.get(name, -1)
+                if s >= 0:
+                    if not self.slots[s].flags & POS_SLOT_UNCONNECTED:
+                        raise ValueError(f"frame {name!r} already exists")
+                    self._move(s, p, m, NULL)
+                    return self.handles[s]
+                if cs is not None:
+                    self._attach(cs, p)
+                    self._append(name, cs, p, False)
+                    return cs
+            finally:
+                self._unlock()
+            cs = self._new_handle(name, tr.kind, m, cache_time)   # allocated unlocked
+
+    def _reg_set(self, str child, str parent, object tf, object stamp, double cache_time,
+                 bint may_move_root):
+        """``Frames.set``: create, re-parent and move ``child`` in one step
+        (an unknown ``parent`` is created unconnected).  Returns its
+        ``Coordsys``."""
+        cdef Traits tr = traits_of_kind(self._kind())
+        cdef double m[16]
+        cdef double ident[16]
+        tr.tf_to_c(tf, m, "tf")
+        tf_identity(ident)
+        cdef double t = 0.0
+        if stamp is not None:
+            t = as_stamp(stamp, "stamp")
+        cdef Coordsys new_child = None, new_parent = None
+        cdef Py_ssize_t p, s
+        cdef bint need_child, need_parent
+        cdef pos_history* h
+        cdef int rc, where = 0
+        while True:
+            self._lock()
+            try:
+                s = self.slot_of.get(child, -1)
+                p = self.slot_of.get(parent, -1)
+                if s == 0 and not may_move_root:
+                    raise ValueError(f"the root frame {child!r} has no parent to set")
+                need_parent = p < 0 and new_parent is None
+                need_child = s < 0 and new_child is None
+                if not (need_parent or need_child):
+                    if p < 0:           # a new parent cannot close a cycle
+                        # Unconnected parents hang from the registry's own
+                        # parent: the world for a Frames, the model's parent.
+                        self._attach(new_parent, 0 if self.slots[0].node == NULL else -1)
+                        p = self._append(parent, new_parent,
+                                         0 if self.slots[0].node == NULL else -1, True)
+                    if s >= 0:
+                        self._move(s, p, m, NULL if stamp is None else &t)
+                        return self.handles[s]
+                    if stamp is not None:
+                        h = node_history(new_child.node)
+                        rc = pos_history_insert(h, t, m, tr.kind, &where)
+                        if rc != POS_OK:
+                            raise_status(rc, 0, "set")
+                    self._attach(new_child, p)
+                    self._append(child, new_child, p, False)
+                    return new_child
+            finally:
+                self._unlock()
+            # What the step needs, allocated outside the lock; then again.
+            if need_parent:
+                new_parent = self._new_handle(parent, tr.kind, ident, cache_time)
+            if need_child:
+                new_child = self._new_handle(child, tr.kind, m, cache_time)
+
+    cdef int _check_no_cycle(self, Py_ssize_t s, Py_ssize_t p) except -1:
+        """``ValueError`` if slot ``p``'s node is slot ``s``'s node or below it."""
+        cdef const pos_node* n = self.slots[p].node
+        cdef const pos_node* me = self.slots[s].node
+        while n != NULL:
+            if n == me:
+                raise ValueError(
+                    f"frame {self.slot_names[p]!r} is {self.slot_names[s]!r} or below it: "
+                    f"the change would make a cycle")
+            n = n.parent
+        return 0
+
+    cdef int _move(self, Py_ssize_t s, Py_ssize_t p, const double* m,
+                   const double* stamp) except -1:
+        """Slot ``s`` under slot ``p`` with ``m`` (a sample at ``*stamp``
+        when given), connected; a frame re-parented loses its history (its
+        samples were relative to the old parent).  Under the lock, after the
+        cycle check; one step for every reader."""
+        cdef Coordsys cs = self.handles[s]
+        cdef Node up = (<Coordsys>self.handles[p]).node
+        cdef pos_slot* sl = &self.slots[s]
+        cdef pos_history* h = NULL
+        cdef int where = 1, rc
+        self._check_no_cycle(s, p)
+        if stamp != NULL:
+            h = node_history(cs.node)       # allocated before anything changes
+        if sl.parent != p or cs.node.parent is not up:
+            self._own_attach(cs.node, up)
+            if cs.node.c.history != NULL:
+                pos_history_clear(cs.node.c.history)
+            self._unlink(s)
+            self._link(s, p)
+            sl.up = sl.node.parent
+            self.version += 1
+        if stamp != NULL:
+            rc = pos_history_insert(h, stamp[0], m, cs.node.c.kind, &where)
+            if rc != POS_OK:
+                raise_status(rc, 0, "set")
+        if where == 1:
+            tf_copy(cs.node.c.local, m)
+            node_touch(&cs.node.c)
+        sl.flags &= ~POS_SLOT_UNCONNECTED
+        return 0
+
+    def _reg_remove(self, name):
+        """``Frames.remove``: the frame must have no children."""
+        cdef Py_ssize_t s
+        self._lock()
+        try:
+            s = self._slot(name, "frame")
+            if s == 0:
+                raise ValueError(f"cannot remove the root frame {name!r}")
+            self._sync()
+            if self.slots[s].first_kid >= 0:
+                raise ValueError(f"frame {name!r} has children: "
+                                 f"{self._kid_names(s)}")
+            if self.slots[s].jrow >= 0:
+                raise ValueError(f"{name!r} is moved by a joint of the model: it cannot be "
+                                 f"removed")
+            self._unlink(s)
+            self.slots[s].flags = 0
+            self.slots[s].node = NULL
+            del self.slot_of[name]
+            del self.slot_of_node[(<Coordsys>self.handles[s]).node]
+            self.handles[s] = None
+            self.slot_names[s] = None
+            self.nlive -= 1
+            self.version += 1
+            if self.nslots - self.nlive > max(16, self.nlive):
+                self._compact()
+        finally:
+            self._unlock()
+
+    cdef list _kid_names(self, Py_ssize_t s):
+        cdef list out = []
+        cdef Py_ssize_t c = self.slots[s].first_kid
+        while c >= 0 and len(out) < 10:
+            out.append(self.slot_names[c])
+            c = self.slots[c].next_kid
+        return out
+
+    cdef int _kind(self) except -1:
+        return (<Coordsys>self.handles[0])._kind if self.handles else 0
+
+    # -- poses ------------------------------------------------------------------------------
+
+    cdef int _fill(self, double* out, Py_ssize_t* eff, const unsigned char* need,
+                   const double* stamp, long hop_limit, long* hops) noexcept:
+        """Under the lock and the GIL, in C only: ``out[k]`` = what position
+        k starts from (a locked frame's cache, a root's walk to the world, or
+        the local transform, at ``*stamp`` when given), ``eff[k]`` the
+        position to compose it with (-1: none), for the positions ``need``
+        marks (NULL: all).  ``hops`` (NULL: no limit) counts each position's
+        hops, against ``hop_limit``.  Returns _DONE, _STALE, _NO_DATA or a
+        status."""
+        cdef Py_ssize_t n = self.nlive, k, s, pp
+        cdef pos_node* nd
+        cdef double* o
+        cdef long h
+        cdef int rc
+        for k in range(n):
+            if k + _AHEAD < n:
+                nd = self.slots[self.plan[k + _AHEAD].slot].node
+                if nd != NULL:
+                    POS_PREFETCH_NODE(nd)
+            eff[k] = -1
+            if need != NULL and not need[k]:
+                continue
+            s = self.plan[k].slot
+            nd = self.slots[s].node
+            o = out + 16 * k
+            if nd == NULL:
+                tf_identity(o)
+                if hops != NULL:
+                    hops[k] = 0
+                continue
+            if nd.parent != self.slots[s].up:
+                return _STALE
+            pp = self.plan[k].ppos
+            if stamp == NULL and nd.locked:
+                tf_copy(o, nd.cache)
+                h = 0
+            elif pp < 0 and nd.parent != NULL:      # walked in full, to the world
+                rc = node_walk(nd, hop_limit, o) if stamp == NULL else \
+                    _walk_at(nd, stamp[0], hop_limit, o)
+                if rc == POS_ERR_EXTRAPOLATION:
+                    return _NO_DATA
+                if rc != POS_OK:
+                    return rc
+                h = 0 if hops == NULL else (
+                    _present_hops(nd) if stamp == NULL else _all_hops(nd))
+            else:
+                if stamp == NULL:
+                    tf_copy(o, nd.local)
+                elif node_tf_at(nd, stamp[0], o) != POS_OK:
+                    return _NO_DATA
+                eff[k] = pp
+                h = 1 + (hops[pp] if pp >= 0 and hops != NULL else 0)
+            if hops != NULL:
+                if h > hop_limit:
+                    return POS_ERR_HOP_LIMIT
+                hops[k] = h
+        return _DONE
+
+    cdef int _need(self, list names, unsigned char* need, Py_ssize_t* sel) except -1:
+        """Under the lock: ``sel`` = the positions of ``names`` and ``need``
+        marks them and their ancestors."""
+        cdef Py_ssize_t i, k
+        memset(need, 0, self.nlive)
+        for i in range(len(names)):
+            k = self.pos_of[self._slot(names[i], "frame")]
+            sel[i] = k
+            while k >= 0 and not need[k]:
+                need[k] = 1
+                k = self.plan[k].ppos
+        return 0
+
+    cdef int _run(self, double* out, Py_ssize_t n, list names, Py_ssize_t* sel,
+                  const double* stamp, long hop_limit) except -2:
+        """The poses of the registry into ``out`` (``n * 16`` doubles: the
+        registry must have ``n`` frames, else _RESIZED), at ``*stamp`` (NULL:
+        the present), in one step for every other call on the registry: the
+        fill under the lock, then the pass without the GIL.  With ``names``,
+        ``sel`` receives their positions and only they and their ancestors
+        are computed.  A frame without data at the stamp raises the
+        ``ExtrapolationError`` of its own walk (which names it)."""
+        cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
+        cdef long* hops = NULL
+        cdef unsigned char* need = NULL
+        cdef int rc = _DONE
+        cdef Py_ssize_t k, p
+        if eff == NULL:
+            raise MemoryError()
+        try:
+            if hop_limit < POS_NO_HOP_LIMIT:
+                hops = <long*>PyMem_Malloc(max(n, 1) * sizeof(long))
+            if names is not None:
+                need = <unsigned char*>PyMem_Malloc(max(n, 1))
+            if (hop_limit < POS_NO_HOP_LIMIT and hops == NULL) or (names is not None and
+                                                                   need == NULL):
+                raise MemoryError()
+            self._lock()
+            try:
+                if self.nlive != n:
+                    return _RESIZED
+                pos_zeroupper()
+                while True:
+                    self._sync()
+                    self._ensure_plan()
+                    if names is not None:
+                        self._need(names, need, sel)
+                    rc = self._fill(out, eff, need, stamp, hop_limit, hops)
+                    if rc != _STALE:
+                        break
+                    self._rescan()
+                if rc == _NO_DATA:
+                    self._raise_no_data(need, stamp[0], hop_limit)
+                if rc != _DONE:
+                    raise_status(rc, hop_limit, "poses")
+            finally:
+                self._unlock()
+            with nogil:
+                for k in range(n):
+                    p = eff[k]
+                    if p >= 0:
+                        tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
+        finally:
+            PyMem_Free(eff)
+            PyMem_Free(hops)
+            PyMem_Free(need)
+        return _DONE
+
+    cdef int _raise_no_data(self, const unsigned char* need, double t, long hop_limit) except -1:
+        """The walk of each needed frame at ``t``, in order, until one raises
+        the ``ExtrapolationError`` that names the frame without data."""
+        cdef double m[16]
+        cdef Py_ssize_t k
+        cdef Coordsys cs
+        wcs = coordsys_from_node(None, self._kind())
+        for k in range(self.nlive):
+            if need == NULL or need[k]:
+                cs = self.handles[self.plan[k].slot]
+                coordsys_map_at(cs, wcs, hop_limit, t, "poses", m)
+        raise RuntimeError("poses: a frame lacked data, but its walk found it")
+
+    def _reg_poses(self, names, object stamp, long hop_limit):
+        """``(poses, positions)``: the world poses ``(n, 4, 4)`` of every
+        position (only the selected ones and their ancestors are written when
+        ``names`` is given, whose positions are the second item, else None),
+        at ``stamp`` (a float; None: the present)."""
+        cdef double t = 0.0
+        if stamp is not None:
+            t = stamp
+        cdef list sel_names = None if names is None else list(names)
+        cdef cnp.ndarray sel = None
+        cdef cnp.ndarray buf
+        cdef Py_ssize_t n
+        if sel_names is not None:
+            sel = np.empty(len(sel_names), dtype=np.intp)
+        while True:
+            n = self.nlive
+            buf = np.empty((n, 4, 4))
+            if self._run(_f64(buf), n, sel_names,
+                         <Py_ssize_t*>cnp.PyArray_DATA(sel) if sel is not None else NULL,
+                         NULL if stamp is None else &t, hop_limit) == _DONE:
+                return buf, sel
+
+    def _reg_poses_into(self, cnp.ndarray out):
+        """The present poses of every frame into ``out`` (C-contiguous
+        float64 of ``16 * n`` values, checked by the caller); False when the
+        registry no longer has ``out.size // 16`` frames."""
+        return self._run(_f64(out), out.size // 16, None, NULL, NULL,
+                         POS_NO_HOP_LIMIT) == _DONE
+
+    def _reg_fresh_poses(self):
+        """A new ``(n, 4, 4)`` array of every present pose (``poses()``)."""
+        cdef cnp.npy_intp dims[3]
+        cdef cnp.ndarray out
+        dims[1] = 4
+        dims[2] = 4
+        while True:
+            dims[0] = self.nlive
+            out = cnp.PyArray_EMPTY(3, dims, cnp.NPY_FLOAT64, 0)
+            if self._run(_f64(out), dims[0], None, NULL, NULL, POS_NO_HOP_LIMIT) == _DONE:
+                return out
+
+    def _reg_latest_poses(self, names, long hop_limit):
+        """Each frame's own walk at ``"latest"`` (its path's newest common
+        time), in iteration order or for ``names``, in one step."""
+        cdef list sel_names = None if names is None else list(names)
+        cdef Py_ssize_t n, k
+        cdef cnp.ndarray out
+        cdef Coordsys cs
+        cdef double* o
+        while True:
+            n = self.nlive if sel_names is None else len(sel_names)
+            out = np.empty((n, 4, 4))
+            o = _f64(out)
+            self._lock()
+            try:
+                if sel_names is None and self.nlive != n:
+                    continue
+                self._sync()
+                self._ensure_plan()
+                wcs = coordsys_from_node(None, self._kind())
+                for k in range(n):
+                    cs = self.handles[self.plan[k].slot if sel_names is None
+                                      else self._slot(sel_names[k], "frame")]
+                    if coordsys_map_at(cs, wcs, hop_limit, "latest", "poses", o + 16 * k) is None:
+                        pass        # a path without samples: its present walk
+                return out
+            finally:
+                self._unlock()
+
+    # -- joints ------------------------------------------------------------------------------
+
+    def _reg_set_joints(self, list child_names, jtype, origin, axis, qi, mult, offset,
+                        actuated, Py_ssize_t nq):
+        """The joint rows of a model (once, at construction): row j moves the
+        frame ``child_names[j]`` by ``value_j = mult[j] * q[qi[j]] + offset[j]``."""
+        cdef Py_ssize_t nj = len(child_names), j, s, i
+        jt = np.ascontiguousarray(jtype, dtype=np.intc).reshape(nj)
+        org = np.ascontiguousarray(origin, dtype=np.float64).reshape(nj, 16)
+        ax = np.ascontiguousarray(axis, dtype=np.float64).reshape(nj, 3)
+        qix = np.ascontiguousarray(qi, dtype=np.intp).reshape(nj)
+        mu = np.ascontiguousarray(mult, dtype=np.float64).reshape(nj)
+        of = np.ascontiguousarray(offset, dtype=np.float64).reshape(nj)
+        act = np.ascontiguousarray(actuated, dtype=np.intc).reshape(nj)
+        for j in range(nj):
+            if not 0 <= qix[j] < nq or jt[j] not in (POS_JOINT_REVOLUTE, POS_JOINT_PRISMATIC):
+                raise ValueError("bad joint table row")
+        cdef pos_joint* rows = <pos_joint*>PyMem_Malloc(max(nj, 1) * sizeof(pos_joint))
+        cdef double* q = <double*>PyMem_Malloc(max(nq, 1) * sizeof(double))
+        if rows == NULL or q == NULL:
+            PyMem_Free(rows)
+            PyMem_Free(q)
+            raise MemoryError()
+        self._lock()
+        try:
+            for j in range(nj):
+                s = self._slot(child_names[j], "link")
+                for i in range(16):
+                    rows[j].origin[i] = org[j, i]
+                for i in range(3):
+                    rows[j].axis[i] = ax[j, i]
+                rows[j].mult = mu[j]
+                rows[j].offset = of[j]
+                rows[j].qi = qix[j]
+                rows[j].slot = s
+                rows[j].type = jt[j]
+                rows[j].actuated = act[j]
+                self.slots[s].jrow = j
+            PyMem_Free(self.joints)
+            PyMem_Free(self.q)
+            self.joints = rows
+            self.q = q
+            self.nj = nj
+            self.nq = nq
+            memset(q, 0, max(nq, 1) * sizeof(double))
+        except BaseException:
+            PyMem_Free(rows)
+            PyMem_Free(q)
+            raise
+        finally:
+            self._unlock()
+
+    cdef Py_ssize_t _locals(self, const double* q, const unsigned char* rows,
+                            double* out) noexcept nogil:
+        """``out[j]`` = the local transform of joint row j for ``q``, for
+        the rows ``rows`` marks (NULL: all); the first row whose transform is
+        not finite, or -1."""
+        cdef Py_ssize_t j
+        cdef const pos_joint* r
+        cdef double v
+        for j in range(self.nj):
+            if rows != NULL and not rows[j]:
+                continue
+            r = &self.joints[j]
+            v = r.mult * q[r.qi] + r.offset
+            _joint_local(out + 16 * j, r, v)
+            if not isfinite(v) or not _finite16(out + 16 * j):
+                return j
+        return -1
+
+    cdef int set_q_c(self, const double* q, Py_ssize_t nq) except -1:
+        """The present joint values (``nq`` finite doubles): every moving
+        link's local transform, in one step; ``-1`` with ``ValueError`` when
+        a joint transform would not be finite (nothing changes)."""
+        return self._apply(q, NULL, NULL)
+
+    cdef int _apply(self, const double* q, const unsigned char* rows,
+                    const double* stamp) except -1:
+        """``q`` into the rows ``rows`` marks (NULL: all), as the present or
+        as samples at ``*stamp`` (the present follows a link only where the
+        sample is its newest, and ``q`` only where its own joint's link
+        followed).  Validated first: a transform that would not be finite
+        raises ``ValueError`` naming the joint, and nothing changes."""
+        cdef double* loc = <double*>PyMem_Malloc(max(self.nj, 1) * 16 * sizeof(double))
+        cdef Py_ssize_t j, bad
+        cdef pos_joint* r
+        cdef pos_node* nd
+        cdef int where = 1, rc
+        if loc == NULL:
+            raise MemoryError()
+        try:
+            pos_zeroupper()
+            bad = self._locals(q, rows, loc)
+            if bad >= 0:
+                raise ValueError(
+                    f"joint values give a transform that is not finite at link "
+                    f"{self.slot_names[self.joints[bad].slot]!r} (value "
+                    f"{self.joints[bad].mult!r} * q[{self.joints[bad].qi}] + "
+                    f"{self.joints[bad].offset!r})")
+            self._lock()
+            try:
+                if stamp != NULL:
+                    for j in range(self.nj):         # allocated before any change
+                        if rows == NULL or rows[j]:
+                            node_history((<Coordsys>self.handles[self.joints[j].slot]).node)
+                for j in range(self.nj):
+                    if rows != NULL and not rows[j]:
+                        continue
+                    r = &self.joints[j]
+                    nd = self.slots[r.slot].node
+                    if stamp != NULL:
+                        rc = pos_history_insert(nd.history, stamp[0], loc + 16 * j, nd.kind,
+                                                &where)
+                        if rc != POS_OK:
+                            raise_status(rc, 0, "set_q")
+                    if where == 1:
+                        tf_copy(nd.local, loc + 16 * j)
+                        node_touch(nd)
+                        if r.actuated:
+                            self.q[r.qi] = q[r.qi]
+            finally:
+                self._unlock()
+        finally:
+            PyMem_Free(loc)
+        return 0
+
+    def _reg_set_q(self, cnp.ndarray q, object stamp, cnp.ndarray rows):
+        """``q`` (float64 C-contiguous ``(nq,)``, finite: checked by the
+        caller) into the rows ``rows`` marks (uint8 ``(nj,)``; None: all), at
+        ``stamp`` (None: the present)."""
+        cdef double t = 0.0
+        if stamp is not None:
+            t = as_stamp(stamp, "stamp")
+        self._apply(_f64(q), NULL if rows is None else <unsigned char*>cnp.PyArray_DATA(rows),
+                    NULL if stamp is None else &t)
+
+    def _reg_set_q_fast(self, object q):
+        """Fast path of ``set_q(q)``: when ``q`` is a C-contiguous float64
+        ndarray of ``nq`` finite values, apply it and return True; False
+        (nothing changed) for anything else, which the caller converts."""
+        if type(q) is not cnp.ndarray:
+            return False
+        cdef cnp.ndarray a = <cnp.ndarray>q
+        if (cnp.PyArray_TYPE(a) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(a) != 1
+                or cnp.PyArray_DIMS(a)[0] != self.nq or not cnp.PyArray_ISCARRAY_RO(a)):
+            return False
+        cdef double* src = _f64(a)
+        cdef Py_ssize_t i
+        for i in range(self.nq):
+            if not isfinite(src[i]):
+                return False
+        self._apply(src, NULL, NULL)
+        return True
+
+    def _reg_q(self):
+        """A copy of the present joint values."""
+        cdef cnp.ndarray out = np.empty(self.nq)
+        self._lock()
+        try:
+            if self.nq:
+                memcpy(_f64(out), self.q, self.nq * sizeof(double))
+        finally:
+            self._unlock()
+        return out
+
+    def _reg_restore_q(self, cnp.ndarray q):
+        """Set the present joint values without touching the links (an
+        unpickled model, whose links come with their own transforms)."""
+        cdef Py_ssize_t i
+        self._lock()
+        try:
+            for i in range(min(self.nq, q.shape[0])):
+                self.q[i] = q[i]
+        finally:
+            self._unlock()
+
+    def _reg_poses_q(self, cnp.ndarray Q, names):
+        """``(poses, positions)``: world poses ``(B, n, 4, 4)`` of every
+        position for each row of ``Q`` (``(B, nq)`` float64 C-contiguous,
+        finite: checked by the caller), locks ignored and the nodes
+        untouched; ``positions`` as for ``_reg_poses``.  Frames not moved by
+        a joint contribute their present local transforms, and a root of the
+        pass the product of its ancestors' local transforms."""
+        cdef Py_ssize_t B = Q.shape[0], nq = self.nq, nj = self.nj
+        cdef list sel_names = None if names is None else list(names)
+        cdef cnp.ndarray sel = None
+        if sel_names is not None:
+            sel = np.empty(len(sel_names), dtype=np.intp)
+        cdef Py_ssize_t n, k, s, b, b1
+        cdef cnp.ndarray out
+        cdef double* base = NULL
+        cdef double* pre = NULL
+        cdef Py_ssize_t* ppos = NULL
+        cdef Py_ssize_t* jrow = NULL
+        cdef pos_joint* rows = NULL
+        cdef pos_node* nd
+        cdef const pos_node* a
+        cdef unsigned char* need = NULL
+        cdef double* po
+        cdef const double* pq
+        while True:
+            n = self.nlive
+            out = np.empty((B, n, 4, 4))
+            base = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
+            pre = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
+            ppos = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
+            jrow = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
+            rows = <pos_joint*>PyMem_Malloc(max(nj, 1) * sizeof(pos_joint))
+            need = <unsigned char*>PyMem_Malloc(max(n, 1))
+            try:
+                if not (base and pre and ppos and jrow and rows and need):
+                    raise MemoryError()
+                # Copied under the lock: each position's local transform (rows
+                # of moving joints are recomputed per configuration), and for
+                # a root of the pass the world pose of its parent, locks
+                # ignored.
+                self._lock()
+                try:
+                    if self.nlive != n:
+                        continue
+                    self._sync()
+                    self._ensure_plan()
+                    if sel_names is not None:
+                        self._need(sel_names, need, <Py_ssize_t*>cnp.PyArray_DATA(sel))
+                    memcpy(rows, self.joints, nj * sizeof(pos_joint))
+                    for k in range(n):
+                        s = self.plan[k].slot
+                        nd = self.slots[s].node
+                        ppos[k] = self.plan[k].ppos
+                        jrow[k] = self.slots[s].jrow
+                        tf_identity(pre + 16 * k)
+                        if nd == NULL:
+                            tf_identity(base + 16 * k)
+                            continue
+                        tf_copy(base + 16 * k, nd.local)
+                        if ppos[k] < 0:
+                            a = nd.parent
+                            while a != NULL:
+                                tf_compose(pre + 16 * k, a.local, pre + 16 * k)
+                                a = a.parent
+                finally:
+                    self._unlock()
+                b = 0
+                po = _f64(out)
+                pq = _f64(Q)
+                while b < B:
+                    b1 = min(B, b + _CHUNK)
+                    with nogil:
+                        _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows)
+                    b = b1
+                    if b < B:
+                        PyErr_CheckSignals()    # Ctrl-C between chunks
+                return out, sel
+            finally:
+                PyMem_Free(base)
+                PyMem_Free(pre)
+                PyMem_Free(ppos)
+                PyMem_Free(jrow)
+                PyMem_Free(rows)
+                PyMem_Free(need)
+
+    # -- the C API (ninpos.capi) ---------------------------------------------------------------
+
+    cdef int poses_c(self, double* out, Py_ssize_t n) except -1:
+        """The present poses of every frame, in iteration order, into ``out``
+        (``n * 16`` doubles); ``ValueError`` when the registry does not have
+        ``n`` frames."""
+        if self._run(out, n, None, NULL, NULL, POS_NO_HOP_LIMIT) != _DONE:
+            raise ValueError(f"poses: the registry has {self.nlive} frames, not {n}")
+        return 0
+
+
+cdef void _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1, Py_ssize_t n,
+                   Py_ssize_t nq, const double* base, const double* pre,
+                   const Py_ssize_t* ppos, const Py_ssize_t* jrow,
+                   const pos_joint* rows) noexcept nogil:
+    """World poses for configurations ``b0 .. b1`` (see _reg_poses_q)."""
+    cdef Py_ssize_t b, k, j, p
+    cdef double* ob
+    cdef double loc[16]
+    cdef const double* lk
+    cdef const double* up
+    cdef const pos_joint* r
+    pos_zeroupper()
+    for b in range(b0, b1):
+        ob = o + 16 * n * b
+        for k in range(n):
+            j = jrow[k]
+            if j >= 0:
+                r = &rows[j]
+                _joint_local(loc, r, r.mult * Q[nq * b + r.qi] + r.offset)
+                lk = loc
+            else:
+                lk = base + 16 * k
+            p = ppos[k]
+            up = pre + 16 * k
+            if p >= 0:
+                up = ob + 16 * p
+            tf_compose(ob + 16 * k, up, lk)
+
+
+cdef inline void _heap_push(Py_ssize_t* h, Py_ssize_t* m, Py_ssize_t v) noexcept nogil:
+    cdef Py_ssize_t i = m[0], up
+    m[0] += 1
+    while i > 0:
+        up = (i - 1) >> 1
+        if h[up] <= v:
+            break
+        h[i] = h[up]
+        i = up
+    h[i] = v
+
+
+cdef inline Py_ssize_t _heap_pop(Py_ssize_t* h, Py_ssize_t* m) noexcept nogil:
+    cdef Py_ssize_t top = h[0], v, i = 0, c
+    m[0] -= 1
+    v = h[m[0]]
+    while True:
+        c = 2 * i + 1
+        if c >= m[0]:
+            break
+        if c + 1 < m[0] and h[c + 1] < h[c]:
+            c += 1
+        if h[c] >= v:
+            break
+        h[i] = h[c]
+        i = c
+    if m[0] > 0:
+        h[i] = v
+    return top
+
+
+def all_finite(cnp.ndarray a):
+    """True when every value of the float64 C-contiguous array ``a`` is finite."""
+    cdef double* d = _f64(a)
+    cdef Py_ssize_t i
+    for i in range(a.size):
+        if not isfinite(d[i]):
+            return False
+    return True
+
+
+def relink(list nodes, list parents):
+    """Link unpickled nodes: ``nodes[i]`` (None: a WCS handle, skipped) under
+    ``parents[i]``: a position before ``i`` in ``nodes``, or a ``Coordsys``
+    outside (a WCS handle: the world)."""
+    cdef Py_ssize_t i
+    cdef Node node, up
+    for i in range(len(nodes)):
+        if nodes[i] is None:
+            continue
+        node = nodes[i]
+        p = parents[i]
+        if isinstance(p, int) and not isinstance(p, bool):
+            if not 0 <= p < i or nodes[p] is None:
+                raise ValueError("corrupt pickled registry: bad parent position")
+            up = nodes[p]
+        elif isinstance(p, Coordsys):
+            up = (<Coordsys>p).node
+        else:
+            raise ValueError("corrupt pickled registry: bad parent")
+        if node.parent is up:
+            continue        # linked already (it was on the chain of an outside parent)
+        if node.parent is not None or node.c.parent != NULL:
+            raise ValueError("corrupt pickled registry: node already linked")
+        if up is not None and up.c.kind != node.c.kind:
+            raise ValueError("corrupt pickled registry: mixed traits")
+        node_attach(node, up)    # new nodes, parents first: no cycle
+
+
+def node_of(Coordsys cs):
+    """The backend node of a handle (picklable without its parent)."""
+    return cs.node
+
+
+def wrap(Node node):
+    """A plain ``Coordsys`` handle on ``node``."""
+    return coordsys_from_node(node, node.c.kind)
