@@ -10,8 +10,13 @@ without the GIL and without changing the model (docs/design.md, "Named frames
 and robot models").
 
 The parser is the standard library's, on documents checked first: a URDF
-comes from anyone's repository, so a document type declaration that declares
-entities or names an external DTD is refused before anything is parsed.
+comes from anyone's repository, so any document type declaration is refused
+before anything is parsed (entities expand, an external DTD is read, and even
+an internal ``<!ATTLIST>`` default changes the kinematics: it would move every
+bare ``<origin/>``).  The values read are checked too: axes are normalised
+without overflow (a zero axis of a moving joint is refused), limits must be
+ordered, mimic multipliers and offsets finite, and an empty source is refused
+rather than taken for a path.
 """
 
 from __future__ import annotations
@@ -397,7 +402,8 @@ def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
 # -- parsing ----------------------------------------------------------------------------
 
 _DOCTYPE = re.compile(r"<!DOCTYPE", re.IGNORECASE)
-_DANGER = re.compile(r"<!ENTITY|\bSYSTEM\b|\bPUBLIC\b", re.IGNORECASE)
+_ENTITY = re.compile(r"<!ENTITY", re.IGNORECASE)
+_BOM = "\ufeff"
 
 
 def _decode(data: bytes) -> str:
@@ -415,23 +421,22 @@ def _decode(data: bytes) -> str:
 
 
 def _refuse_dtd(text: str, where: str) -> None:
-    """Refuse entity declarations, and a document type declaration that
-    declares entities or names an external DTD, before any parser sees the
-    document (nothing is expanded or read)."""
-    if re.search(r"<!ENTITY", text, re.IGNORECASE):
+    """Refuse any document type declaration and any entity declaration before
+    a parser sees the document (nothing is expanded, read or defaulted).
+
+    A DTD is never harmless in a URDF: entities expand (to a billion laughs,
+    or to a local file's contents), an external DTD is fetched, and the
+    attribute defaults of an internal ``<!ATTLIST>`` are applied by the
+    parser, so that ``<!ATTLIST origin xyz CDATA "5 6 7">`` would move every
+    bare ``<origin/>``.  URDFs have no DTD: none is needed to read one.
+    """
+    if _ENTITY.search(text):
         raise ValueError(f"{where}: entity declarations are refused (entity expansion is "
                          f"not allowed in a URDF)")
-    m = _DOCTYPE.search(text)
-    if m is None:
-        return
-    end = text.find(">", m.start())
-    bracket = text.find("[", m.start())
-    if bracket != -1 and (end == -1 or bracket < end):
-        end = text.find("]", bracket)       # the internal subset
-    decl = text[m.start():] if end == -1 else text[m.start():end + 1]
-    if _DANGER.search(decl):
-        raise ValueError(f"{where}: a document type declaration with entities or an "
-                         f"external DTD is refused")
+    if _DOCTYPE.search(text):
+        raise ValueError(f"{where}: a document type declaration (<!DOCTYPE ...>) is refused: "
+                         f"its entities, external DTD or attribute defaults would change "
+                         f"what the URDF says; remove it")
 
 
 def _floats(elem: ET.Element, attr: str, n: int, default: tuple[float, ...],
@@ -454,6 +459,25 @@ def _name(elem: ET.Element, what: str) -> str:
     if not name:
         raise ValueError(f"{what} has no name")
     return name
+
+
+def _unit_axis(xyz: tuple[float, ...], moving: bool, what: str) -> npt.NDArray[np.float64]:
+    """``xyz`` (finite, from ``_floats``) scaled to unit length.
+
+    Scaled by its largest magnitude first, so that the norm neither
+    overflows (``1e200 0 0``, whose square is inf) nor underflows
+    (``1e-200 0 0``): after scaling the largest component is 1 and the norm
+    is in [1, sqrt(3)].  A zero axis is refused for a joint that moves (it
+    has no direction) and kept as given for one that does not.
+    """
+    axis = np.array(xyz, dtype=np.float64)
+    big = float(np.max(np.abs(axis)))
+    if big == 0.0:
+        if moving:
+            raise ValueError(f"{what}: <axis xyz> is zero: a moving joint needs a direction")
+        return axis
+    axis = axis / big
+    return axis / float(np.linalg.norm(axis))
 
 
 def _parse_joint(e: ET.Element) -> Joint:
@@ -479,17 +503,16 @@ def _parse_joint(e: ET.Element) -> Joint:
     axis = np.array([1.0, 0.0, 0.0])
     el = e.find("axis")
     if el is not None:
-        axis = np.array(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what))
-    norm = float(np.linalg.norm(axis))
-    if jtype in _MOVING and norm == 0.0:
-        raise ValueError(f"{what}: <axis xyz> is zero")
-    if norm > 0.0:
-        axis = axis / norm
+        axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _MOVING,
+                          what)
     lower, upper = -math.inf, math.inf
     el = e.find("limit")
     if el is not None and jtype != "continuous":
         (lower,) = _floats(el, "lower", 1, (-math.inf,), what)
         (upper,) = _floats(el, "upper", 1, (math.inf,), what)
+        if lower > upper:
+            raise ValueError(f"{what}: <limit lower={el.get('lower')!r} "
+                             f"upper={el.get('upper')!r}> has lower > upper")
     mimic = None
     el = e.find("mimic")
     if el is not None:
@@ -502,20 +525,35 @@ def _parse_joint(e: ET.Element) -> Joint:
     return Joint(name, jtype, ends[0], ends[1], origin, axis, lower, upper, mimic)
 
 
+def _xml_text(source: str) -> str | None:
+    """The XML of a string source, or None when it is a path.
+
+    XML is what starts with ``<`` once leading whitespace and a byte-order
+    mark are stripped (an editor may leave a BOM, before or after blank
+    lines); an empty or blank string is neither, and is refused: opened as a
+    path it would only say "file not found"."""
+    text = source.lstrip().removeprefix(_BOM).lstrip()
+    if not text:
+        raise ValueError("empty URDF: the source string is empty or only whitespace")
+    return text if text.startswith("<") else None
+
+
 def _read_source(source: Any) -> tuple[str | bytes, str]:
     """(document for the parser, where) from a path or an XML string; the
     DTD check runs on the text before it is returned."""
-    if isinstance(source, os.PathLike) or (isinstance(source, str)
-                                           and not source.lstrip().startswith("<")):
+    text = _xml_text(source) if isinstance(source, str) else None
+    if isinstance(source, os.PathLike) or (isinstance(source, str) and text is None):
         path = os.fspath(source)
         if not isinstance(path, str):
             raise TypeError("a URDF path must be a str or os.PathLike of str")
         with open(path, "rb") as f:
             data = f.read()
-        _refuse_dtd(_decode(data), path)
+        decoded = _decode(data)
+        if not decoded.lstrip().removeprefix(_BOM).strip():
+            raise ValueError(f"{path}: empty URDF: the file is empty or only whitespace")
+        _refuse_dtd(decoded, path)
         return data, path           # expat reads the encoding declaration
-    if isinstance(source, str):
-        text = source.lstrip()
+    if text is not None:
         _refuse_dtd(text, "URDF string")
         return text, "URDF string"
     raise TypeError(f"source must be a path or a URDF XML string, got {type(source).__name__}")
@@ -553,7 +591,7 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
     ----------
     source : str or os.PathLike
         A path, or the URDF XML itself (a string that starts with ``<`` once
-        leading whitespace is stripped).
+        leading whitespace and a byte-order mark are stripped).
     parent : Coordsys or WCS
         Where the root link goes (with the identity); a Rigid3 frame.
 
@@ -563,13 +601,26 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
     Raises
     ------
     ValueError
-        Bad URDF, naming the element: malformed XML, a document type
-        declaration with entities or an external DTD (refused before
-        parsing), no ``<robot>``, duplicate link or joint names, a joint
-        naming an unknown link, a link with two parent joints, a cycle, no
-        root or several roots, a zero axis, a non-numeric or non-finite
-        attribute, a mimic of an unknown joint, of a mimic, of a fixed,
+        Bad URDF, naming the element: an empty or blank source (string or
+        file), malformed XML, any document type declaration (``<!DOCTYPE``,
+        refused before parsing: its entities, external DTD or attribute
+        defaults would change the document), no ``<robot>``, duplicate link
+        or joint names, a joint naming an unknown link, a link with two
+        parent joints, a cycle, no root or several roots, a zero axis on a
+        moving joint, ``<limit>`` with ``lower > upper``, a non-numeric or
+        non-finite attribute (mimic ``multiplier`` and ``offset``
+        included), a mimic of an unknown joint, of a mimic, of a fixed,
         floating or planar joint, or a mimic on a joint that does not move.
+    TypeError
+        ``source`` is neither a path nor a string; ``parent`` is not a
+        Rigid3 frame.
+    FileNotFoundError
+        A path that does not exist.
+
+    Notes
+    -----
+    Axes are normalised after scaling by their largest component, so that
+    any finite axis gives a unit one (``1e200 0 0`` is ``1 0 0``).
 
     Examples
     --------

@@ -4,8 +4,8 @@ Link poses are checked against an independent forward kinematics written here
 with SciPy rotations (``origin @ motion(q)`` per joint, composed root first);
 the cross-checks against Pinocchio and pytransform3d on real robots are in
 ``test_urdf_crosscheck.py``.  The bad-URDF matrix checks each refusal names
-the element, and the untrusted-input tests that a DTD with entities is
-refused before the XML parser is even called.
+the element, and the untrusted-input tests that a DTD is refused before the
+XML parser is even called (more in ``test_hostile_input.py``).
 """
 
 import copy
@@ -342,10 +342,11 @@ def test_untrusted_dtd_refused_before_parsing(tmp_path):
             load_urdf(path)
 
 
-def test_plain_doctype_is_accepted():
-    m = load_urdf('<?xml version="1.0"?><!DOCTYPE robot><robot name="r"><link name="a"/></robot>')
-    assert m.names == ["a"] and m.nq == 0
-    np.testing.assert_array_equal(m.poses(np.zeros(0)), np.eye(4)[None])
+@pytest.mark.usefixtures("no_parser")
+def test_any_doctype_is_refused():
+    # Even a declaration with nothing in it: a URDF has no use for one.
+    with pytest.raises(ValueError, match=r"document type declaration \(<!DOCTYPE"):
+        load_urdf('<?xml version="1.0"?><!DOCTYPE robot><robot name="r"><link name="a"/></robot>')
 
 
 def test_exported():

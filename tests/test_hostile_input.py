@@ -1,0 +1,231 @@
+"""Hostile input: what the library refuses, and what it must still get right
+(docs/design.md, "Errors and status codes").
+
+Every refusal is checked three ways: the exception type, a message naming
+what was wrong, and an object unchanged afterwards.  The inputs are the ones
+an untrusted or careless caller sends: a URDF with a DTD or absurd numbers,
+an array where one stamp belongs, stamps of odd dtypes or at the ends of the
+double range, a stamped value through a present-time mapping, Ctrl-C during
+a very large map, and a copy constructor given the options of a child.
+"""
+
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import ninpos
+from ninpos import (
+    Affine3,
+    Offset3,
+    Rigid2,
+    Rigid3,
+    load_urdf,
+)
+
+ARM = Path(ninpos.__file__).parent / "data" / "arm.urdf"
+TRAITS = [Rigid3, Affine3, Offset3, Rigid2]
+
+
+def urdf(joints="", links=("a", "b"), prolog=""):
+    body = "".join(f'<link name="{n}"/>' for n in links)
+    return f'{prolog}<robot name="r">{body}{joints}</robot>'
+
+
+def joint(name="j", jtype="revolute", parent="a", child="b", inner=""):
+    return (f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/>'
+            f'<child link="{child}"/>{inner}</joint>')
+
+
+def trans(x, tr=Rigid3):
+    """A translation by ``x`` along the first axis, in ``tr``'s tf_data_type."""
+    if tr is Offset3:
+        return np.array([x, 0.0, 0.0])
+    m = np.eye(3 if tr is Rigid2 else 4)
+    m[0, -1] = x
+    return m
+
+
+def snapshot(*frames):
+    """What a rejected call must leave alone: each frame's tf and samples."""
+    return [(cs.tf.copy(), *(a.copy() for a in cs.history())) for cs in frames]
+
+
+def assert_same(before, frames):
+    for (tf, stamps, tfs), cs in zip(before, frames, strict=True):
+        np.testing.assert_array_equal(cs.tf, tf)
+        np.testing.assert_array_equal(cs.history()[0], stamps)
+        np.testing.assert_array_equal(cs.history()[1], tfs)
+
+
+@pytest.fixture
+def no_parser(monkeypatch):
+    """Any call into the XML parser fails the test: refusals come first."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the XML parser was called")
+    monkeypatch.setattr(ET, "fromstring", refuse)
+    monkeypatch.setattr(ET, "XMLParser", refuse)
+
+
+# -- URDF: document type declarations ---------------------------------------------------
+
+ATTLIST = '<!DOCTYPE robot [<!ATTLIST origin xyz CDATA "5 6 7">]>'
+BARE_ORIGIN = urdf(joint("j", "fixed", inner="<origin/>"))
+
+
+def test_an_attlist_default_would_move_a_bare_origin():
+    # The threat itself, shown with the standard parser: the DTD's default
+    # is applied to <origin/>, which then says xyz="5 6 7".
+    root = ET.fromstring(ATTLIST + BARE_ORIGIN)
+    assert root.find("joint/origin").get("xyz") == "5 6 7"
+    # Without the DTD the joint is at the identity.
+    m = load_urdf(BARE_ORIGIN)
+    np.testing.assert_array_equal(m.joints[0].origin, np.eye(4))
+
+
+@pytest.mark.usefixtures("no_parser")
+@pytest.mark.parametrize("prolog", [
+    ATTLIST,
+    ATTLIST.lower(),
+    '<?xml version="1.0"?>\n<!-- a comment -->\n' + ATTLIST,
+    '<!DocType robot>',
+    '<!DOCTYPE robot [<!ELEMENT robot ANY>]>',
+    '<!DOCTYPE robot SYSTEM "robot.dtd">',
+], ids=["attlist", "lower-case", "after-declaration-and-comment", "mixed-case-empty",
+        "element-decl", "external"])
+def test_any_doctype_is_refused_before_parsing(prolog, tmp_path):
+    doc = prolog + BARE_ORIGIN
+    with pytest.raises(ValueError, match=r"URDF string: a document type declaration"):
+        load_urdf(doc)
+    with pytest.raises(ValueError, match=r"URDF string: a document type declaration"):
+        load_urdf("\ufeff" + doc)
+    for data in (doc.encode(), doc.encode("utf-16"), b"\xef\xbb\xbf" + doc.encode()):
+        path = tmp_path / "dtd.urdf"
+        path.write_bytes(data)
+        with pytest.raises(ValueError, match=re.escape(str(path)) + ": a document type"):
+            load_urdf(path)
+
+
+@pytest.mark.usefixtures("no_parser")
+def test_entities_are_still_refused():
+    with pytest.raises(ValueError, match="entity declarations are refused"):
+        load_urdf(urdf(prolog='<!DOCTYPE robot [<!ENTITY x "y">]>'))
+
+
+# -- URDF: axes --------------------------------------------------------------------------
+
+def rotation_part_is_rigid(poses):
+    for m in poses.reshape(-1, 4, 4):
+        r = m[:3, :3]
+        np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
+        assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_array_equal(m[3], [0.0, 0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("xyz, unit", [
+    ("1e200 0 0", [1.0, 0.0, 0.0]),              # its square overflows
+    ("-1e308 0 0", [-1.0, 0.0, 0.0]),
+    ("0 1e200 1e200", [0.0, 2 ** -0.5, 2 ** -0.5]),
+    ("1e-320 0 0", [1.0, 0.0, 0.0]),             # subnormal: its square underflows
+    ("0 0 3e-200", [0.0, 0.0, 1.0]),
+], ids=["1e200", "-1e308", "two-big", "subnormal", "tiny"])
+def test_extreme_axes_normalise_to_a_unit_axis(xyz, unit):
+    m = load_urdf(urdf(joint(inner=f'<axis xyz="{xyz}"/>')))
+    axis = m.joints[0].axis
+    np.testing.assert_allclose(axis, unit, rtol=0, atol=1e-15)
+    assert np.linalg.norm(axis) == pytest.approx(1.0, abs=1e-15)
+    q = 0.7
+    m.set_q([q])
+    ref = Rotation.from_rotvec(np.array(unit) * q).as_matrix()
+    np.testing.assert_allclose(m.poses()[1][:3, :3], ref, atol=1e-12)
+    rotation_part_is_rigid(m.poses())
+    rotation_part_is_rigid(m.poses(np.linspace(-3, 3, 7)[:, None]))
+
+
+def test_prismatic_extreme_axis_moves_by_the_value():
+    m = load_urdf(urdf(joint(jtype="prismatic", inner='<axis xyz="0 1e300 0"/>')))
+    m.set_q([0.25])
+    np.testing.assert_array_equal(m.poses()[1][:3, 3], [0.0, 0.25, 0.0])
+
+
+@pytest.mark.parametrize("xyz", ["inf 0 0", "1e400 0 0", "0 nan 0", "-inf 1 1"])
+def test_non_finite_axes_are_refused(xyz):
+    with pytest.raises(ValueError, match=r"joint 'j': <axis xyz=.*> must be 3 finite numbers"):
+        load_urdf(urdf(joint(inner=f'<axis xyz="{xyz}"/>')))
+
+
+@pytest.mark.parametrize("jtype", ["revolute", "continuous", "prismatic"])
+def test_zero_axis_of_a_moving_joint_is_refused(jtype):
+    with pytest.raises(ValueError, match=r"joint 'j': <axis xyz> is zero"):
+        load_urdf(urdf(joint(jtype=jtype, inner='<axis xyz="0 0 0"/>')))
+
+
+def test_zero_axis_of_a_fixed_joint_is_kept():
+    m = load_urdf(urdf(joint(jtype="fixed", inner='<axis xyz="0 -0 0"/>')))
+    np.testing.assert_array_equal(m.joints[0].axis, [0.0, 0.0, 0.0])
+    assert m.nq == 0
+
+
+# -- URDF: limits and mimics -------------------------------------------------------------
+
+@pytest.mark.parametrize("jtype", ["revolute", "prismatic"])
+def test_lower_above_upper_is_refused(jtype):
+    doc = urdf(joint("elbow", jtype, inner='<limit lower="1.5" upper="-1.5"/>'))
+    with pytest.raises(ValueError, match=r"joint 'elbow': <limit lower='1.5' upper='-1.5'> "
+                                         r"has lower > upper"):
+        load_urdf(doc)
+
+
+def test_equal_limits_and_one_sided_limits_load():
+    m = load_urdf(urdf(joint(inner='<limit lower="0.5" upper="0.5"/>')))
+    assert (m.lower[0], m.upper[0]) == (0.5, 0.5)
+    m = load_urdf(urdf(joint(inner='<limit lower="2"/>')))
+    assert (m.lower[0], m.upper[0]) == (2.0, np.inf)
+
+
+@pytest.mark.parametrize("attr", ["multiplier", "offset"])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e999"])
+def test_non_finite_mimic_multiplier_or_offset_is_refused(attr, value):
+    doc = urdf(joint("j1") + joint("j2", parent="b", child="c",
+                                   inner=f'<mimic joint="j1" {attr}="{value}"/>'),
+               links=("a", "b", "c"))
+    with pytest.raises(ValueError, match=rf"joint 'j2': <mimic {attr}='{value}'> must be 1 "
+                                         rf"finite number"):
+        load_urdf(doc)
+
+
+# -- URDF: sources -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("src", ["", " ", "\n\t \r\n", "\ufeff", " \ufeff \n"])
+def test_empty_string_is_an_empty_urdf_not_a_path(src):
+    with pytest.raises(ValueError, match="empty URDF"):
+        load_urdf(src)
+
+
+@pytest.mark.parametrize("data", [b"", b"  \n\t", b"\xef\xbb\xbf", "\n".encode("utf-16")],
+                         ids=["empty", "blank", "bom-only", "utf16-blank"])
+def test_empty_file_is_an_empty_urdf(tmp_path, data):
+    path = tmp_path / "empty.urdf"
+    path.write_bytes(data)
+    for src in (path, str(path)):
+        with pytest.raises(ValueError, match=re.escape(str(path)) + ": empty URDF"):
+            load_urdf(src)
+
+
+def test_missing_file_is_still_file_not_found(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        load_urdf(tmp_path / "missing.urdf")
+
+
+@pytest.mark.parametrize("lead", ["\ufeff", "\n  \ufeff", "\ufeff\n\n  ", " \ufeff "])
+def test_string_with_a_byte_order_mark_is_xml(lead):
+    text = ARM.read_text()
+    m = load_urdf(lead + text)
+    ref = load_urdf(ARM)
+    assert m.names == ref.names and m.joint_names == ref.joint_names
+    np.testing.assert_array_equal(m.poses(), ref.poses())
+
+
