@@ -25,6 +25,8 @@ from cpython.long cimport PyLong_AsLongAndOverflow
 
 import operator
 
+import numpy as np
+
 from ninpos._kernels cimport (
     POS_ERR_ARG,
     POS_ERR_HOP_LIMIT,
@@ -39,6 +41,8 @@ from ninpos._kernels cimport (
     POS_ORTHO_TOL,
     tf_ortho_deviation,
 )
+
+from ninpos.traits cimport real_dtype
 
 from ninpos.errors import ExtrapolationError, HopLimitExceededError
 
@@ -133,19 +137,43 @@ cdef int raise_extrapolation(str what, object frame, object stamp, object oldest
 
 
 cdef double as_stamp(object stamp, str what) except? -1.0:
-    """``stamp`` as a finite C double: a real number (not a bool); NaN or inf
-    raise ``ValueError``."""
+    """``stamp`` as a finite C double: one real number of seconds.
+
+    A Python float or int, or a NumPy scalar or 0-d array of a dtype that
+    transforms accept (``traits.real_dtype``: integers, float32, float64).
+    ``TypeError`` for a bool, another dtype, a masked array, or an array of
+    stamps (a list, a tuple or an ndarray of ``ndim >= 1``: one stamp was
+    expected, however many it holds); ``ValueError`` for NaN or inf.
+    """
     cdef double t
-    if isinstance(stamp, bool):
-        raise TypeError(f"{what} must be a real number of seconds, got bool")
-    try:
-        t = stamp
-    except TypeError:
-        raise TypeError(f"{what} must be a real number of seconds, got "
-                        f"{type(stamp).__name__}") from None
+    if type(stamp) is float or type(stamp) is int:
+        t = stamp                   # the common cases: no other check
+    else:
+        t = _other_stamp(stamp, what)
     if not (t - t == 0.0):
         raise ValueError(f"{what} must be finite, got {t!r}")
     return t
+
+
+cdef double _other_stamp(object stamp, str what) except? -1.0:
+    """The checks of ``as_stamp`` for anything but a float."""
+    if isinstance(stamp, bool) or isinstance(stamp, np.bool_):
+        raise TypeError(f"{what} must be a real number of seconds, got bool")
+    if isinstance(stamp, (list, tuple)) or (isinstance(stamp, np.ndarray) and stamp.ndim >= 1):
+        shape = (f"of shape {np.shape(stamp)}" if isinstance(stamp, np.ndarray)
+                 else f"of length {len(stamp)}")
+        raise TypeError(f"{what}: one stamp was expected, an array was given "
+                        f"({type(stamp).__name__} {shape})")
+    if isinstance(stamp, np.ma.MaskedArray):
+        raise TypeError(f"{what} must be a real number of seconds, got a masked array")
+    if isinstance(stamp, (np.ndarray, np.generic)) and not real_dtype(stamp.dtype):
+        raise TypeError(f"{what} must be a real number of seconds (integer, float32 or "
+                        f"float64), got dtype {stamp.dtype}")
+    try:
+        return stamp
+    except TypeError:
+        raise TypeError(f"{what} must be a real number of seconds, got "
+                        f"{type(stamp).__name__}") from None
 
 
 def _check_stamp(stamp, what="stamp"):

@@ -42,7 +42,7 @@ from ninpos._status cimport (
     as_hop_limit,
     raise_status,
 )
-from ninpos.traits cimport Traits, traits_of_kind
+from ninpos.traits cimport Traits, real_dtype, traits_of_kind
 
 from copy import deepcopy
 
@@ -149,12 +149,25 @@ cdef int _time_travel(CoordTf t, Coordsys src, Coordsys dst, long limit, object 
 
 
 cdef object _stamps_array(object stamps):
-    """``stamps`` as a new C-contiguous 1-D float64 array of finite values."""
+    """``stamps`` as a new C-contiguous 1-D float64 array of finite values.
+
+    The dtype rule is the one of transforms (``traits.real_dtype``):
+    integers, float32 and float64; float16, long double, complex, bool,
+    object, strings and datetimes raise ``TypeError``, as does a masked
+    array (its mask would be dropped: a masked stamp is no time).  Not 1-D,
+    NaN or inf raise ``ValueError``.
+    """
+    if isinstance(stamps, np.ma.MaskedArray):
+        raise TypeError("stamps must be a plain array, got a masked array (its mask would "
+                        "be ignored): pass stamps.compressed() or the stamps to use")
     try:
         arr = np.asarray(stamps)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"stamps must be a 1-D array of finite floats: {exc}") from None
-    if arr.ndim != 1 or arr.dtype.kind not in "iuf":
+    if not real_dtype(arr.dtype):
+        raise TypeError(f"stamps must be real numbers (integer, float32 or float64), got "
+                        f"dtype {arr.dtype}")
+    if arr.ndim != 1:
         raise ValueError(f"stamps must be a 1-D array of finite floats, got "
                          f"{arr.ndim}-D {arr.dtype}")
     arr = np.array(arr, dtype=np.float64, order="C")   # a copy: read without the GIL

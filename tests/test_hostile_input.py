@@ -11,20 +11,28 @@ a very large map, and a copy constructor given the options of a child.
 
 import re
 import xml.etree.ElementTree as ET
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 import ninpos
 from ninpos import (
+    WCS,
     Affine3,
+    Coordsys,
+    Frames,
     Offset3,
     Rigid2,
     Rigid3,
     load_urdf,
+    mapCS,
+    tf_series,
 )
+
+from helpers import random_tf
 
 ARM = Path(ninpos.__file__).parent / "data" / "arm.urdf"
 TRAITS = [Rigid3, Affine3, Offset3, Rigid2]
@@ -227,5 +235,181 @@ def test_string_with_a_byte_order_mark_is_xml(lead):
     ref = load_urdf(ARM)
     assert m.names == ref.names and m.joint_names == ref.joint_names
     np.testing.assert_array_equal(m.poses(), ref.poses())
+
+
+# -- one stamp where one is expected -----------------------------------------------------
+
+ARRAYS = [[1.0], (1.0,), [1.0, 2.0], np.array([1.0]), np.array([[1.0]]), np.array([1.0, 2.0]),
+          np.zeros(0)]
+ARRAY_IDS = ["list1", "tuple1", "list2", "ndarray1", "ndarray11", "ndarray2", "empty"]
+
+
+def stamped_frame():
+    a = Coordsys(WCS, trans(0.0), name="a")
+    a.set_tf(trans(0.0), 0.0)
+    a.set_tf(trans(2.0), 2.0)
+    return a
+
+
+@pytest.mark.parametrize("stamp", ARRAYS, ids=ARRAY_IDS)
+def test_an_array_where_one_stamp_is_expected_is_refused(stamp):
+    a = stamped_frame()
+    before = snapshot(a)
+    msg = r"stamp: one stamp was expected, an array was given \((list|tuple|ndarray) "
+    calls = [lambda: a.set_tf(trans(1.0), stamp), lambda: a.tf_at(stamp),
+             lambda: mapCS(a, WCS, stamp=stamp), lambda: a.point(stamp=stamp),
+             lambda: a.cloud(np.zeros((1, 3)), stamp=stamp)]
+    for call in calls:
+        with pytest.raises(TypeError, match=msg):
+            call()
+    assert_same(before, [a])
+    fr = Frames()
+    fr.set("a", "world", trans(0.0), stamp=0.0)
+    fr.set("a", "world", trans(2.0), stamp=2.0)
+    before = snapshot(fr["a"])
+    with pytest.raises(TypeError, match=msg):
+        fr.set("a", "world", trans(1.0), stamp=stamp)
+    with pytest.raises(TypeError, match=msg):
+        fr.lookup("world", "a", stamp=stamp)
+    with pytest.raises(TypeError, match=msg):
+        fr.can_lookup("world", "a", stamp=stamp)
+    assert_same(before, [fr["a"]])
+    arm = load_urdf(ARM)
+    with pytest.raises(TypeError, match=msg):
+        arm.set_q(np.zeros(arm.nq), stamp=stamp)
+    assert all(len(arm[n].history()[0]) == 0 for n in arm.names)
+
+
+@pytest.mark.parametrize("stamp", [1, np.float64(1.0), np.float32(1.0), np.int64(1),
+                                   np.uint8(1), np.array(1.0), np.array(1, dtype=np.int32)],
+                         ids=["int", "f8", "f4", "i8", "u1", "0d-f8", "0d-i4"])
+def test_scalars_and_zero_d_arrays_of_real_dtype_are_one_stamp(stamp):
+    a = stamped_frame()
+    np.testing.assert_array_equal(a.tf_at(stamp), trans(1.0))
+    np.testing.assert_array_equal(mapCS(a, WCS, stamp=stamp).tf, trans(1.0))
+    assert mapCS(a, WCS, stamp=stamp).stamp == 1.0
+    assert a.set_tf(trans(1.5), stamp)
+    np.testing.assert_array_equal(a.history()[0], [0.0, 1.0, 2.0])
+
+
+@pytest.mark.parametrize("stamp", [np.float16(1.0), np.longdouble(1.0), np.complex128(1.0),
+                                   np.bool_(True), np.array(1.0, dtype=object),
+                                   np.datetime64(1, "s"), np.array(1.0, dtype=np.float16),
+                                   np.ma.masked_array(1.0), np.ma.masked],
+                         ids=["f2", "longdouble", "c16", "bool", "0d-object", "datetime64",
+                              "0d-f2", "masked", "masked-constant"])
+def test_one_stamp_of_a_refused_dtype(stamp):
+    a = stamped_frame()
+    before = snapshot(a)
+    for call in (lambda: a.set_tf(trans(1.0), stamp), lambda: a.tf_at(stamp),
+                 lambda: mapCS(a, WCS, stamp=stamp)):
+        with pytest.raises(TypeError, match=r"stamp must be a real number of seconds"):
+            call()
+    assert_same(before, [a])
+
+
+# -- arrays of stamps --------------------------------------------------------------------
+
+@pytest.mark.parametrize("stamps, dtype", [
+    (np.array([0.5, 1.0], dtype=np.float16), "float16"),
+    (np.array([0.5, 1.0], dtype=np.longdouble), "float128|longdouble"),
+    (np.array([0.5, 1.0], dtype=np.complex128), "complex128"),
+    (np.array([0.5, 1.0], dtype=object), "object"),
+    (np.array([True, False]), "bool"),
+    (np.array(["0.5", "1.0"]), "<U3"),
+    (["0.5"], "<U3"),
+    ([0.5j], "complex128"),
+    (np.array([1, 2], dtype="datetime64[s]"), r"datetime64\[s\]"),
+    (np.array([1, 2], dtype="timedelta64[s]"), r"timedelta64\[s\]"),
+], ids=["f2", "longdouble", "c16", "object", "bool", "str", "str-list", "complex-list",
+        "datetime64", "timedelta64"])
+def test_stamp_arrays_refuse_the_dtypes_transforms_refuse(stamps, dtype):
+    a = stamped_frame()
+    before = snapshot(a)
+    out = np.full((len(stamps), 4, 4), 7.0)
+    with pytest.raises(TypeError, match=rf"stamps must be real numbers \(integer, float32 or "
+                                        rf"float64\), got dtype ({dtype})"):
+        tf_series(a, WCS, stamps, out=out)
+    np.testing.assert_array_equal(out, 7.0)
+    assert_same(before, [a])
+    # The same dtypes as transforms: refused there too, with TypeError.
+    if np.asarray(stamps).dtype.kind not in "MmU":
+        with pytest.raises(TypeError):
+            a.tf = np.eye(4).astype(np.asarray(stamps).dtype)
+
+
+def test_masked_stamp_arrays_are_refused():
+    a = stamped_frame()
+    stamps = np.ma.masked_array([0.5, 99.0], mask=[False, True])
+    out = np.full((2, 4, 4), 7.0)
+    with pytest.raises(TypeError, match="stamps must be a plain array, got a masked array"):
+        tf_series(a, WCS, stamps, out=out)
+    np.testing.assert_array_equal(out, 7.0)
+    np.testing.assert_array_equal(tf_series(a, WCS, stamps.compressed()), [trans(0.5)])
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.uint16, np.float32, np.float64])
+def test_stamp_arrays_of_real_dtypes_are_used_as_float64(dtype):
+    a = stamped_frame()
+    stamps = np.array([0, 1, 2], dtype=dtype)
+    np.testing.assert_array_equal(tf_series(a, WCS, stamps),
+                                  [trans(0.0), trans(1.0), trans(2.0)])
+
+
+# -- interpolation at the ends of the double range ---------------------------------------
+
+BIG = 1.5e308
+
+
+def extreme_frame(tr, tf0, tf1, t0=-BIG, t1=BIG):
+    a = Coordsys(WCS, tf0, traits=tr, name="far")
+    a.cache_time = float("inf")
+    a.set_tf(tf0, t0)
+    a.set_tf(tf1, t1)
+    return a
+
+
+@pytest.mark.parametrize("tr", TRAITS, ids=lambda t: t.name)
+def test_midpoint_of_stamps_at_the_ends_of_the_double_range(tr):
+    rng = np.random.default_rng(17)
+    tf0, tf1 = random_tf(tr, rng), random_tf(tr, rng)
+    far = extreme_frame(tr, tf0, tf1)
+    near = extreme_frame(tr, tf0, tf1, -1.0, 1.0)
+    # u = 1/2 exactly at 0, as between -1 and 1: the same bits.
+    for got in (far.tf_at(0.0), mapCS(far, WCS, stamp=0.0).tf, tf_series(far, WCS, [0.0])[0]):
+        assert np.isfinite(got).all()
+        np.testing.assert_array_equal(got, near.tf_at(0.0))
+    if tr is Rigid3:    # and that is SciPy's slerp halfway
+        mid = Slerp([0.0, 1.0], Rotation.from_matrix([tf0[:3, :3], tf1[:3, :3]]))(0.5)
+        np.testing.assert_allclose(far.tf_at(0.0)[:3, :3], mid.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(far.tf_at(0.0)[:3, 3], (tf0[:3, 3] + tf1[:3, 3]) / 2,
+                                   atol=1e-12)
+
+
+@pytest.mark.parametrize("t", [-1.4e308, -1e300, -5e-324, 1.0, 1e307, 1.49e308])
+def test_fraction_at_the_ends_of_the_double_range_is_the_exact_one(t):
+    # Offset3: the translation is a + u (b - a); u is checked against the
+    # exact fraction rounded once (the plain formula overflows here).
+    far = extreme_frame(Offset3, np.zeros(3), np.array([1.0, 0.0, 0.0]))
+    u = float((Fraction(t) - Fraction(-BIG)) / (Fraction(BIG) - Fraction(-BIG)))
+    got = far.tf_at(t)[0]
+    assert np.isfinite(got)
+    assert got == pytest.approx(u, rel=1e-15, abs=0)
+
+
+def test_ordinary_stamps_keep_the_bits_of_the_plain_fraction():
+    rng = np.random.default_rng(5)
+    stamps = np.sort(rng.uniform(-1e3, 1e3, 40))
+    x = rng.normal(size=40)
+    a = Coordsys(WCS, np.zeros(3), traits=Offset3)
+    a.cache_time = float("inf")
+    for s, v in zip(stamps, x, strict=True):
+        a.set_tf([v, 0.0, 0.0], s)
+    ts = rng.uniform(stamps[0], stamps[-1], 200)
+    got = tf_series(a, WCS, ts)[:, 0]
+    k = np.searchsorted(stamps, ts, side="right") - 1
+    k = np.minimum(k, len(stamps) - 2)
+    u = (ts - stamps[k]) / (stamps[k + 1] - stamps[k])
+    np.testing.assert_array_equal(got, x[k] + u * (x[k + 1] - x[k]))
 
 

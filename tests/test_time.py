@@ -474,8 +474,11 @@ def test_tf_series_bad_stamps_and_out():
     a = Coordsys(WCS, np.eye(4))
     a.set_tf(trans(0.0), 0.0)
     a.set_tf(trans(1.0), 1.0)
-    for bad in ([[0.5]], [0.5, float("nan")], [float("inf")], ["a"], [0.5j], 0.5):
+    for bad in ([[0.5]], [0.5, float("nan")], [float("inf")], 0.5):
         with pytest.raises(ValueError, match="stamps"):
+            tf_series(a, WCS, bad)
+    for bad in (["a"], [0.5j]):     # dtypes transforms refuse: TypeError, as there
+        with pytest.raises(TypeError, match="stamps must be real numbers"):
             tf_series(a, WCS, bad)
     for out in (np.empty((2, 4, 4), dtype=np.float32), np.empty((3, 4, 4)),
                 np.empty((4, 4, 2)).transpose(2, 0, 1)):

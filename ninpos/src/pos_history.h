@@ -266,6 +266,20 @@ static inline void pos_interp_span(int kind, const double* a, const double* b,
     for (i = 0; i < 3; i++) out[4 * i + 3] = a[4 * i + 3] + u * (b[4 * i + 3] - a[4 * i + 3]);
 }
 
+/* The fraction (t - t0) / (t1 - t0) of the way from t0 to t1 (t0 < t < t1, all
+   finite).  t1 - t0 overflows to inf for stamps of opposite signs beyond
+   DBL_MAX / 2 (-1.5e308 and 1.5e308), which would make u 0 or NaN; then both
+   differences are taken of halved stamps, which cannot overflow.  Halving t0
+   and t1 is exact there (both are then above 1e292 in magnitude) and t loses
+   at most 2^-1075, nothing against a difference above DBL_MAX / 2.  Only the
+   overflowing case takes that branch: ordinary stamps keep the bits of the
+   plain formula. */
+static inline double pos_stamp_fraction(double t0, double t, double t1) {
+    const double d = t1 - t0;
+    if (d - d == 0.0) return (t - t0) / d;   /* d finite (t - t0 <= d: finite too) */
+    return (0.5 * t - 0.5 * t0) / (0.5 * t1 - 0.5 * t0);
+}
+
 /* -- the path of a stamped walk ------------------------------------------------------ */
 
 /* One node of a stamped walk: its samples (n of them, ascending), or, when n
@@ -304,7 +318,7 @@ static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* 
         hp->span_k = k;
     }
     pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
-                    hp->span, (t - s[k]) / (s[k + 1] - s[k]), scratch);
+                    hp->span, pos_stamp_fraction(s[k], t, s[k + 1]), scratch);
     return scratch;
 }
 
