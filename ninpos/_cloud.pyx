@@ -28,7 +28,12 @@ portable loop for both dtypes (same operations in the same order, no FMA).
 
 ``cloud_input`` and ``cloud_map`` are the Python boundary: they check dtype,
 shape and ``out`` once, then run the kernel inside ``with nogil:``, so other
-Python threads keep running while a large cloud is mapped.
+Python threads keep running while a large cloud is mapped.  A cloud of more
+than ``2**20`` rows is mapped in chunks of that many, with a check for
+signals under the GIL between two: Ctrl-C interrupts a map of 1e8 points
+within milliseconds (``KeyboardInterrupt``; ``out``, or the input in place,
+is then partly written, and no tree is changed).  Each row is mapped by the
+same arithmetic whatever chunk it falls in, so chunking changes no bit.
 
 Input dtypes: float32 and float64 in native byte order are used as they are
 (no copy).  Integer arrays (and nested sequences) are converted to float64
@@ -39,6 +44,8 @@ the caller should choose.
 
 cimport cython
 cimport numpy as cnp
+from cpython.exc cimport PyErr_CheckSignals
+from libc.string cimport memcpy
 
 import numpy as np
 
@@ -58,6 +65,11 @@ cdef extern from "ninpos/src/pos_cloud.h":
                           const float* c) noexcept nogil
 
 __all__ = ["check_cloud_array", "map_array"]
+
+cdef enum:
+    # Rows mapped between two checks for Ctrl-C: a few milliseconds of work,
+    # a multiple of every vector width (the bits do not depend on it).
+    _CHUNK = 1 << 20
 
 
 @cython.boundscheck(False)
@@ -157,6 +169,27 @@ cdef int cloud_kernel(const floating[:, :] src, floating[:, :] out, const double
     return 0
 
 
+cdef int _map_chunks(const floating[:, :] src, floating[:, :] out, const double* m, int d,
+                     bint vector) except -1:
+    """``cloud_kernel`` over the rows of ``src``, without the GIL, ``_CHUNK``
+    rows at a time, checking for signals (Ctrl-C) with the GIL between two:
+    a large map can be interrupted (``KeyboardInterrupt``, ``out`` partly
+    written).  A cloud of one chunk or less is one kernel call, as before."""
+    cdef Py_ssize_t n = src.shape[0], lo = 0, hi
+    if n <= _CHUNK:
+        with nogil:
+            cloud_kernel(src, out, m, d, vector)
+        return 0
+    while lo < n:
+        hi = min(lo + _CHUNK, n)
+        with nogil:
+            cloud_kernel(src[lo:hi], out[lo:hi], m, d, vector)
+        lo = hi
+        if lo < n:
+            PyErr_CheckSignals()     # raises what a signal handler raised
+    return 0
+
+
 cdef cnp.ndarray cloud_input(object x, int qdim, str what):
     """``x`` as an ``(N, qdim)`` float32/float64 array, without a copy when it is one.
 
@@ -222,8 +255,15 @@ cdef int _check_out(cnp.ndarray src, object out) except -1:
 cdef cnp.ndarray cloud_map(const double* m, int kind, cnp.ndarray src, bint vector,
                            object out):
     """Map the checked cloud array ``src`` (see ``cloud_input``) into ``out`` (None:
-    a new C-ordered array of its shape and dtype) and return ``out``."""
+    a new C-ordered array of its shape and dtype) and return ``out``.
+
+    In chunks (``_map_chunks``): Ctrl-C raises ``KeyboardInterrupt`` within a
+    chunk's time, leaving ``out`` partly written.  ``m`` is copied first, so
+    that every chunk uses the same transform whatever runs between chunks
+    (a signal handler, another thread updating a ``Bridge``)."""
     cdef int d = 2 if kind == POS_RIGID2 else 3
+    cdef double mc[16]
+    memcpy(mc, m, 16 * sizeof(double))
     cdef cnp.ndarray o
     if out is None:
         o = np.empty_like(src, order="C")
@@ -237,13 +277,11 @@ cdef cnp.ndarray cloud_map(const double* m, int kind, cnp.ndarray src, bint vect
     if src.dtype.itemsize == 8:
         s64 = src
         o64 = o
-        with nogil:
-            cloud_kernel(s64, o64, m, d, vector)
+        _map_chunks(s64, o64, mc, d, vector)
     else:
         s32 = src
         o32 = o
-        with nogil:
-            cloud_kernel(s32, o32, m, d, vector)
+        _map_chunks(s32, o32, mc, d, vector)
     return o
 
 

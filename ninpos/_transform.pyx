@@ -399,7 +399,10 @@ cdef class Mapping:
         out : ndarray, optional
             For arrays and clouds: an ``(N, d)`` writeable array of the input's
             dtype to write into (any strides); it may be the input array itself
-            (in place).
+            (in place).  A large cloud is mapped in chunks of ``2**20`` rows,
+            checking for Ctrl-C between them: an interrupted map raises
+            ``KeyboardInterrupt`` with ``out`` (or the input, in place) partly
+            written; no tree is changed.
 
         Returns
         -------

@@ -9,13 +9,16 @@ double range, a stamped value through a present-time mapping, Ctrl-C during
 a very large map, and a copy constructor given the options of a child.
 """
 
+import _thread
 import re
+import threading
 import xml.etree.ElementTree as ET
 from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.lib.stride_tricks import as_strided
 from scipy.spatial.transform import Rotation, Slerp
 
 import ninpos
@@ -411,5 +414,51 @@ def test_ordinary_stamps_keep_the_bits_of_the_plain_fraction():
     k = np.minimum(k, len(stamps) - 2)
     u = (ts - stamps[k]) / (stamps[k + 1] - stamps[k])
     np.testing.assert_array_equal(got, x[k] + u * (x[k + 1] - x[k]))
+
+
+# -- Ctrl-C during the map of a very large cloud -----------------------------------------
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_ctrl_c_interrupts_a_large_cloud_map(dtype):
+    # 4e9 points viewed on one point (stride 0, in and out): no memory, and
+    # far more work than the 0.2 s before the interrupt (seconds without it).
+    rng = np.random.default_rng(3)
+    a = Coordsys(WCS, random_tf(Rigid3, rng), name="a")
+    b = Coordsys(a, random_tf(Rigid3, rng), name="b")
+    before = snapshot(a, b)
+    n = 4 * 10**9
+    src = as_strided(np.ones(3, dtype=dtype), shape=(n, 3), strides=(0, np.dtype(dtype).itemsize),
+                     writeable=False)
+    buf = np.zeros(3, dtype=dtype)
+    out = as_strided(buf, shape=(n, 3), strides=(0, buf.itemsize), writeable=True)
+    cloud = b.cloud(src)
+    timer = threading.Timer(0.2, _thread.interrupt_main)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt) as err:
+            cloud.to(WCS, out=out)
+    finally:
+        timer.cancel()
+        timer.join()
+    # Raised inside the map (between two chunks), not after it returned.
+    frames = [Path(str(entry.path)).name for entry in err.traceback]
+    assert "_cloud.pyx" in frames, frames
+    assert_same(before, [a, b])
+    # What was written before the interrupt is the map of the point.
+    np.testing.assert_array_equal(buf, mapCS(b, WCS)(np.ones((1, 3), dtype=dtype))[0])
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("layout", ["C", "strided"])
+def test_chunked_maps_give_the_bits_of_row_by_row_maps(dtype, layout):
+    # More rows than one chunk (2**20), not a multiple of it.
+    rng = np.random.default_rng(8)
+    n = 2**20 * 2 + 12345
+    full = rng.normal(scale=50.0, size=(n, 4 if layout == "strided" else 3)).astype(dtype)
+    pts = full[:, :3]
+    t = mapCS(Coordsys(WCS, random_tf(Rigid3, rng)), WCS)
+    got = t(pts)
+    for lo in (0, 2**20 - 3, 2**20, 2**21 + 1, n - 5):
+        np.testing.assert_array_equal(got[lo:lo + 5], t(np.ascontiguousarray(pts[lo:lo + 5])))
 
 
