@@ -21,6 +21,7 @@ from ninpos._coordsys cimport (
     tfs_from_c,
 )
 from ninpos._node cimport (
+    Node,
     node_map_at,
     node_path,
     pos_hop,
@@ -382,6 +383,37 @@ cdef class Mapping:
         a = self.tf
         return a if dtype is None else a.astype(dtype, copy=False)
 
+    def _history_on_path(self):
+        """A frame on the path from ``src`` to ``dst`` (each end up to their
+        lowest common ancestor, locks ignored: the nodes a stamped walk reads)
+        that holds samples, as its label (``'name'`` or ``<unnamed>``), or
+        None when none does: a static path, whose transform is the same at
+        every time.  What decides whether a present-time mapping may map a
+        stamped value (``ninpos.values``)."""
+        cdef pos_node* pa = &self._src_node.c if self._src_node is not None else NULL
+        cdef pos_node* pb = &self._dst_node.c if self._dst_node is not None else NULL
+        cdef pos_hop buf[32]
+        cdef pos_hop* hops = buf
+        cdef Py_ssize_t na = 0, nb = 0, i, found = -1
+        cdef long no_limit = 2**62
+        cdef int rc = node_path(pa, pb, no_limit, buf, 32, &hops, &na, &nb)
+        if rc != POS_OK:
+            raise_status(rc, no_limit, "the path of a mapping")
+        for i in range(na + nb):
+            if hops[i].n > 0:
+                found = i
+                break
+        if hops != buf:
+            PyMem_RawFree(hops)
+        if found < 0:
+            return None
+        cdef Node n = self._src_node if found < na else self._dst_node
+        i = found if found < na else found - na
+        while i > 0:          # hop i of node_path: i parents up from its end
+            n = n.parent
+            i -= 1
+        return repr(n.name) if n.name is not None else "<unnamed>"
+
     def __call__(self, x, *, vector=False, out=None):
         """Map ``x`` from ``src`` to ``dst``.
 
@@ -415,7 +447,14 @@ cdef class Mapping:
         ValueError
             ``x`` is a value or cloud in another coordinate system than
             ``src``, has the wrong shape, or ``out`` is unsuitable (read-only,
-            wrong dtype or shape, overlapping the input without being it).
+            wrong dtype or shape, overlapping the input without being it);
+            ``x`` is a stamped value or cloud and the mapping is of another
+            time, or of the present (a ``Bridge``, a ``CoordTf`` of stamp
+            None) while a frame on the path holds samples: map it with
+            ``x.to(dst)`` or ``mapCS(src, dst, stamp=x.stamp)``.  A static
+            path maps a stamped value at any time, which keeps its stamp.
+        KeyboardInterrupt
+            Ctrl-C during the map of a large cloud (see ``out``).
         TypeError
             ``x`` has an unsupported dtype, or ``vector=`` was given with a
             value or cloud.

@@ -47,12 +47,22 @@ class _InCs:
 
     def _mapped_stamp(self, t):
         # The stamp of ``t(self)``: a stamped value maps only through a
-        # transform of its own time (or a present-time one).
+        # transform of its own time, or through a present-time one (a Bridge,
+        # a CoordTf of stamp None) on a static path, valid at every time.
         ts = getattr(t, "src_stamp", None)
         if self._stamp is not None and ts is not None and ts != self._stamp:
             raise ValueError(f"the {self._noun} is stamped {self._stamp!r}, the transform "
                              f"is of stamp {ts!r}")
         out = getattr(t, "stamp", None)
+        if out is None and self._stamp is not None:
+            held = t._history_on_path()
+            if held is not None:
+                noun = self._noun
+                raise ValueError(
+                    f"the {noun} is stamped {self._stamp!r} but this mapping is of the "
+                    f"present, and frame {held} on its path holds samples: the present is "
+                    f"not the {noun}'s time; map it with {noun}.to(dst) or "
+                    f"mapCS(src, dst, stamp={noun}.stamp)")
         return self._stamp if out is None else out
 
     @property
@@ -96,6 +106,11 @@ class CoordValue(_InCs):
     stamp : float, optional
         The time it was measured at (finite float seconds); None: the
         present.  ``to(other)`` maps it at that time and keeps the stamp.
+        A present-time mapping (a ``Bridge``, a ``mapCS`` without
+        ``stamp``) maps it only when no frame on its path holds samples (a
+        static path is the same at every time: the stamp is kept); otherwise
+        it raises ``ValueError`` naming ``value.to(dst)`` and
+        ``mapCS(src, dst, stamp=value.stamp)``.
 
     Notes
     -----
@@ -262,7 +277,10 @@ class CoordCloud(_InCs):
         Free vectors: mapped by the linear part only, never translated.
     stamp : float, optional
         The time it was measured at; None: the present.  ``to(other)`` maps
-        it at that time and keeps the stamp.
+        it at that time and keeps the stamp.  As for a ``CoordValue``, a
+        present-time mapping maps a stamped cloud only on a path where no
+        frame holds samples (``ValueError`` otherwise, nothing written into
+        ``out``).
 
     Notes
     -----

@@ -25,6 +25,7 @@ import ninpos
 from ninpos import (
     WCS,
     Affine3,
+    Bridge,
     Coordsys,
     Frames,
     Offset3,
@@ -414,6 +415,98 @@ def test_ordinary_stamps_keep_the_bits_of_the_plain_fraction():
     k = np.minimum(k, len(stamps) - 2)
     u = (ts - stamps[k]) / (stamps[k + 1] - stamps[k])
     np.testing.assert_array_equal(got, x[k] + u * (x[k + 1] - x[k]))
+
+
+# -- a stamped value through a present-time mapping --------------------------------------
+
+def tree_with_history():
+    """root (samples) -> a (static) -> leaf (static); root -> b (samples);
+    root -> c (static)."""
+    root = Coordsys(WCS, trans(0.0), name="root")
+    a = Coordsys(root, trans(1.0), name="a")
+    leaf = Coordsys(a, trans(10.0), name="leaf")
+    b = Coordsys(root, trans(100.0), name="b")
+    c = Coordsys(root, trans(-5.0), name="c")
+    for t in (0.0, 1.0, 2.0):
+        root.set_tf(trans(t), t)
+        b.set_tf(trans(100.0 + t), t)
+    return root, a, leaf, b, c
+
+
+def present_mappings(src, dst):
+    return {"Bridge": Bridge(src, dst), "mapCS": mapCS(src, dst),
+            "snapshot": Bridge(src, dst).snapshot()}
+
+
+@pytest.mark.parametrize("kind", ["Bridge", "mapCS", "snapshot"])
+def test_static_path_maps_a_stamped_value_and_keeps_its_stamp(kind):
+    root, a, leaf, b, c = tree_with_history()
+    t = present_mappings(leaf, a)[kind]
+    p = leaf.point([1.0, 2.0, 3.0], stamp=1.5)
+    q = t(p)
+    assert q.stamp == 1.5 and q.cs == a
+    np.testing.assert_array_equal(q.q, [11.0, 2.0, 3.0])
+    np.testing.assert_array_equal(q.q, p.to(a).q)
+    cl = leaf.cloud(np.ones((4, 3)), stamp=0.25)
+    mc = t(cl)
+    assert mc.stamp == 0.25
+    np.testing.assert_array_equal(mc.array, cl.to(a).array)
+    # Both ends under a moving common ancestor: the ancestor is not on the path.
+    t = present_mappings(leaf, c)[kind]
+    q = t(p)
+    assert q.stamp == 1.5 and q.cs == c
+    np.testing.assert_array_equal(q.q, [17.0, 2.0, 3.0])
+
+
+@pytest.mark.parametrize("kind", ["Bridge", "mapCS", "snapshot"])
+@pytest.mark.parametrize("ends", ["source-side", "destination-side", "both"])
+def test_path_with_history_refuses_a_stamped_value(kind, ends):
+    root, a, leaf, b, c = tree_with_history()
+    src, dst = {"source-side": (leaf, WCS), "destination-side": (WCS, leaf),
+                "both": (leaf, b)}[ends]
+    t = present_mappings(src, dst)[kind]
+    held = {"source-side": "'root'", "destination-side": "'root'", "both": "'b'"}[ends]
+    frames = [root, a, leaf, b, c]
+    before = snapshot(*frames)
+    p = src.point([1.0, 0.0, 0.0], stamp=1.5)
+    with pytest.raises(ValueError) as err:
+        t(p)
+    msg = str(err.value)
+    assert "stamped 1.5" in msg and f"frame {held}" in msg
+    assert "value.to(dst)" in msg and "mapCS(src, dst, stamp=value.stamp)" in msg
+    arr = np.ones((3, 3))
+    cl = src.cloud(arr.copy(), stamp=1.5)
+    out = np.full((3, 3), 7.0)
+    with pytest.raises(ValueError, match=re.escape("cloud.to(dst) or mapCS(src, dst, "
+                                                   "stamp=cloud.stamp)")):
+        t(cl, out=out)
+    np.testing.assert_array_equal(out, 7.0)
+    np.testing.assert_array_equal(cl.array, arr)
+    assert p.stamp == 1.5 and cl.stamp == 1.5
+    assert_same(before, frames)
+    # The two ways out map at the value's time.
+    q = p.to(dst)
+    assert q.stamp == 1.5
+    np.testing.assert_array_equal(q.q, mapCS(src, dst, stamp=p.stamp)(p).q)
+    # An unstamped value maps at the present as always.
+    assert t(src.point([1.0, 0.0, 0.0])).stamp is None
+
+
+def test_history_above_a_lock_still_counts():
+    root, a, leaf, b, c = tree_with_history()
+    with a:
+        assert a.locked
+        with pytest.raises(ValueError, match="frame 'root'"):
+            Bridge(leaf, WCS)(leaf.point(stamp=1.0))
+
+
+def test_unnamed_frame_with_history_is_labelled():
+    a = Coordsys(WCS, trans(0.0))
+    a.set_tf(trans(1.0), 1.0)
+    with pytest.raises(ValueError, match="frame <unnamed>"):
+        mapCS(a, WCS)(a.point(stamp=1.0))
+    a.clear_history()      # no samples left: a static path again
+    assert mapCS(a, WCS)(a.point(stamp=1.0)).stamp == 1.0
 
 
 # -- Ctrl-C during the map of a very large cloud -----------------------------------------

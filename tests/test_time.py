@@ -564,8 +564,12 @@ def test_stamped_values_refuse_to_mix_and_to_mismatched_transforms():
         mapCS(a, WCS, stamp=2.0)(p)
     with pytest.raises(ValueError, match="stamp"):
         mapCS(a, WCS, stamp=2.0)(a.cloud(np.zeros((1, 3)), stamp=1.0))
-    # present-time transforms map stamped values (the value keeps its stamp)
-    assert mapCS(a, WCS)(p).stamp == 1.0
+    # a present-time transform maps a stamped value only on a static path
+    # (which keeps the stamp); ``a`` holds samples
+    with pytest.raises(ValueError, match=r"value\.to\(dst\)"):
+        mapCS(a, WCS)(p)
+    s = Coordsys(WCS, trans(3.0))
+    assert mapCS(s, WCS)(s.point(stamp=1.0)).stamp == 1.0
     assert mapCS(a, WCS, stamp=1.0)(a.point()).stamp == 1.0
     assert p != a.point([1.0, 0.0, 0.0])
 
