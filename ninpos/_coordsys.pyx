@@ -230,9 +230,10 @@ cdef object coordsys_map_at(Coordsys src, Coordsys dst, long hop_limit, object s
                 for i in range(na + nb):
                     if hops[i].n == 0:
                         continue
-                    if hops[i].newest < hops[hi_i].newest or hops[hi_i].n == 0:
+                    # The empty-hop guard first: an empty hop's range is not read.
+                    if hops[hi_i].n == 0 or hops[i].newest < hops[hi_i].newest:
                         hi_i = i
-                    if hops[i].oldest > hops[lo_i].oldest or hops[lo_i].n == 0:
+                    if hops[lo_i].n == 0 or hops[i].oldest > hops[lo_i].oldest:
                         lo_i = i
                 raise ExtrapolationError(
                     f"{what}: stamp=\"latest\": the histories on the path share no time: "
@@ -297,6 +298,19 @@ cdef class Coordsys:
         ``Rigid3``); with a node or WCS-handle parent it must match the
         parent's.
 
+    Raises
+    ------
+    TypeError
+        ``parent``, ``name`` or ``traits`` of the wrong type; ``traits``
+        other than a ``parent``'s given with ``tf``; ``name=`` or
+        ``traits=`` given to the copy constructor (``Coordsys(other)``, other
+        a node or a WCS handle, without ``tf``), whatever ``traits`` is: the
+        message names the two ways out, ``Coordsys(parent, tf, name=...)``
+        for a child and ``Coordsys(other)`` for a copy.
+    ValueError
+        A bad ``tf`` (see the traits), or ``name=`` for a WCS handle
+        (``Coordsys(WCS, name=...)``: the world holds no name).
+
     Notes
     -----
     ``Coordsys(other)`` and ``copy.copy(other)`` clone the backend: same
@@ -341,6 +355,13 @@ cdef class Coordsys:
 
         if isinstance(parent, Coordsys) and not is_wcs_sentinel(parent):
             p = <Coordsys>parent
+            if tf is None and (name is not None or traits is not None):
+                # A copy constructor given options of a new child, whatever
+                # ``traits`` is (a mismatch is not a child at the identity).
+                raise TypeError(
+                    "Coordsys(other, name=..., traits=...) without tf would copy other; "
+                    "make a child with Coordsys(parent, tf, name=...), or a copy "
+                    "with Coordsys(other)")
             if traits is not None and traits is not coordsys_traits(p):
                 raise TypeError(f"traits={traits!r} does not match the parent's traits "
                                 f"{coordsys_traits(p)!r}")
@@ -351,12 +372,6 @@ cdef class Coordsys:
 
         if tf is None:
             # A copy of ``parent`` (or a WCS handle).
-            if p is not None and p.node is not None and (name is not None
-                                                         or traits is not None):
-                raise TypeError(
-                    "Coordsys(other, name=..., traits=...) without tf would copy other; "
-                    "make a child with Coordsys(parent, tf, name=...), or a copy "
-                    "with Coordsys(other)")
             if p is None or p.node is None:
                 if name is not None:
                     raise ValueError("a WCS handle has no backend to hold a name")

@@ -27,6 +27,7 @@ from ninpos import (
     Affine3,
     Bridge,
     Coordsys,
+    ExtrapolationError,
     Frames,
     Offset3,
     Rigid2,
@@ -555,3 +556,76 @@ def test_chunked_maps_give_the_bits_of_row_by_row_maps(dtype, layout):
         np.testing.assert_array_equal(got[lo:lo + 5], t(np.ascontiguousarray(pts[lo:lo + 5])))
 
 
+# -- the "latest" look-up reads no field of an empty hop first ---------------------------
+
+def test_latest_disjoint_histories_named_with_an_empty_hop_first():
+    upper = Coordsys(WCS, trans(0.0), name="upper")
+    for t in (5.0, 6.0):
+        upper.set_tf(trans(t), t)
+    mid = Coordsys(upper, trans(0.0), name="mid")
+    for t in (0.0, 1.0):
+        mid.set_tf(trans(t), t)
+    low = Coordsys(mid, trans(3.0), name="low")      # static: the first hop is empty
+    out_of = snapshot(upper, mid, low)
+    with pytest.raises(ExtrapolationError, match=r"frame 'mid' ends at 1\.0, before frame "
+                                                 r"'upper' starts at 5\.0"):
+        mapCS(low, WCS, stamp="latest")
+    with pytest.raises(ExtrapolationError, match=r"frame 'mid' ends at 1\.0, before frame "
+                                                 r"'upper' starts at 5\.0"):
+        mapCS(WCS, low, stamp="latest")
+    assert_same(out_of, [upper, mid, low])
+
+
+# -- the copy constructor given the options of a child -----------------------------------
+
+COPY_MESSAGE = ("Coordsys(other, name=..., traits=...) without tf would copy other; make a "
+                "child with Coordsys(parent, tf, name=...), or a copy with Coordsys(other)")
+
+
+def others(tr):
+    """A WCS handle and a node of traits ``tr``."""
+    return {"wcs-handle": Coordsys(traits=tr),
+            "node": Coordsys(WCS, random_tf(tr, 1), traits=tr, name="other")}
+
+
+@pytest.mark.parametrize("given", TRAITS, ids=lambda t: f"traits={t.name}")
+@pytest.mark.parametrize("own", TRAITS, ids=lambda t: f"of-{t.name}")
+@pytest.mark.parametrize("which", ["wcs-handle", "node"])
+def test_copy_constructor_with_traits_names_the_two_ways_out(own, given, which):
+    other = others(own)[which]
+    tf, name, parent = other.tf.copy(), other.name, other.parent
+    for kw in ({"traits": given}, {"traits": given, "name": "x"}):
+        with pytest.raises(TypeError) as err:
+            Coordsys(other, **kw)
+        assert str(err.value) == COPY_MESSAGE
+    np.testing.assert_array_equal(other.tf, tf)
+    assert other.name == name and other.parent == parent and other.traits is own
+    assert other.is_wcs == (which == "wcs-handle")
+
+
+@pytest.mark.parametrize("own", TRAITS, ids=lambda t: t.name)
+@pytest.mark.parametrize("which", ["wcs-handle", "node"])
+def test_copy_constructor_with_a_name_names_the_two_ways_out(own, which):
+    other = others(own)[which]
+    with pytest.raises(TypeError) as err:
+        Coordsys(other, name="x")
+    assert str(err.value) == COPY_MESSAGE
+    assert other.name == (None if which == "wcs-handle" else "other")
+    # The ways out: a copy, and a child (with matching traits) or a new root.
+    assert Coordsys(other).traits is own
+    child = Coordsys(other, random_tf(own, 2), name="x", traits=own)
+    assert child.parent == other and child.name == "x"
+
+
+def test_the_world_sentinel_still_takes_traits():
+    for tr in TRAITS:
+        w = Coordsys(WCS, traits=tr)
+        assert w.is_wcs and w.traits is tr
+    with pytest.raises(ValueError, match="no backend to hold a name"):
+        Coordsys(WCS, name="x")
+
+
+def test_child_with_mismatched_traits_still_says_so():
+    root = Coordsys(WCS, random_tf(Rigid2, 0), traits=Rigid2)
+    with pytest.raises(TypeError, match="does not match the parent's traits"):
+        Coordsys(root, random_tf(Rigid3, 0), traits=Rigid3)
