@@ -146,8 +146,8 @@ cdef double as_stamp(object stamp, str what) except? -1.0:
     expected, however many it holds); ``ValueError`` for NaN or inf.
     """
     cdef double t
-    if type(stamp) is float or type(stamp) is int:
-        t = stamp                   # the common cases: no other check
+    if isinstance(stamp, float) or type(stamp) is int:
+        t = stamp                   # float, np.float64 (a float subclass), int
     else:
         t = _other_stamp(stamp, what)
     if not (t - t == 0.0):
