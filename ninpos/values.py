@@ -364,6 +364,8 @@ class CoordCloud(_InCs):
         out : ndarray, optional
             Writeable ``(N, d)`` array of this cloud's dtype to fill (any
             strides; it may be ``self.array`` itself, for an in-place map).
+            A map interrupted by Ctrl-C (``KeyboardInterrupt``, checked
+            every ``2**20`` points) leaves it partly written.
 
         A cloud holding a dask array maps lazily: the result holds a dask
         array of the same chunks and dtype (``out=`` raises ``ValueError``);
