@@ -543,16 +543,21 @@ def test_ctrl_c_interrupts_a_large_cloud_map(dtype):
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize("layout", ["C", "strided"])
+@pytest.mark.parametrize("layout", ["C", "strided", "negative", "F"])
 def test_chunked_maps_give_the_bits_of_row_by_row_maps(dtype, layout):
-    # More rows than one chunk (2**20), not a multiple of it.
+    # More rows than one chunk (2**20), not a multiple of it; each row
+    # compared with its map in a cloud of five (one kernel call).
     rng = np.random.default_rng(8)
-    n = 2**20 * 2 + 12345
-    full = rng.normal(scale=50.0, size=(n, 4 if layout == "strided" else 3)).astype(dtype)
-    pts = full[:, :3]
+    n = 2**20 + 12345
+    full = rng.normal(scale=50.0, size=(n, 4)).astype(dtype)
+    pts = {"C": np.ascontiguousarray(full[:, :3]), "strided": full[:, :3],
+           "negative": full[::-1, 1:], "F": np.asfortranarray(full[:, :3])}[layout]
     t = mapCS(Coordsys(WCS, random_tf(Rigid3, rng)), WCS)
     got = t(pts)
-    for lo in (0, 2**20 - 3, 2**20, 2**21 + 1, n - 5):
+    in_place = pts.copy(order="K")
+    t(in_place, out=in_place)
+    np.testing.assert_array_equal(in_place, got)
+    for lo in (0, 2**20 - 3, 2**20, n - 5):
         np.testing.assert_array_equal(got[lo:lo + 5], t(np.ascontiguousarray(pts[lo:lo + 5])))
 
 
