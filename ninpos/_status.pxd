@@ -1,5 +1,6 @@
 # cython: language_level=3
-"""Status codes into exceptions, and the ``hop_limit`` argument: one place for both."""
+"""Status codes into exceptions, and the ``hop_limit`` and ``stamp`` arguments: one
+place for each."""
 
 cdef extern from "ninpos/src/pos_defaults.h":
     const long POS_OFFSET_DEFAULT_HOP_LIMIT

@@ -156,7 +156,7 @@ cdef double as_stamp(object stamp, str what) except? -1.0:
 
 
 cdef double _other_stamp(object stamp, str what) except? -1.0:
-    """The checks of ``as_stamp`` for anything but a float."""
+    """The checks of ``as_stamp`` for anything but a float or an int."""
     if isinstance(stamp, bool) or isinstance(stamp, np.bool_):
         raise TypeError(f"{what} must be a real number of seconds, got bool")
     if isinstance(stamp, (list, tuple)) or (isinstance(stamp, np.ndarray) and stamp.ndim >= 1):

@@ -453,11 +453,11 @@ cdef class Mapping:
             None) while a frame on the path holds samples: map it with
             ``x.to(dst)`` or ``mapCS(src, dst, stamp=x.stamp)``.  A static
             path maps a stamped value at any time, which keeps its stamp.
-        KeyboardInterrupt
-            Ctrl-C during the map of a large cloud (see ``out``).
         TypeError
             ``x`` has an unsupported dtype, or ``vector=`` was given with a
             value or cloud.
+        KeyboardInterrupt
+            Ctrl-C during the map of a large cloud (see ``out``).
         """
         cdef const double* m = self.current()
         cdef Traits tr = traits_of_kind(self._kind)
