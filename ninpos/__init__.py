@@ -8,7 +8,7 @@ same point expressed in B: ``p_B = T @ p_A``.
 
 from ninpos import io, traits, transforms  # io imports rosbags only in read_tf_bag
 from ninpos._bridge import Bridge
-from ninpos._coordsys import WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
+from ninpos._coordsys import NO_HOP_LIMIT, WCS, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._show import plot_frames, show_tree, to_dot
 from ninpos._transform import CoordTf, mapCS, tf_series
 from ninpos.errors import ConnectivityError, ExtrapolationError, HopLimitExceededError
@@ -27,6 +27,7 @@ __all__ = [
     "CoordTf",
     "CoordValue",
     "Coordsys",
+    "NO_HOP_LIMIT",
     "ExtrapolationError",
     "Frames",
     "HopLimitExceededError",

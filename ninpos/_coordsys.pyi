@@ -9,11 +9,12 @@ from typing_extensions import Self, disjoint_base
 from ninpos.traits import Traits
 from ninpos.values import CoordCloud, CoordValue
 
-__all__ = ["Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
+__all__ = ["NO_HOP_LIMIT", "Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
 
 _Array: TypeAlias = npt.NDArray[np.float64]
 
 pos_offset_default_hop_limit: Final[int]
+NO_HOP_LIMIT: Final[int]
 
 @disjoint_base
 class Coordsys:

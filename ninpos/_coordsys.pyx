@@ -48,6 +48,7 @@ from ninpos._node cimport (
     pos_path_latest,
 )
 from ninpos._status cimport (
+    POS_NO_HOP_LIMIT,
     POS_OFFSET_DEFAULT_HOP_LIMIT,
     as_hop_limit,
     as_stamp,
@@ -64,11 +65,16 @@ from ninpos.traits import Rigid3
 
 cnp.import_array()
 
-__all__ = ["Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
+__all__ = ["NO_HOP_LIMIT", "Coordsys", "WCS", "WCS_t", "pos_offset_default_hop_limit"]
 
 #: Default ``hop_limit`` of every walk; set at build time from the environment
 #: variable (and C macro) ``POS_OFFSET_DEFAULT_HOP_LIMIT``.
 pos_offset_default_hop_limit = POS_OFFSET_DEFAULT_HOP_LIMIT
+
+#: ``hop_limit=NO_HOP_LIMIT``: walks without a limit.  The one spelling of
+#: "no limit": the C ``POS_NO_HOP_LIMIT`` (ninpos/src/pos_defaults.h), the
+#: largest C long on every platform.
+NO_HOP_LIMIT = POS_NO_HOP_LIMIT
 
 cdef Py_hash_t _WCS_HASH = 0x5EED_0C5  # any constant: all WCS handles are equal
 cdef unsigned int _WITH_EMPTY = 1      # sentinel bit at the bottom of the with-stack

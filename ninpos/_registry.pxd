@@ -90,7 +90,8 @@ cdef class Registry:
     cdef int _kind(self) except -1
     cdef int _fill(self, double* out, Py_ssize_t* eff, const unsigned char* need,
                    const double* stamp, long hop_limit, long* hops) noexcept
-    cdef int _need(self, list names, unsigned char* need, Py_ssize_t* sel) except -1
+    cdef int _need(self, list names, unsigned char* need, Py_ssize_t* sel,
+                   bint present) except -1
     cdef int _run(self, double* out, Py_ssize_t n, list names, Py_ssize_t* sel,
                   const double* stamp, long hop_limit) except -2
     cdef int _raise_no_data(self, const unsigned char* need, double t, long hop_limit) except -1

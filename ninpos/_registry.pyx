@@ -636,6 +636,8 @@ cdef class Registry:
             tr.tf_to_c(tf, m, "tf")
         cdef Coordsys cs = None
         cdef Py_ssize_t p, s
+        if name not in self.slot_of:        # a hint, checked again under the lock
+            cs = self._new_handle(name, tr.kind, m, cache_time)
         while True:
             self._lock()
             try:
@@ -672,6 +674,10 @@ cdef class Registry:
         cdef bint need_child, need_parent
         cdef pos_history* h
         cdef int rc, where = 0
+        if child not in self.slot_of:       # hints, checked again under the lock
+            new_child = self._new_handle(child, tr.kind, m, cache_time)
+            if parent not in self.slot_of:
+                new_parent = self._new_handle(parent, tr.kind, ident, cache_time)
         while True:
             self._lock()
             try:
@@ -846,22 +852,35 @@ cdef class Registry:
                 eff[k] = pp
                 h = 1 + (hops[pp] if pp >= 0 and hops != NULL else 0)
             if hops != NULL:
-                if h > hop_limit:
+                # Only a selected frame's own walk counts against the limit
+                # (need 2; ancestors computed on its way are need 1).
+                if h > hop_limit and (need == NULL or need[k] == 2):
                     return POS_ERR_HOP_LIMIT
                 hops[k] = h
         return _DONE
 
-    cdef int _need(self, list names, unsigned char* need, Py_ssize_t* sel) except -1:
-        """Under the lock: ``sel`` = the positions of ``names`` and ``need``
-        marks them and their ancestors."""
+    cdef int _need(self, list names, unsigned char* need, Py_ssize_t* sel,
+                   bint present) except -1:
+        """Under the lock: ``sel`` = the positions of ``names``; ``need``
+        marks them 2 and the ancestors their poses start from 1 (up to a
+        locked frame, whose cache ends a present walk)."""
         cdef Py_ssize_t i, k
+        cdef pos_node* nd
         memset(need, 0, self.nlive)
         for i in range(len(names)):
             k = self.pos_of[self._slot(names[i], "frame")]
             sel[i] = k
-            while k >= 0 and not need[k]:
-                need[k] = 1
+            need[k] = 2
+        for i in range(len(names)):
+            k = sel[i]
+            while True:
+                nd = self.slots[self.plan[k].slot].node
+                if present and nd != NULL and nd.locked:
+                    break
                 k = self.plan[k].ppos
+                if k < 0 or need[k]:
+                    break
+                need[k] = 1
         return 0
 
     cdef int _run(self, double* out, Py_ssize_t n, list names, Py_ssize_t* sel,
@@ -897,7 +916,7 @@ cdef class Registry:
                     self._sync()
                     self._ensure_plan()
                     if names is not None:
-                        self._need(names, need, sel)
+                        self._need(names, need, sel, stamp == NULL)
                     rc = self._fill(out, eff, need, stamp, hop_limit, hops)
                     if rc != _STALE:
                         break
@@ -1224,7 +1243,7 @@ cdef class Registry:
                     self._sync()
                     self._ensure_plan()
                     if sel_names is not None:
-                        self._need(sel_names, need, <Py_ssize_t*>cnp.PyArray_DATA(sel))
+                        self._need(sel_names, need, <Py_ssize_t*>cnp.PyArray_DATA(sel), False)
                     memcpy(rows, self.joints, nj * sizeof(pos_joint))
                     for k in range(n):
                         s = self.plan[k].slot

@@ -46,10 +46,6 @@ from ninpos.traits cimport real_dtype
 
 from ninpos.errors import ExtrapolationError, HopLimitExceededError
 
-#: ``hop_limit=NO_HOP_LIMIT``: no limit (the C ``POS_NO_HOP_LIMIT``, the
-#: largest C long; ninpos/src/pos_defaults.h is where it is written).
-NO_HOP_LIMIT = POS_NO_HOP_LIMIT
-
 cdef extern from "ninpos/src/pos_status.h":
     enum:
         POS_ERR_ZERO_NORM

@@ -39,6 +39,7 @@ from ninpos._kernels cimport (
 )
 from ninpos._cloud cimport cloud_input, cloud_map
 from ninpos._status cimport (
+    POS_NO_HOP_LIMIT,
     POS_OFFSET_DEFAULT_HOP_LIMIT,
     as_hop_limit,
     raise_status,
@@ -583,7 +584,7 @@ def _standin(Coordsys cs):
     # An end as (name, world pose now), or None for the world.
     if cs.node is None:
         return None
-    return (cs.name, cs.tf_to_WCS(hop_limit=2**62))
+    return (cs.name, cs.tf_to_WCS(hop_limit=POS_NO_HOP_LIMIT))
 
 
 def _restore_coordtf(int kind, tf, src, dst, stamp=None, src_stamp=None):

@@ -19,10 +19,10 @@ import numpy as np
 import numpy.typing as npt
 
 from ninpos import _registry
-from ninpos._coordsys import Coordsys, WCS_t
+from ninpos._coordsys import NO_HOP_LIMIT, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._interop import _get, from_ros
 from ninpos._node import _restore_node  # type: ignore[import-not-found]
-from ninpos._status import NO_HOP_LIMIT, _check_stamp  # type: ignore[import-not-found]
+from ninpos._status import _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
 from ninpos.traits import Rigid3, Traits
@@ -34,6 +34,9 @@ DEFAULT_CACHE_TIME = 10.0
 
 
 def _check_name(name: object, what: str = "name") -> str:
+    """A frame name: a str (a subclass, e.g. ``numpy.str_``, as its plain str)."""
+    if type(name) is str:
+        return name
     if not isinstance(name, str):
         raise TypeError(f"frame {what} must be a str, got {type(name).__name__}")
     return str(name)
@@ -317,7 +320,7 @@ class Frames(_registry.Registry):
         KeyError
             An unknown name.
         """
-        limit = _default_limit() if hop_limit is None else hop_limit
+        limit = pos_offset_default_hop_limit if hop_limit is None else hop_limit
         src = self[source]
         dst = self[target]
         if fixed is None:

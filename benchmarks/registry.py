@@ -1,0 +1,162 @@
+"""The named layer at scale: ``Frames`` and ``Model`` beside their peers and
+the C limit, in one run (``python -m benchmarks.registry``).
+
+Rows (each a ratio where a goal is one):
+
+* ``Frames.poses()`` on a 1e5-frame random tree, ns a frame, against the C
+  limit of refreshing every world pose of such a tree (``benchmarks/limit.c``
+  when a compiler is there: the same tree shape, parents before children,
+  nodes scattered in memory), and ``poses(out=)`` against ``poses()``;
+* growth from 4k to 16k frames of ``show_tree``, ``to_dot``, ``str`` and
+  removing every frame, and of ``parent_of`` from 1e3 to 1e5 frames;
+* a 150,000-deep chain: ``show_tree`` and a pickle round trip against its
+  ``poses()``;
+* building 1e5 frames with ``add``;
+* UR5 and Talos: ``set_q`` + ``poses()`` against Pinocchio's
+  ``forwardKinematics`` + ``updateFramePlacements`` + reading every frame's
+  ``homogeneous`` from Python, and against its C++ FK + frames (timed with
+  ``pinocchio.utils``-free calls: one ``framesForwardKinematics``).
+"""
+
+from __future__ import annotations
+
+import pickle
+import sys
+import time
+
+import numpy as np
+
+from benchmarks.common import measure
+from ninpos import Frames, load_urdf, show_tree, to_dot, transforms
+from ninpos.urdf import example_robots
+
+
+def random_tree(n, seed=0):
+    rng = np.random.default_rng(seed)
+    parents = [-1] + [int(rng.integers(0, i)) for i in range(1, n)]
+    fr = Frames()
+    names = ["world"] + [f"f{i}" for i in range(1, n)]
+    tfs = transforms.from_rotvec(rng.normal(size=(n, 3)), rng.normal(size=(n, 3)))
+    for i in range(1, n):
+        fr.add(names[i], names[parents[i]], tfs[i])
+    return fr
+
+
+def chain(n):
+    fr = Frames()
+    t = transforms.translation([0.0, 0.0, 1.0])
+    for i in range(1, n):
+        fr.add(f"c{i}", "world" if i == 1 else f"c{i - 1}", t)
+    return fr
+
+
+def once(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def growth(make, what, small, large):
+    """Cost at ``large`` over cost at ``small`` (best of three each)."""
+    def best(n):
+        return min(what(make(n)) for _ in range(3))
+    return best(large) / best(small)
+
+
+def remove_all(fr):
+    names = fr.names[1:]
+    t0 = time.perf_counter()
+    for x in reversed(names):
+        fr.remove(x)
+    return time.perf_counter() - t0
+
+
+def c_limit_refresh(n):
+    """ns a node of the C limit (benchmarks/limit.c), or None."""
+    try:
+        from benchmarks import limit
+    except ImportError:
+        return None
+    fn = getattr(limit, "refresh_ns", None)
+    return fn(n) if fn is not None else None
+
+
+def robots_rows():
+    robots = example_robots()
+    try:
+        import pinocchio as pin
+    except ImportError:
+        pin = None
+    rows = []
+    for label, rel in (("UR5", "ur_description/urdf/ur5_robot.urdf"),
+                       ("Talos", "talos_data/robots/talos_full_v2.urdf")):
+        if robots is None or not (robots / rel).exists():
+            rows.append((label, "skipped: example-robot-data not installed"))
+            continue
+        path = str(robots / rel)
+        model = load_urdf(path)
+        q = model.random_q(0)
+        cases = {"ninpos set_q + poses()": lambda: (model.set_q(q), model.poses())}
+        if pin is not None:
+            pm = pin.buildModelFromUrdf(path)
+            pd = pm.createData()
+            pq = np.zeros(pm.nq)
+            pq[:] = pin.neutral(pm)
+
+            def fk_read():
+                pin.forwardKinematics(pm, pd, pq)
+                pin.updateFramePlacements(pm, pd)
+                return [f.homogeneous for f in pd.oMf]
+
+            cases["Pinocchio FK + frames + reads"] = fk_read
+            cases["Pinocchio C++ FK + frames"] = lambda: pin.framesForwardKinematics(pm, pd, pq)
+        rows.append((label, measure(cases)))
+    return rows
+
+
+def main(argv=None):
+    n = 100_000
+    fr = random_tree(n)
+    out = np.empty((n, 4, 4))
+    t = measure({"poses()": lambda: fr.poses(), "poses(out=)": lambda: fr.poses(out=out)},
+                repeat=5)
+    print(f"# ninpos registry benchmarks, {time.strftime('%Y-%m-%d')}, Python "
+          f"{sys.version.split()[0]}")
+    print(f"Frames.poses(), 1e5-frame random tree: {t['poses()'] / n * 1e9:.1f} ns a frame; "
+          f"poses(out=) {t['poses(out=)'] / t['poses()']:.2f}x poses()")
+    lim = c_limit_refresh(n)
+    if lim is not None:
+        print(f"  C limit refresh: {lim:.1f} ns a node -> ninpos "
+              f"{t['poses()'] / n * 1e9 / lim:.2f}x the limit")
+    for label, what in (("show_tree", lambda f: once(lambda: show_tree(f))),
+                        ("to_dot", lambda f: once(lambda: to_dot(f))),
+                        ("str", lambda f: once(lambda: str(f))),
+                        ("remove all", remove_all)):
+        print(f"{label}, 4k -> 16k frames: {growth(random_tree, what, 4000, 16000):.1f}x "
+              f"(linear: 4x)")
+    def parent_of_cost(f):
+        return measure({"p": lambda: f.parent_of("f999")}, repeat=3)["p"]
+    print(f"parent_of, 1e3 -> 1e5 frames: "
+          f"{growth(random_tree, parent_of_cost, 1000, 100_000):.2f}x")
+    deep = chain(150_000)
+    tp = min(once(deep.poses) for _ in range(3))
+    ts = min(once(lambda: show_tree(deep)) for _ in range(2))
+    tk = min(once(lambda: pickle.loads(pickle.dumps(deep))) for _ in range(2))
+    print(f"150,000-deep chain: poses() {tp * 1e3:.1f} ms, show_tree {ts / tp:.0f}x poses(), "
+          f"pickle round trip {tk / tp:.0f}x poses()")
+    tb = min(once(lambda: random_tree(n)) for _ in range(2))
+    print(f"build 1e5 frames with add: {tb:.3f} s (with the transforms drawn)")
+    for label, res in robots_rows():
+        if isinstance(res, str):
+            print(f"{label}: {res}")
+            continue
+        base = res["ninpos set_q + poses()"]
+        line = f"{label}: set_q + poses() {base * 1e9:.0f} ns"
+        for peer, v in res.items():
+            if peer != "ninpos set_q + poses()":
+                line += f"; {peer} {v * 1e9:.0f} ns ({v / base:.1f}x)"
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
