@@ -26,9 +26,10 @@ import time
 
 import numpy as np
 
-from benchmarks.common import measure
 from ninpos import Frames, load_urdf, show_tree, to_dot, transforms
 from ninpos.urdf import example_robots
+
+from benchmarks.common import measure
 
 
 def random_tree(n, seed=0):
@@ -81,6 +82,27 @@ def c_limit_refresh(n):
     return fn(n) if fn is not None else None
 
 
+def robot_cases(path, pin):
+    """ninpos and Pinocchio on the URDF at ``path``, at one configuration."""
+    model = load_urdf(path)
+    q = model.random_q(0)
+    cases = {"ninpos set_q + poses()": lambda: (model.set_q(q), model.poses())}
+    if pin is None:
+        return cases
+    pm = pin.buildModelFromUrdf(path)
+    pd = pm.createData()
+    pq = pin.neutral(pm)
+
+    def fk_read():
+        pin.forwardKinematics(pm, pd, pq)
+        pin.updateFramePlacements(pm, pd)
+        return [f.homogeneous for f in pd.oMf]
+
+    cases["Pinocchio FK + frames + reads"] = fk_read
+    cases["Pinocchio C++ FK + frames"] = lambda: pin.framesForwardKinematics(pm, pd, pq)
+    return cases
+
+
 def robots_rows():
     robots = example_robots()
     try:
@@ -93,24 +115,7 @@ def robots_rows():
         if robots is None or not (robots / rel).exists():
             rows.append((label, "skipped: example-robot-data not installed"))
             continue
-        path = str(robots / rel)
-        model = load_urdf(path)
-        q = model.random_q(0)
-        cases = {"ninpos set_q + poses()": lambda: (model.set_q(q), model.poses())}
-        if pin is not None:
-            pm = pin.buildModelFromUrdf(path)
-            pd = pm.createData()
-            pq = np.zeros(pm.nq)
-            pq[:] = pin.neutral(pm)
-
-            def fk_read():
-                pin.forwardKinematics(pm, pd, pq)
-                pin.updateFramePlacements(pm, pd)
-                return [f.homogeneous for f in pd.oMf]
-
-            cases["Pinocchio FK + frames + reads"] = fk_read
-            cases["Pinocchio C++ FK + frames"] = lambda: pin.framesForwardKinematics(pm, pd, pq)
-        rows.append((label, measure(cases)))
+        rows.append((label, measure(robot_cases(str(robots / rel), pin))))
     return rows
 
 
