@@ -24,8 +24,14 @@ NINPOS_CYTHON_DEBUG=1 "$py" setup.py build_ext --inplace -j 2 >"$work/build.log"
     || { tail -30 "$work/build.log"; exit 1; }
 
 if [ "$#" -eq 0 ]; then
+    # The core, then the named layer and time (registry, threads in this
+    # process, stamped walks); the cost-ratio and 150,000-deep tests are
+    # left out (minutes under memcheck, and they repeat what the others reach).
     set -- tests/test_bad_input.py tests/test_deep.py tests/test_stateful.py \
-           -k "not freeing_deep_chains" -p no:cacheprovider -q
+           tests/test_registry.py tests/test_stateful_registry.py tests/test_frames.py \
+           tests/test_frames_time.py \
+           -k "not freeing_deep_chains and not cost_is_linear and not deep_chain" \
+           -p no:cacheprovider -q
 fi
 
 echo "== valgrind memcheck: python -m pytest $*"
