@@ -388,11 +388,15 @@ cdef class Registry:
                     self.pos_of[s] = -1
         else:
             self._topological()
+        cdef pos_slot* sl
         for k in range(n):
-            p = self.slots[self.plan[k].slot].parent
+            sl = &self.slots[self.plan[k].slot]
+            p = sl.parent
             # A parent that is a WCS handle adds nothing: its child's walk is
             # its local transform, so the child is a root of the pass.
             self.plan[k].ppos = self.pos_of[p] if p >= 0 and self.slots[p].node != NULL else -1
+            self.plan[k].node = sl.node         # what a pass reads, in order
+            self.plan[k].up = sl.up
         self.plan_version = self.version
         return 0
 
@@ -426,6 +430,13 @@ cdef class Registry:
 
     def _reg_get(self, name, what="frame"):
         """The ``Coordsys`` of ``name`` (``KeyError`` naming ``what``)."""
+        cdef object s
+        if type(name) is str:
+            # Two C-API reads of objects only a locked call replaces: no
+            # other thread runs between them (nor any Python code).
+            s = self.slot_of.get(name)
+            if s is not None:
+                return self.handles[<Py_ssize_t>s]
         self._lock()
         try:
             return self.handles[self._slot(name, what)]
@@ -435,11 +446,7 @@ cdef class Registry:
     def _reg_contains(self, name):
         if type(name) is not str:
             return isinstance(name, str) and str(name) in self.slot_of
-        self._lock()
-        try:
-            return name in self.slot_of
-        finally:
-            self._unlock()
+        return name in self.slot_of         # one C-API read: atomic under the GIL
 
     def _reg_name_of(self, cs):
         """The name under which ``cs``'s node is registered, or None."""
@@ -808,28 +815,27 @@ cdef class Registry:
         marks (NULL: all).  ``hops`` (NULL: no limit) counts each position's
         hops, against ``hop_limit``.  Returns _DONE, _STALE, _NO_DATA or a
         status."""
-        cdef Py_ssize_t n = self.nlive, k, s, pp
+        cdef Py_ssize_t n = self.nlive, k, pp
         cdef pos_node* nd
         cdef double* o
         cdef long h
         cdef int rc
         for k in range(n):
             if k + _AHEAD < n:
-                nd = self.slots[self.plan[k + _AHEAD].slot].node
+                nd = self.plan[k + _AHEAD].node
                 if nd != NULL:
                     POS_PREFETCH_NODE(nd)
             eff[k] = -1
             if need != NULL and not need[k]:
                 continue
-            s = self.plan[k].slot
-            nd = self.slots[s].node
+            nd = self.plan[k].node
             o = out + 16 * k
             if nd == NULL:
                 tf_identity(o)
                 if hops != NULL:
                     hops[k] = 0
                 continue
-            if nd.parent != self.slots[s].up:
+            if nd.parent != self.plan[k].up:
                 return _STALE
             pp = self.plan[k].ppos
             if stamp == NULL and nd.locked:
@@ -874,7 +880,7 @@ cdef class Registry:
         for i in range(len(names)):
             k = sel[i]
             while True:
-                nd = self.slots[self.plan[k].slot].node
+                nd = self.plan[k].node
                 if present and nd != NULL and nd.locked:
                     break
                 k = self.plan[k].ppos

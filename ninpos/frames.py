@@ -202,8 +202,9 @@ class Frames(_registry.Registry):
         unconnected frame (made by ``set``), which this connects: it is moved
         under ``parent`` with ``tf``.  An unknown parent raises ``KeyError``.
         """
-        return self._reg_add(_check_name(name), _check_name(parent, "parent"),
-                             tf, self._cache_time)
+        if type(name) is not str or type(parent) is not str:
+            name, parent = _check_name(name), _check_name(parent, "parent")
+        return self._reg_add(name, parent, tf, self._cache_time)
 
     def set(self, child: str, parent: str, tf: Any, *, stamp: float | None = None) -> Coordsys:
         """tf2's ``setTransform``: the frame ``child`` becomes ``parent``'s

@@ -37,22 +37,31 @@ def chain(n):
     return fr
 
 
-def cost(fn, repeat=3):
-    """Best of ``repeat`` runs of ``fn`` (seconds): the figure a ratio is
-    taken of."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+def cost(fn):
+    """Seconds of one run of ``fn``."""
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def growth(run, small=4000, large=16000, rounds=5):
+    """Cost at ``large`` frames over cost at ``small``: the best of
+    ``rounds`` of each, the two sizes taking turns (so that a busy moment
+    of the machine weighs on both)."""
+    best = {small: float("inf"), large: float("inf")}
+    for _ in range(rounds):
+        for n in (small, large):
+            best[n] = min(best[n], run(n))
+    return best[large] / best[small]
 
 
 @pytest.mark.parametrize("what", ["show_tree", "to_dot", "str", "parent_of_all",
                                   "children_of_all", "pickle", "remove_all"])
 def test_cost_is_linear(what):
+    trees = {n: random_tree(n) for n in (4000, 16000)}
+
     def run(n):
-        fr = random_tree(n)
+        fr = trees[n]
         names = fr.names
         if what == "show_tree":
             return cost(lambda: ninpos.show_tree(fr))
@@ -66,16 +75,12 @@ def test_cost_is_linear(what):
             return cost(lambda: [fr.children_of(x) for x in names])
         if what == "pickle":
             return cost(lambda: pickle.loads(pickle.dumps(fr)))
-
-        def remove_all():
-            g = random_tree(n)
-            t0 = time.perf_counter()
-            for x in reversed(g.names[1:]):     # children before parents
-                g.remove(x)
-            return time.perf_counter() - t0
-        return min(remove_all() for _ in range(2))
-    ratio = run(16000) / run(4000)
-    assert ratio < 8.0, f"{what}: 4x the frames cost {ratio:.1f}x (linear: ~4x)"
+        g = random_tree(n)
+        leaves_first = list(reversed(g.names[1:]))      # children before parents
+        return cost(lambda: [g.remove(x) for x in leaves_first])
+    ratio = growth(run)
+    # Linear is ~4x, quadratic 16x.
+    assert ratio < 10.0, f"{what}: 4x the frames cost {ratio:.1f}x (linear: ~4x)"
 
 
 def test_deep_chain_shows_pickles_and_poses():

@@ -41,6 +41,8 @@ typedef struct pos_slot {
 
 /* One position of the pass, parents before children. */
 typedef struct pos_plan {
+    pos_node* node;            /* the slot's node and its recorded parent, */
+    const pos_node* up;        /*   copied so that a pass reads one array */
     Py_ssize_t slot;           /* the slot at this position */
     Py_ssize_t ppos;           /* position of the parent whose world pose it
                                   composes with; -1: a root of the pass (its
