@@ -25,7 +25,7 @@ cdef extern from "ninpos/src/pos_registry.h":
         int flags               # POS_SLOT_LIVE | POS_SLOT_UNCONNECTED
     ctypedef struct pos_plan:
         pos_node* node          # the slot's node and its recorded parent,
-        const pos_node* up      #   copied so that a pass reads one array
+        const pos_node* up      # (copied so that a pass reads one array)
         Py_ssize_t slot         # the slot at this position
         Py_ssize_t ppos         # parent position composed with, -1: a root of the pass
     ctypedef struct pos_joint:
