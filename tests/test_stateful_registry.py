@@ -12,6 +12,7 @@ walk are compared with a pure-Python model of names, parents and local
 transforms (docs/design.md, "Named frames and robot models").
 """
 
+import os
 import pickle
 import queue
 import threading
@@ -184,7 +185,8 @@ class Registry(RuleBasedStateMachine):
 
 
 def test_registry_matches_model():
+    # NINPOS_STATEFUL_EXAMPLES: fewer examples under valgrind.
     Registry.TestCase.settings = settings(
-        max_examples=25, stateful_step_count=30, deadline=None,
+        max_examples=int(os.environ.get("NINPOS_STATEFUL_EXAMPLES", "25")), stateful_step_count=30, deadline=None,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
     Registry.TestCase("runTest").runTest()

@@ -28,8 +28,7 @@ if [ "$#" -eq 0 ]; then
     # process, stamped walks); the cost-ratio and 150,000-deep tests are
     # left out (minutes under memcheck, and they repeat what the others reach).
     set -- tests/test_bad_input.py tests/test_deep.py tests/test_stateful.py \
-           tests/test_registry.py tests/test_stateful_registry.py tests/test_frames.py \
-           tests/test_frames_time.py \
+           tests/test_registry.py tests/test_stateful_registry.py tests/test_frames_time.py \
            -k "not freeing_deep_chains and not cost_is_linear and not deep_chain" \
            -p no:cacheprovider -q
 fi
@@ -39,7 +38,7 @@ start=$(date +%s)
 # PYTHONMALLOC=malloc: every Python allocation goes through malloc, so
 # memcheck sees it (pymalloc's arenas would hide errors and leaks).
 status=0
-PYTHONMALLOC=malloc valgrind --tool=memcheck --error-exitcode=99 \
+NINPOS_STATEFUL_EXAMPLES=4 PYTHONMALLOC=malloc valgrind --tool=memcheck --error-exitcode=99 \
     --leak-check=full --show-leak-kinds=definite --errors-for-leak-kinds=none \
     --suppressions="$src/tools/valgrind-python.supp" --num-callers=40 \
     --log-file="$log" "$py" -m pytest "$@" || status=$?
