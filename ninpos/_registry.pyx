@@ -76,6 +76,8 @@ cdef extern from "ninpos/src/pos_registry.h":
 
 cdef enum:
     _AHEAD = 8          # nodes prefetched ahead of a pass
+    _NOGIL_MIN = 256    # frames above which a pass releases the GIL
+    _SMALL_JOINTS = 64  # joint rows whose transforms set_q keeps on the stack
     _CHUNK = 4096       # configurations of poses(Q) between two looks at Ctrl-C
 
 # What a fill returns: done, the registry changed size since the caller
@@ -902,7 +904,6 @@ cdef class Registry:
         cdef long* hops = NULL
         cdef unsigned char* need = NULL
         cdef int rc = _DONE
-        cdef Py_ssize_t k, p
         if eff == NULL:
             raise MemoryError()
         try:
@@ -933,11 +934,11 @@ cdef class Registry:
                     raise_status(rc, hop_limit, "poses")
             finally:
                 self._unlock()
-            with nogil:
-                for k in range(n):
-                    p = eff[k]
-                    if p >= 0:
-                        tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
+            if n > _NOGIL_MIN:
+                with nogil:
+                    _compose_pass(out, eff, n)
+            else:               # releasing the GIL costs more than such a pass
+                _compose_pass(out, eff, n)
         finally:
             PyMem_Free(eff)
             PyMem_Free(hops)
@@ -1109,13 +1110,16 @@ cdef class Registry:
         sample is its newest, and ``q`` only where its own joint's link
         followed).  Validated first: a transform that would not be finite
         raises ``ValueError`` naming the joint, and nothing changes."""
-        cdef double* loc = <double*>PyMem_Malloc(max(self.nj, 1) * 16 * sizeof(double))
+        cdef double small[16 * _SMALL_JOINTS]
+        cdef double* loc = small
         cdef Py_ssize_t j, bad
         cdef pos_joint* r
         cdef pos_node* nd
         cdef int where = 1, rc
-        if loc == NULL:
-            raise MemoryError()
+        if self.nj > _SMALL_JOINTS:
+            loc = <double*>PyMem_Malloc(self.nj * 16 * sizeof(double))
+            if loc == NULL:
+                raise MemoryError()
         try:
             pos_zeroupper()
             bad = self._locals(q, rows, loc)
@@ -1149,7 +1153,8 @@ cdef class Registry:
             finally:
                 self._unlock()
         finally:
-            PyMem_Free(loc)
+            if loc != small:
+                PyMem_Free(loc)
         return 0
 
     def _reg_set_q(self, cnp.ndarray q, object stamp, cnp.ndarray rows):
@@ -1325,6 +1330,15 @@ cdef void _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1, Py_
             if p >= 0:
                 up = ob + 16 * p
             tf_compose(ob + 16 * k, up, lk)
+
+
+cdef void _compose_pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil:
+    """Each position composed with the one ``eff`` names (-1: none), in order."""
+    cdef Py_ssize_t k, p
+    for k in range(n):
+        p = eff[k]
+        if p >= 0:
+            tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
 
 
 cdef inline void _heap_push(Py_ssize_t* h, Py_ssize_t* m, Py_ssize_t v) noexcept nogil:

@@ -357,6 +357,8 @@ class Model(Frames):
         transforms (locks ignored there too).
         """
         if q is None:
+            if names is None and out is None and stamp is None and hop_limit is None:
+                return self._reg_fresh_poses()      # the control-rate call, short
             return Frames.poses(self, names=names, out=out, stamp=stamp, hop_limit=hop_limit)
         if stamp is not None:
             raise ValueError("poses(q) is computed for q, not at a stamp: give one of them")

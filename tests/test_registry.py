@@ -288,3 +288,30 @@ def test_the_world_above_a_model():
     np.testing.assert_allclose(arm.poses()[arm.names.index(arm.root)][:3, 3], [1.0, 2.0, 0])
     # unknown parents hang from the model's own parent (the world), not the root link
     assert arm["map"].parent.is_wcs
+
+
+@pytest.mark.slow
+def test_poses_of_many_configurations_answer_ctrl_c():
+    """poses(Q) looks at Ctrl-C between chunks of configurations: the
+    KeyboardInterrupt comes from inside the call (its traceback passes
+    through ninpos/_registry.pyx) and the model is unchanged.  About 1 GB of
+    output: in the slow tier."""
+    import _thread
+    import threading
+    import traceback
+
+    arm = load_urdf(ARM)
+    arm.set_q(np.full(arm.nq, 0.2))
+    before, q = arm.poses(), arm.q
+    Q = np.zeros((900_000, arm.nq))
+    timer = threading.Timer(0.05, _thread.interrupt_main)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt) as info:
+            arm.poses(Q)
+    finally:
+        timer.cancel()
+    files = [f.filename for f in traceback.extract_tb(info.tb)]
+    assert any(f.endswith("_registry.pyx") for f in files), files
+    np.testing.assert_array_equal(arm.poses(), before)
+    np.testing.assert_array_equal(arm.q, q)
