@@ -63,7 +63,7 @@ else:
         link_args = ["-Wl,--strip-all"]
 
 MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi",
-           "_transforms", "_poses"]
+           "_transforms", "_poses", "_ros"]
 
 extensions = [
     Extension(

@@ -13,7 +13,8 @@ reads matrices, is compiled with the other builders.)
 * ``to_ros(tf)``: a ``(4, 4)`` rigid transform to the plain dict
   ``{"translation": {"x", "y", "z"}, "rotation": {"x", "y", "z", "w"}}``.
 
-Rigid transforms are checked as the rest of ``ninpos.transforms`` checks
+``from_ros`` and ``to_ros`` live in ``ninpos._ros``, the one module of ROS
+messages.  Rigid transforms are checked as the rest of ``ninpos.transforms`` checks
 them (finite, last row ``0 0 0 1``, rotation block orthonormal with
 determinant +1 to within 1e-6); a bad one raises ``ValueError``, never a
 silently repaired matrix.
@@ -21,19 +22,13 @@ silently repaired matrix.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from numbers import Real
 from typing import Any
 
 import numpy as np
 
+from ninpos._ros import from_ros, to_ros
+
 __all__ = ["from_ros", "to_ros", "to_scipy"]
-
-# tf2 refuses a quaternion whose squared norm is further than this from 1
-# (``QUATERNION_NORMALIZATION_TOLERANCE``), and normalises the others.
-_QUAT_NORM2_TOL = 1e-2
-
 
 def _rigid_stack(tf: Any, what: str) -> np.ndarray:
     """``tf`` as a checked float64 ``(N, 4, 4)`` stack of rigid transforms."""
@@ -100,109 +95,3 @@ def to_scipy(tf: Any) -> Any:
                           f"(SciPy >= 1.16); this is SciPy {scipy.__version__}")
     arr = _rigid_stack(tf, "tf")
     return rigid.from_matrix(arr[0] if np.ndim(tf) == 2 else arr)
-
-
-def _get(obj: Any, key: str, path: str) -> Any:
-    if isinstance(obj, Mapping):
-        if key in obj:
-            return obj[key]
-    elif hasattr(obj, key):
-        return getattr(obj, key)
-    raise ValueError(f"the message has no field {path}")
-
-
-def _number(obj: Any, key: str, path: str) -> float:
-    v = _get(obj, key, path)
-    if isinstance(v, bool) or not isinstance(v, Real):
-        raise ValueError(f"the message field {path} must be a real number, got "
-                         f"{type(v).__name__}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise ValueError(f"the message field {path} is not finite ({f})")
-    return f
-
-
-def from_ros(msg: Any) -> np.ndarray:
-    """A ``geometry_msgs/Transform`` or ``TransformStamped`` as a ``(4, 4)``.
-
-    Parameters
-    ----------
-    msg : object or mapping
-        Read through attributes or keys: ``translation.{x,y,z}`` and
-        ``rotation.{x,y,z,w}``, under ``transform`` when the message has one
-        (the stamped message; its header is not read).  rclpy and rospy
-        messages, rosbags' dataclasses and plain dicts all qualify.
-
-    Returns
-    -------
-    ndarray, shape (4, 4)
-        float64.  The quaternion is normalised, as tf2 does.
-
-    Raises
-    ------
-    ValueError
-        A field is missing, not a real number or not finite (the message names
-        it, e.g. ``transform.rotation.w``), or the quaternion's squared norm is
-        more than 0.01 from 1 (tf2 refuses those too).
-
-    Examples
-    --------
-    >>> from ninpos import transforms
-    >>> msg = {"translation": {"x": 1.0, "y": 2.0, "z": 3.0},
-    ...        "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
-    >>> transforms.from_ros(msg)[:3, 3]
-    array([1., 2., 3.])
-    """
-    from ninpos import transforms as T
-
-    prefix = ""
-    if (isinstance(msg, Mapping) and "transform" in msg) or (
-            not isinstance(msg, Mapping) and hasattr(msg, "transform")):
-        msg = _get(msg, "transform", "transform")
-        prefix = "transform."
-    tr = _get(msg, "translation", prefix + "translation")
-    t = [_number(tr, k, f"{prefix}translation.{k}") for k in "xyz"]
-    rot = _get(msg, "rotation", prefix + "rotation")
-    q = [_number(rot, k, f"{prefix}rotation.{k}") for k in "xyzw"]
-    n2 = math.fsum(c * c for c in q)
-    if abs(n2 - 1.0) > _QUAT_NORM2_TOL:
-        raise ValueError(f"the message field {prefix}rotation is not a unit quaternion "
-                         f"(squared norm {n2:.6g})")
-    return T.from_quaternion(q, t)
-
-
-def to_ros(tf: Any) -> dict[str, dict[str, float]]:
-    """A rigid ``(4, 4)`` as a plain ``geometry_msgs/Transform``-shaped dict.
-
-    Parameters
-    ----------
-    tf : array_like, shape (4, 4), or a Rigid3 CoordTf or Bridge
-
-    Returns
-    -------
-    dict
-        ``{"translation": {"x", "y", "z"}, "rotation": {"x", "y", "z", "w"}}``
-        of Python floats; the quaternion is unit, with SciPy's sign choice
-        (see ``as_quaternion``).  ``from_ros`` reads it back.
-
-    Raises
-    ------
-    ValueError
-        A wrong shape, or a matrix that is not a rigid transform.
-    TypeError
-        A non-numeric ``tf``.
-
-    Examples
-    --------
-    >>> from ninpos import transforms
-    >>> transforms.to_ros(transforms.translation([1.0, 0.0, 0.0]))["translation"]
-    {'x': 1.0, 'y': 0.0, 'z': 0.0}
-    """
-    from ninpos import transforms as T
-
-    if np.ndim(tf) != 2:
-        raise ValueError(f"to_ros takes one (4, 4) transform, got shape {np.shape(tf)}")
-    m = _rigid_stack(tf, "tf")[0]
-    q = T.as_quaternion(m)
-    return {"translation": dict(zip("xyz", map(float, m[:3, 3]), strict=True)),
-            "rotation": dict(zip("xyzw", map(float, q), strict=True))}

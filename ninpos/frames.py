@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from ninpos import _poses
 from ninpos._coordsys import Coordsys, WCS_t
-from ninpos._interop import _get, from_ros
+from ninpos._ros import tf_stamped
 from ninpos._status import _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
@@ -285,13 +285,7 @@ class Frames:
         from the frame ids (ROS 1 style).  A missing or bad field raises
         ``ValueError`` naming it, and nothing changes.
         """
-        from ninpos.io import _msg_stamp  # the one stamp rule, beside ros_stamp
-
-        header = _get(msg, "header", "header")
-        parent = _frame_id(_get(header, "frame_id", "header.frame_id"), "header.frame_id")
-        child = _frame_id(_get(msg, "child_frame_id", "child_frame_id"), "child_frame_id")
-        tf = from_ros(msg)
-        stamp = None if static else _msg_stamp(_get(header, "stamp", "header.stamp"))
+        child, parent, tf, stamp = tf_stamped(msg, static)   # the rules of ninpos._ros
         return self.set(child, parent, tf, stamp=stamp)
 
     def clear_history(self) -> None:
@@ -549,15 +543,6 @@ def _restore_frames(cls: type[Frames], state: tuple[Any, ...]) -> Frames:
     fr = cls.__new__(cls)
     fr._restore(state)
     return fr
-
-
-def _frame_id(v: Any, path: str) -> str:
-    if not isinstance(v, str):
-        raise ValueError(f"the message field {path} must be a str, got {type(v).__name__}")
-    name = v[1:] if v.startswith("/") else v
-    if not name:
-        raise ValueError(f"the message field {path} is empty")
-    return name
 
 
 def _check_out(out: object, shape: tuple[int, ...]) -> None:

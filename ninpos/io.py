@@ -4,75 +4,25 @@
 ``ninpos[ros]``), imported only when it is called: ``import ninpos`` and
 ``import ninpos.io`` never import it (docs/design.md, "Named frames and robot
 models").
+
+>>> from ninpos.io import ros_stamp
+>>> ros_stamp(12, 500_000_000)
+12.5
 """
 
 from __future__ import annotations
 
-import operator
 import os
 from collections.abc import Iterable
 from typing import Any
 
-from ninpos._interop import _get
+from ninpos._ros import ros_stamp
 from ninpos.frames import Frames
 
 __all__ = ["read_tf_bag", "ros_stamp"]
 
 #: Message types read from the topics: ROS 2 (and ROS 1 ``tf2_msgs``) and ROS 1 ``tf``.
 TF_MSGTYPES = frozenset({"tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"})
-
-
-def _integer(v: Any, what: str) -> int:
-    if isinstance(v, bool):
-        raise TypeError(f"{what} must be an integer, got bool")
-    try:
-        return operator.index(v)
-    except TypeError:
-        raise TypeError(f"{what} must be an integer, got {type(v).__name__}") from None
-
-
-def ros_stamp(sec: int, nanosec: int) -> float:
-    """A ROS time ``(sec, nanosec)`` as float seconds: the one conversion
-    rule of ninpos, used by ``read_tf_bag`` and ``Frames.set_msg``.
-
-    It is ``float(sec * 1_000_000_000 + nanosec) / 1e9``, evaluated in that
-    order: the exact integer of nanoseconds, converted to the nearest float,
-    divided by the float ``1e9`` (what rclpy's ``Time.nanoseconds / 1e9``
-    gives; rospy's ``sec + nsec / 1e9`` differs by one float step for about
-    a quarter of epoch-time stamps).  A stamp converted with it hits samples
-    read from a bag exactly.
-
-    Raises ``TypeError`` for a value that is not an integer and
-    ``ValueError`` for ``nanosec`` outside ``[0, 1e9)``.
-
-    Examples
-    --------
-    >>> from ninpos.io import ros_stamp
-    >>> ros_stamp(12, 345_000_000)
-    12.345
-    """
-    s = _integer(sec, "sec")
-    ns = _integer(nanosec, "nanosec")
-    if not 0 <= ns < 1_000_000_000:
-        raise ValueError(f"nanosec must be in [0, 1e9), got {ns}")
-    return float(s * 1_000_000_000 + ns) / 1e9
-
-
-def _msg_stamp(stamp: Any) -> float:
-    """``ros_stamp`` of a ``header.stamp``: ``sec``/``nanosec`` (ROS 2, and
-    rosbags' messages of either ROS) or ``secs``/``nsecs`` (rospy)."""
-    names = ("sec", "nanosec")
-    if isinstance(stamp, dict):
-        if "sec" not in stamp and "secs" in stamp:
-            names = ("secs", "nsecs")
-    elif not hasattr(stamp, "sec") and hasattr(stamp, "secs"):
-        names = ("secs", "nsecs")
-    sec = _get(stamp, names[0], f"header.stamp.{names[0]}")
-    ns = _get(stamp, names[1], f"header.stamp.{names[1]}")
-    try:
-        return ros_stamp(sec, ns)
-    except TypeError as e:
-        raise ValueError(f"the message field header.stamp: {e}") from None
 
 
 def _open_error(path: str, e: BaseException) -> ValueError:

@@ -9,6 +9,7 @@ import pytest
 import ninpos
 import ninpos._bridge
 import ninpos._coordsys
+import ninpos._ros
 import ninpos._transform
 import ninpos.frames
 import ninpos.io
@@ -20,7 +21,7 @@ import ninpos.values
 @pytest.mark.parametrize(
     "module",
     [ninpos._coordsys, ninpos._transform, ninpos._bridge, ninpos.values, ninpos.transforms,
-     ninpos.frames, ninpos.urdf, ninpos.io],
+     ninpos.frames, ninpos.urdf, ninpos.io, ninpos._ros],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module):
