@@ -8,7 +8,8 @@ moves and locks live in the node, so every linked handle sees them.
 
 cimport cython
 cimport numpy as cnp
-from cpython.mem cimport PyMem_RawFree
+from cpython.mem cimport PyMem_RawFree, PyMem_RawMalloc
+from libc.math cimport isfinite
 from libc.stdint cimport uintptr_t
 from libc.string cimport memcpy
 
@@ -17,6 +18,7 @@ from ninpos._kernels cimport (
     POS_OK,
     POS_RIGID2,
     POS_RIGID3,
+    tf_check,
     tf_identity,
     tf_invert,
 )
@@ -42,8 +44,10 @@ from ninpos._node cimport (
     pos_history,
     pos_history_clear,
     pos_history_insert,
+    pos_history_insert_series,
     pos_history_prune,
     pos_hop,
+    pos_sample_key,
     pos_node,
     pos_path_latest,
 )
@@ -58,7 +62,7 @@ from ninpos._status cimport (
 import numpy as np
 
 from ninpos.errors import ExtrapolationError
-from ninpos.traits cimport Traits, traits_of_kind
+from ninpos.traits cimport Traits, real_dtype, traits_of_kind
 
 from ninpos.traits import Rigid3
 
@@ -269,6 +273,35 @@ cdef object tfs_from_c(int kind, const double* m, Py_ssize_t n, object out):
         return res
     out[...] = res
     return out
+
+
+cdef object _series_array(object x, str what):
+    """``x`` as a C-contiguous float64 array (integers and floats only)."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"set_tf_series: {what} must be a real numeric array: {exc}") from None
+    if not real_dtype(a.dtype):
+        raise TypeError(f"set_tf_series: {what} must be a real numeric array (integer, "
+                        f"float32 or float64), got dtype {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+cdef cnp.ndarray _series_embed(object m, int kind, Py_ssize_t T):
+    """The ``T`` transforms ``m`` of ``kind`` as their 4x4 embeddings, ``(T, 16)``
+    (``m`` itself when it is 4x4), as ``Traits.tf_to_c`` embeds one."""
+    if kind == POS_RIGID3 or kind == POS_AFFINE3:
+        return <cnp.ndarray>m.reshape(T, 16)
+    cdef cnp.ndarray full = np.zeros((T, 16), dtype=np.float64)
+    full[:, 0] = 1.0
+    full[:, 5] = 1.0
+    full[:, 10] = 1.0
+    full[:, 15] = 1.0
+    if kind == POS_RIGID2:           # [[a b x] [c d y] [0 0 1]] -> rotation about z
+        full[:, [0, 1, 3, 4, 5, 7, 12, 13, 15]] = m.reshape(T, 9)
+    else:                            # Offset3: [I | t]
+        full[:, [3, 7, 11]] = m
+    return full
 
 
 _RIGID2_ENTRIES = np.array([0, 1, 3, 4, 5, 7, 12, 13, 15])
@@ -648,6 +681,81 @@ cdef class Coordsys:
         if where == 1:
             node_set_local(self.node, m)
         return where >= 0
+
+    def set_tf_series(self, stamps, tfs):
+        """Record the samples ``(stamps[k], tfs[k])``, ``k < T``, in one call.
+
+        The same as ``T`` calls of ``set_tf(tfs[k], stamps[k])`` in that
+        order: samples may come in any order, a later one at a stamp held
+        replaces it, a sample more than ``cache_time`` older than the newest
+        is not recorded, and ``cs.tf`` follows the newest.  Everything is
+        checked before anything is recorded: a rejected call changes nothing.
+        An empty series does nothing.
+
+        Parameters
+        ----------
+        stamps : array_like, shape (T,)
+            Finite times in float seconds (integers and floats).
+        tfs : array_like, shape (T,) + traits.tf_shape
+            Local transforms, each validated as ``cs.tf = tf`` validates it.
+
+        Returns
+        -------
+        int
+            The number of samples recorded (those not too old on arrival).
+
+        Raises
+        ------
+        ValueError
+            A WCS handle, shapes that do not match, or the first index ``k``
+            whose stamp is NaN or infinite or whose transform is refused (the
+            message names ``stamps[k]`` or ``tfs[k]``).
+        TypeError
+            Non-numeric stamps or transforms.
+        """
+        cdef Traits tr = coordsys_traits(self)
+        if self.node is None:
+            raise ValueError("cannot record samples on a WCS handle: the world does not move")
+        st = _series_array(stamps, "stamps")
+        if st.ndim != 1:
+            raise ValueError(f"set_tf_series: stamps must be 1-D, got shape {st.shape}")
+        cdef Py_ssize_t T = st.shape[0], k
+        cdef tuple shape = (T,) + tr.tf_shape
+        m = _series_array(tfs, "tfs")
+        if m.shape != shape:
+            if T == 0 and m.size == 0:
+                return 0
+            raise ValueError(f"set_tf_series: tfs of {tr.name} must have shape {shape} "
+                             f"(stamps has {T}), got {m.shape}")
+        if T == 0:
+            return 0
+        cdef const double* t = <const double*>cnp.PyArray_DATA(<cnp.ndarray>st)
+        cdef cnp.ndarray full = _series_embed(m, tr.kind, T)
+        cdef double* d = <double*>cnp.PyArray_DATA(full)
+        cdef int rc = POS_OK
+        cdef Py_ssize_t newest = -1, recorded = 0
+        # One pass checks each sample and computes its interpolation key
+        # while the transform is in cache.
+        cdef double* keys = <double*>PyMem_RawMalloc(T * 4 * sizeof(double))
+        if keys == NULL:
+            raise MemoryError("set_tf_series")
+        try:
+            for k in range(T):      # the first bad index, stamp before transform
+                if not isfinite(t[k]):
+                    raise ValueError(f"set_tf_series: stamps[{k}] is not finite ({t[k]!r})")
+                rc = tf_check(d + 16 * k, tr.kind)
+                if rc != POS_OK:
+                    raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
+                pos_sample_key(tr.kind, d + 16 * k, keys + 4 * k)
+            rc = pos_history_insert_series(node_history(self.node), t, d, keys, T, tr.kind,
+                                           &newest, &recorded)
+        finally:
+            PyMem_RawFree(keys)
+        if rc != POS_OK:
+            raise_status(rc, 0, "set_tf_series")
+        if newest >= 0:
+            node_set_local(self.node, d + 16 * newest)
+        return recorded
 
     @property
     def cache_time(self):

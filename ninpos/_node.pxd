@@ -63,6 +63,10 @@ cdef extern from "ninpos/src/pos_history.h":
     void pos_history_clear(pos_history* h) noexcept nogil
     int pos_history_insert(pos_history* h, double t, const double* tf, int kind,
                            int* where) noexcept nogil
+    void pos_sample_key(int kind, const double* tf, double* key) noexcept nogil
+    int pos_history_insert_series(pos_history* h, const double* stamps, const double* tfs,
+                                  const double* keys, Py_ssize_t count, int kind,
+                                  Py_ssize_t* newest, Py_ssize_t* recorded) noexcept nogil
     Py_ssize_t pos_stamps_upper(const double* s, Py_ssize_t n, double t) noexcept nogil
     const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) noexcept nogil
     int pos_path_climb(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,

@@ -356,4 +356,94 @@ static inline int pos_path_latest(const pos_hop* hops, Py_ssize_t n, double* t, 
     return POS_OK;
 }
 
+/* -- a series of samples at once ------------------------------------------------------ */
+
+/* Room for `extra` more samples after the newest, so that as many
+   pos_history_insert calls that follow cannot fail: the pruned front is
+   reclaimed, then the arrays grow (at least doubling).  POS_ERR_NOMEM leaves
+   the samples unchanged (possibly moved to the front). */
+static inline int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) {
+    const Py_ssize_t need = h->n + extra;
+    Py_ssize_t cap;
+    double* s;
+    double* m;
+    double* k;
+    if (h->start + need <= h->cap) return POS_OK;
+    if (h->start > 0) {
+        memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
+        memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
+        memmove(h->keys, h->keys + 4 * h->start, (size_t)h->n * 4 * sizeof(double));
+        h->start = 0;
+        if (need <= h->cap) return POS_OK;
+    }
+    cap = 2 * h->cap > need ? 2 * h->cap : need;
+    s = (double*)PyMem_RawRealloc(h->stamps, (size_t)cap * sizeof(double));
+    if (s == NULL) return POS_ERR_NOMEM;
+    h->stamps = s;
+    m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
+    if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
+    h->tfs = m;
+    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * 4 * sizeof(double));
+    if (k == NULL) return POS_ERR_NOMEM;
+    h->keys = k;
+    h->cap = cap;
+    return POS_OK;
+}
+
+/* True when stamps[0 .. count) ascend strictly from after the newest
+   sample held: a series that only appends. */
+static inline int pos_series_appends(const pos_history* h, const double* stamps,
+                                     Py_ssize_t count) {
+    Py_ssize_t i;
+    if (h->n > 0 && !(stamps[0] > h->stamps[h->start + h->n - 1])) return 0;
+    for (i = 1; i < count; i++)
+        if (!(stamps[i] > stamps[i - 1])) return 0;
+    return 1;
+}
+
+/* Record the samples (stamps[i], tfs + 16 i), i < count (stamps finite,
+   transforms checked), exactly as count calls of pos_history_insert in that
+   order would: out of order, duplicates (a later one replaces) and pruning
+   included.  *newest = the last i recorded as the newest (where == 1), -1
+   when none: the node's present transform follows that sample, as set_tf
+   makes it.  *recorded = the samples recorded (not refused as too old).
+   keys, when not NULL, holds the pos_sample_key of each transform (4
+   doubles each, computed by the caller while it checked them).
+   Room is reserved first, so POS_ERR_NOMEM leaves the samples unchanged and
+   nothing fails later. */
+static inline int pos_history_insert_series(pos_history* h, const double* stamps,
+                                            const double* tfs, const double* keys,
+                                            Py_ssize_t count, int kind,
+                                            Py_ssize_t* newest, Py_ssize_t* recorded) {
+    Py_ssize_t i;
+    int where = 0, rc = pos_history_reserve_n(h, count);
+    *newest = -1;
+    *recorded = 0;
+    if (rc != POS_OK) return rc;
+    if (count > 0 && pos_series_appends(h, stamps, count)) {
+        /* Every sample is newer than the one before: each insertion would
+           append and prune; pruning is monotone in the newest stamp, so one
+           prune at the end drops exactly what the insertions would have. */
+        const Py_ssize_t end = h->start + h->n;
+        memcpy(h->stamps + end, stamps, (size_t)count * sizeof(double));
+        memcpy(h->tfs + 16 * end, tfs, (size_t)count * 16 * sizeof(double));
+        if (keys != NULL)
+            memcpy(h->keys + 4 * end, keys, (size_t)count * 4 * sizeof(double));
+        else
+            for (i = 0; i < count; i++) pos_sample_key(kind, tfs + 16 * i, h->keys + 4 * (end + i));
+        h->n += count;
+        pos_history_prune(h);
+        *newest = count - 1;
+        *recorded = count;
+        return POS_OK;
+    }
+    for (i = 0; i < count; i++) {
+        rc = pos_history_insert(h, stamps[i], tfs + 16 * i, kind, &where);
+        if (rc != POS_OK) return rc;      /* not reached: the room is reserved */
+        if (where == 1) *newest = i;
+        if (where >= 0) *recorded += 1;
+    }
+    return POS_OK;
+}
+
 #endif /* NINPOS_POS_HISTORY_H */
