@@ -275,6 +275,58 @@ cdef object tfs_from_c(int kind, const double* m, Py_ssize_t n, object out):
     return out
 
 
+cdef object _series_arrays(Traits tr, object stamps, object tfs):
+    """``(stamps, tfs)`` of a series as C-contiguous float64 arrays, ``(T,)``
+    and the 4x4 embeddings ``(T, 16)``; None for an empty series.  Shapes
+    and dtypes checked, values not yet (``_series_check``)."""
+    st = _series_array(stamps, "stamps")
+    if st.ndim != 1:
+        raise ValueError(f"set_tf_series: stamps must be 1-D, got shape {st.shape}")
+    cdef Py_ssize_t T = st.shape[0]
+    cdef tuple shape = (T,) + tr.tf_shape
+    m = _series_array(tfs, "tfs")
+    if m.shape != shape:
+        if T == 0 and m.size == 0:
+            return None
+        raise ValueError(f"set_tf_series: tfs of {tr.name} must have shape {shape} "
+                         f"(stamps has {T}), got {m.shape}")
+    if T == 0:
+        return None
+    return st, _series_embed(m, tr.kind, T)
+
+
+cdef int _series_check(Traits tr, const double* t, const double* d, Py_ssize_t T,
+                       double* keys) except -1:
+    """``ValueError`` naming the first bad index (its stamp checked before its
+    transform).  With ``keys``, each sample's interpolation key is computed
+    in the same pass, while the transform is in cache."""
+    cdef Py_ssize_t k
+    cdef int rc
+    for k in range(T):
+        if not isfinite(t[k]):
+            raise ValueError(f"set_tf_series: stamps[{k}] is not finite ({t[k]!r})")
+        rc = tf_check(d + 16 * k, tr.kind)
+        if rc != POS_OK:
+            raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
+        if keys != NULL:
+            pos_sample_key(tr.kind, d + 16 * k, keys + 4 * k)
+    return 0
+
+
+def _check_tf_series(Traits traits, stamps, tfs):
+    """What ``Coordsys.set_tf_series`` checks, without recording: raises as
+    it would; returns the number of samples.  (``Frames.set_series`` checks
+    a series before it creates or moves a frame.)"""
+    arrays = _series_arrays(traits, stamps, tfs)
+    if arrays is None:
+        return 0
+    st, full = arrays
+    _series_check(traits, <const double*>cnp.PyArray_DATA(<cnp.ndarray>st),
+                  <const double*>cnp.PyArray_DATA(<cnp.ndarray>full),
+                  (<cnp.ndarray>st).shape[0], NULL)
+    return (<cnp.ndarray>st).shape[0]
+
+
 cdef object _series_array(object x, str what):
     """``x`` as a C-contiguous float64 array (integers and floats only)."""
     try:
@@ -716,37 +768,20 @@ cdef class Coordsys:
         cdef Traits tr = coordsys_traits(self)
         if self.node is None:
             raise ValueError("cannot record samples on a WCS handle: the world does not move")
-        st = _series_array(stamps, "stamps")
-        if st.ndim != 1:
-            raise ValueError(f"set_tf_series: stamps must be 1-D, got shape {st.shape}")
-        cdef Py_ssize_t T = st.shape[0], k
-        cdef tuple shape = (T,) + tr.tf_shape
-        m = _series_array(tfs, "tfs")
-        if m.shape != shape:
-            if T == 0 and m.size == 0:
-                return 0
-            raise ValueError(f"set_tf_series: tfs of {tr.name} must have shape {shape} "
-                             f"(stamps has {T}), got {m.shape}")
-        if T == 0:
+        arrays = _series_arrays(tr, stamps, tfs)
+        if arrays is None:
             return 0
+        st, full = arrays
+        cdef Py_ssize_t T = (<cnp.ndarray>st).shape[0]
         cdef const double* t = <const double*>cnp.PyArray_DATA(<cnp.ndarray>st)
-        cdef cnp.ndarray full = _series_embed(m, tr.kind, T)
-        cdef double* d = <double*>cnp.PyArray_DATA(full)
+        cdef double* d = <double*>cnp.PyArray_DATA(<cnp.ndarray>full)
         cdef int rc = POS_OK
         cdef Py_ssize_t newest = -1, recorded = 0
-        # One pass checks each sample and computes its interpolation key
-        # while the transform is in cache.
         cdef double* keys = <double*>PyMem_RawMalloc(T * 4 * sizeof(double))
         if keys == NULL:
             raise MemoryError("set_tf_series")
         try:
-            for k in range(T):      # the first bad index, stamp before transform
-                if not isfinite(t[k]):
-                    raise ValueError(f"set_tf_series: stamps[{k}] is not finite ({t[k]!r})")
-                rc = tf_check(d + 16 * k, tr.kind)
-                if rc != POS_OK:
-                    raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
-                pos_sample_key(tr.kind, d + 16 * k, keys + 4 * k)
+            _series_check(tr, t, d, T, keys)
             rc = pos_history_insert_series(node_history(self.node), t, d, keys, T, tr.kind,
                                            &newest, &recorded)
         finally:

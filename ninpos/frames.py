@@ -538,6 +538,106 @@ class Frames:
     def __repr__(self) -> str:
         return f"<{type(self).__name__} root={self._root!r} {len(self)} frames {self._traits.name}>"
 
+    # -- series (self-contained) ----------------------------------------------------------
+
+    def set_series(self, child: str, parent: str, stamps: npt.ArrayLike,
+                   tfs: npt.ArrayLike) -> Coordsys | None:
+        """``set(child, parent, tfs[k], stamp=stamps[k])`` for every ``k``, in
+        one call (``Coordsys.set_tf_series`` records the samples in C).
+
+        ``child`` is created if new, or re-parented if its parent changed (its
+        history is cleared first: the samples were relative to the old
+        parent), and becomes connected; an unknown ``parent`` is created as
+        an unconnected frame.  Order, duplicates, ``cache_time`` and the
+        present transform are exactly those of the loop of ``set``.
+
+        Parameters
+        ----------
+        child, parent : str
+        stamps : array_like, shape (T,)
+            Finite float seconds, any order.
+        tfs : array_like, shape (T,) + traits.tf_shape
+
+        Returns
+        -------
+        Coordsys or None
+            The child's ``Coordsys``.  An empty series changes nothing and
+            returns the child's ``Coordsys``, or None when it is unknown.
+
+        Raises
+        ------
+        ValueError
+            A bad stamp or transform (naming the first bad index), shapes that
+            do not match, a cycle, the root as ``child``, or ``child ==
+            parent``.  Everything is checked first: a rejected call changes
+            nothing.
+        TypeError
+            A name that is not a str, or non-numeric arrays.
+        """
+        from ninpos._coordsys import _check_tf_series  # type: ignore[attr-defined]
+
+        _check_name(child, "child")
+        _check_name(parent, "parent")
+        if child == self._root:
+            raise ValueError(f"the root frame {child!r} has no parent to set")
+        if child == parent:
+            raise ValueError(f"frame {child!r} cannot be its own parent")
+        cs = self._cs.get(child)
+        pcs = self._cs.get(parent)
+        if cs is not None and pcs is not None and cs.parent == pcs:
+            cs.set_tf_series(stamps, tfs)        # checks everything, then records
+            if np.size(stamps):
+                self._unconnected.discard(child)
+            return cs
+        if _check_tf_series(self._traits, stamps, tfs) == 0:
+            return cs
+        # Create or re-parent (set refuses a cycle and changes nothing), with
+        # any valid transform: the cleared or new history's first sample is
+        # the newest, so the present follows the series.
+        cs = self.set(child, parent, np.asarray(tfs, dtype=np.float64)[0])
+        cs.set_tf_series(stamps, tfs)
+        return cs
+
+    def lookup_series(self, target: str, source: str, stamps: npt.ArrayLike, *,
+                      out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+        """The transforms from ``source`` to ``target`` at each of ``stamps``
+        (tf2's ``lookupTransform(target, source, t)`` for every ``t``), in one
+        call: ``ninpos.tf_series(fr[source], fr[target], stamps, out=out)``.
+
+        Parameters
+        ----------
+        target, source : str
+        stamps : array_like, shape (T,)
+            Finite float seconds, any order.
+        out : ndarray, optional
+            C-contiguous writeable float64 array of shape ``(T,) + tf_shape``.
+
+        Returns
+        -------
+        ndarray
+            ``(T,) + traits.tf_shape`` (``out`` if given).
+
+        Raises
+        ------
+        KeyError
+            An unknown name.
+        ConnectivityError
+            The path crosses the edge from an unconnected frame to the root
+            (as ``lookup``).
+        ExtrapolationError
+            A stamp is outside the samples of a frame on the path; nothing is
+            written into ``out``.
+        ValueError
+            Bad stamps or ``out``.
+        """
+        from ninpos._transform import tf_series
+
+        src = self._frame(source)
+        dst = self._frame(target)
+        if self._unconnected:
+            self._check_connected(target, source)
+        return tf_series(src, dst, stamps, out=out)  # type: ignore[no-any-return]
+
 
 def _restore_frames(cls: type[Frames], state: tuple[Any, ...]) -> Frames:
     fr = cls.__new__(cls)

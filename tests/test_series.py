@@ -11,7 +11,7 @@ names, parents, connectivity, and what a rejected call leaves (nothing).
 import numpy as np
 import pytest
 
-from ninpos import WCS, Coordsys, traits
+from ninpos import WCS, ConnectivityError, Coordsys, ExtrapolationError, Frames, tf_series, traits
 
 from helpers import affine, planar, rigid
 
@@ -157,3 +157,131 @@ def test_set_tf_series_takes_integers_and_float32():
     for k, t in enumerate([3, 1, 2]):
         b.set_tf(np.arange(9, dtype=np.float32).reshape(3, 3)[k], t)
     assert same(a, b)
+
+
+# -- Frames.set_series --------------------------------------------------------------
+
+def frames_state(fr):
+    """Everything a loop of ``set`` decides: names in order, parents,
+    connectivity, and each frame's history, present tf and cache_time."""
+    out = []
+    for name in fr:
+        cs = fr[name]
+        s, t = cs.history()
+        out.append((name, fr.parent_of(name), fr.is_connected(name), s.tobytes(),
+                    t.tobytes(), cs.tf.tobytes(), cs.cache_time))
+    return out
+
+
+def base_frames(cache_time=10.0):
+    fr = Frames(cache_time=cache_time)
+    fr.add("base", "world", rigid(np.random.default_rng(7)))
+    fr.set("arm", "base", np.eye(4), stamp=0.5)
+    fr.set("tool", "hand", np.eye(4))            # "hand": unconnected
+    return fr
+
+
+# (child, parent) of each call: new frames, an unknown parent, the same
+# parent again, re-parenting (clears the history), connecting "hand"
+CALLS = [("cam", "base"), ("arm", "base"), ("cam", "base"), ("mount", "rail"),
+         ("arm", "world"), ("cam", "mount"), ("hand", "arm"), ("arm", "world")]
+
+
+@pytest.mark.parametrize("cache_time", [10.0, float("inf"), 1.0])
+def test_set_series_is_a_loop_of_set(cache_time):
+    rng = np.random.default_rng(8)
+    a, b = base_frames(cache_time), base_frames(cache_time)
+    for child, parent in CALLS:
+        stamps, tfs = series(traits.Rigid3, rng, 15, dup=1.0)
+        a.set_series(child, parent, stamps, tfs)
+        for k in range(len(stamps)):
+            b.set(child, parent, tfs[k], stamp=stamps[k])
+        assert frames_state(a) == frames_state(b)
+
+
+def test_set_series_empty_changes_nothing():
+    fr = base_frames()
+    before = frames_state(fr)
+    assert fr.set_series("new", "world", [], np.empty((0, 4, 4))) is None
+    assert fr.set_series("tool", "world", [], np.empty((0, 4, 4))) == fr["tool"]
+    assert fr.set_series("tool", "hand", [], np.empty((0, 4, 4))) == fr["tool"]
+    assert frames_state(fr) == before
+
+
+@pytest.mark.parametrize("child, parent", [("cam", "base"), ("arm", "base"),
+                                           ("arm", "world"), ("mount", "rail")])
+def test_set_series_rejected_changes_nothing(child, parent):
+    rng = np.random.default_rng(9)
+    fr = base_frames()
+    before = frames_state(fr)
+    stamps, tfs = series(traits.Rigid3, rng, 10)
+    tfs[6] = np.nan
+    with pytest.raises(ValueError, match=r"tfs\[6\]"):
+        fr.set_series(child, parent, stamps, tfs)
+    stamps[3] = np.inf
+    with pytest.raises(ValueError, match=r"stamps\[3\]"):
+        fr.set_series(child, parent, stamps, tfs)
+    with pytest.raises(ValueError, match="shape"):
+        fr.set_series(child, parent, stamps[:4], tfs)
+    assert frames_state(fr) == before
+
+
+def test_set_series_refuses_cycles_root_and_self_and_changes_nothing():
+    fr = base_frames()
+    before = frames_state(fr)
+    one = (np.array([1.0]), np.eye(4)[None])
+    with pytest.raises(ValueError, match="cycle"):
+        fr.set_series("base", "arm", *one)
+    with pytest.raises(ValueError, match="root"):
+        fr.set_series("world", "base", *one)
+    with pytest.raises(ValueError, match="own parent"):
+        fr.set_series("arm", "arm", *one)
+    with pytest.raises(TypeError):
+        fr.set_series(3, "arm", *one)
+    assert frames_state(fr) == before
+
+
+# -- Frames.lookup_series -----------------------------------------------------------
+
+def moving_frames(rng):
+    fr = Frames(cache_time=float("inf"))
+    for child, parent in [("base", "world"), ("arm", "base"), ("cam", "arm")]:
+        stamps, tfs = series(traits.Rigid3, rng, 40, order="sorted")
+        stamps[0], stamps[-1] = 0.0, 20.0
+        fr.set_series(child, parent, stamps, tfs)
+    fr.add("laser", "base", rigid(rng))
+    return fr
+
+
+@pytest.mark.parametrize("target, source", [("world", "cam"), ("cam", "world"),
+                                            ("laser", "cam"), ("cam", "laser"),
+                                            ("arm", "arm")])
+def test_lookup_series_is_tf_series_and_per_stamp_lookup(target, source):
+    rng = np.random.default_rng(10)
+    fr = moving_frames(rng)
+    stamps = rng.uniform(0.0, 20.0, size=50)
+    stamps[::7] = fr["arm"].history()[0][:8]            # samples exactly, too
+    got = fr.lookup_series(target, source, stamps)
+    assert np.array_equal(got, tf_series(fr[source], fr[target], stamps))
+    want = np.stack([fr.lookup(target, source, stamp=t).tf for t in stamps])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    out = np.empty_like(got)
+    assert fr.lookup_series(target, source, stamps, out=out) is out
+    assert np.array_equal(out, got)
+
+
+def test_lookup_series_connectivity_extrapolation_and_names():
+    rng = np.random.default_rng(11)
+    fr = moving_frames(rng)
+    fr.set("tool", "hand", np.eye(4))              # "hand" is unconnected
+    with pytest.raises(ConnectivityError, match="hand"):
+        fr.lookup_series("world", "tool", [1.0])
+    with pytest.raises(ConnectivityError):
+        fr.lookup("world", "tool", stamp=1.0)      # as lookup
+    assert fr.lookup_series("hand", "tool", [1.0, 2.0]).shape == (2, 4, 4)
+    out = np.full((2, 4, 4), 7.0)
+    with pytest.raises(ExtrapolationError):
+        fr.lookup_series("world", "cam", [1.0, 25.0], out=out)
+    assert (out == 7.0).all()
+    with pytest.raises(KeyError):
+        fr.lookup_series("world", "nope", [1.0])
