@@ -374,13 +374,14 @@ def tf_stamped(msg, bint static=False):
 # -- the decoder --------------------------------------------------------------------------
 
 class RosMsgError(ValueError):
-    """A serialised message that cannot be decoded, or holds a transform
-    ``Frames.set_msg`` would refuse: ``index`` is the message's position in
-    the list given, ``str(e)`` the reason."""
+    """A serialised message that cannot be decoded (``malformed``), or holds
+    a transform ``Frames.set_msg`` would refuse: ``index`` is the message's
+    position in the list given, ``str(e)`` the reason."""
 
-    def __init__(self, index, reason):
+    def __init__(self, index, reason, malformed=False):
         super().__init__(reason)
         self.index = index
+        self.malformed = malformed
 
 
 cdef str _status_reason(int rc, const unsigned char* b, Py_ssize_t n):
@@ -437,7 +438,7 @@ cdef Py_ssize_t _intern(dict ids, list names, list keys, const char* data, Py_ss
     try:
         name = PyUnicode_DecodeUTF8(data + off, n, "strict")
     except UnicodeDecodeError as e:
-        raise RosMsgError(k, f"the message field {field} is not UTF-8 ({e})") from None
+        raise RosMsgError(k, f"the message field {field} is not UTF-8 ({e})", True) from None
     cdef Py_ssize_t i = len(names)
     names.append(name)
     keys.append(key)
@@ -507,7 +508,7 @@ def decode_tf_messages(list raws, statics, bint ros1):
                 if rc != POS_ROSMSG_OK:
                     break
         if rc != POS_ROSMSG_OK:
-            raise RosMsgError(k, _status_reason(rc, b, n))
+            raise RosMsgError(k, _status_reason(rc, b, n), True)
         cnt[k] = count
         recs.n += count
     # Pass 2: ids, checks and conversions, in order.

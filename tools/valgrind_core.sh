@@ -6,7 +6,8 @@
 # that passes through ninpos code.
 #
 # Usage: tools/valgrind_core.sh [pytest args...]   (default: the core tests)
-# Env:   NINPOS_VALGRIND_KEEP=1 keeps the temp dir; NINPOS_VALGRIND_LOG=path.
+# Env:   NINPOS_VALGRIND_KEEP=1 keeps the temp dir; NINPOS_VALGRIND_LOG=path;
+#        NINPOS_FUZZ_CASES=n decoder fuzz cases (default 300 here).
 set -euo pipefail
 src="$(cd "$(dirname "$0")/.." && pwd)"
 work="$(mktemp -d)"
@@ -24,9 +25,13 @@ NINPOS_CYTHON_DEBUG=1 "$py" setup.py build_ext --inplace -j 2 >"$work/build.log"
     || { tail -30 "$work/build.log"; exit 1; }
 
 if [ "$#" -eq 0 ]; then
+    # test_rosmsg.py: the decoder of bag messages and its fuzz cases (fewer of
+    # them under valgrind), not the bag round trips through rosbags.
     set -- tests/test_bad_input.py tests/test_deep.py tests/test_stateful.py \
-           -k "not freeing_deep_chains" -p no:cacheprovider -q
+           tests/test_rosmsg.py -k "not freeing_deep_chains and not read_tf_bag" \
+           -p no:cacheprovider -q
 fi
+export NINPOS_FUZZ_CASES="${NINPOS_FUZZ_CASES:-300}"
 
 echo "== valgrind memcheck: python -m pytest $*"
 start=$(date +%s)
