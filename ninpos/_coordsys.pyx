@@ -8,7 +8,7 @@ moves and locks live in the node, so every linked handle sees them.
 
 cimport cython
 cimport numpy as cnp
-from cpython.mem cimport PyMem_RawFree, PyMem_RawMalloc
+from cpython.mem cimport PyMem_RawFree
 from libc.math cimport isfinite
 from libc.stdint cimport uintptr_t
 from libc.string cimport memcpy
@@ -46,6 +46,7 @@ from ninpos._node cimport (
     pos_history_insert,
     pos_history_insert_series,
     pos_history_prune,
+    pos_history_reserve_n,
     pos_hop,
     pos_sample_key,
     pos_node,
@@ -775,17 +776,17 @@ cdef class Coordsys:
         cdef Py_ssize_t T = (<cnp.ndarray>st).shape[0]
         cdef const double* t = <const double*>cnp.PyArray_DATA(<cnp.ndarray>st)
         cdef double* d = <double*>cnp.PyArray_DATA(<cnp.ndarray>full)
-        cdef int rc = POS_OK
         cdef Py_ssize_t newest = -1, recorded = 0
-        cdef double* keys = <double*>PyMem_RawMalloc(T * 4 * sizeof(double))
-        if keys == NULL:
-            raise MemoryError("set_tf_series")
-        try:
-            _series_check(tr, t, d, T, keys)
-            rc = pos_history_insert_series(node_history(self.node), t, d, keys, T, tr.kind,
-                                           &newest, &recorded)
-        finally:
-            PyMem_RawFree(keys)
+        # Room first (more capacity changes nothing seen), so that the check
+        # computes each interpolation key straight into the slot an append
+        # uses, while the transform is in cache.
+        cdef pos_history* h = node_history(self.node)
+        cdef int rc = pos_history_reserve_n(h, T)
+        if rc != POS_OK:
+            raise_status(rc, 0, "set_tf_series")
+        cdef double* keys = h.keys + 4 * (h.start + h.n)
+        _series_check(tr, t, d, T, keys)
+        rc = pos_history_insert_series(h, t, d, keys, T, tr.kind, &newest, &recorded)
         if rc != POS_OK:
             raise_status(rc, 0, "set_tf_series")
         if newest >= 0:

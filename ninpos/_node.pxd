@@ -64,6 +64,7 @@ cdef extern from "ninpos/src/pos_history.h":
     int pos_history_insert(pos_history* h, double t, const double* tf, int kind,
                            int* where) noexcept nogil
     void pos_sample_key(int kind, const double* tf, double* key) noexcept nogil
+    int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) noexcept nogil
     int pos_history_insert_series(pos_history* h, const double* stamps, const double* tfs,
                                   const double* keys, Py_ssize_t count, int kind,
                                   Py_ssize_t* newest, Py_ssize_t* recorded) noexcept nogil

@@ -408,7 +408,9 @@ static inline int pos_series_appends(const pos_history* h, const double* stamps,
    when none: the node's present transform follows that sample, as set_tf
    makes it.  *recorded = the samples recorded (not refused as too old).
    keys, when not NULL, holds the pos_sample_key of each transform (4
-   doubles each, computed by the caller while it checked them).
+   doubles each, computed by the caller while it checked them); it may be
+   the reserved room itself, h->keys + 4 (start + n), after
+   pos_history_reserve_n(h, count): no copy then.
    Room is reserved first, so POS_ERR_NOMEM leaves the samples unchanged and
    nothing fails later. */
 static inline int pos_history_insert_series(pos_history* h, const double* stamps,
@@ -427,7 +429,9 @@ static inline int pos_history_insert_series(pos_history* h, const double* stamps
         const Py_ssize_t end = h->start + h->n;
         memcpy(h->stamps + end, stamps, (size_t)count * sizeof(double));
         memcpy(h->tfs + 16 * end, tfs, (size_t)count * 16 * sizeof(double));
-        if (keys != NULL)
+        if (keys == h->keys + 4 * end)
+            ;                             /* computed in place, in the reserved room */
+        else if (keys != NULL)
             memcpy(h->keys + 4 * end, keys, (size_t)count * 4 * sizeof(double));
         else
             for (i = 0; i < count; i++) pos_sample_key(kind, tfs + 16 * i, h->keys + 4 * (end + i));
