@@ -42,15 +42,17 @@ from ninpos._node cimport (
     node_unlock,
     node_walk,
     pos_history,
+    pos_history_append_reserved,
     pos_history_clear,
     pos_history_insert,
     pos_history_insert_series,
     pos_history_prune,
     pos_history_reserve_n,
     pos_hop,
-    pos_sample_key,
     pos_node,
     pos_path_latest,
+    pos_sample_key,
+    pos_series_appends,
 )
 from ninpos._status cimport (
     POS_OFFSET_DEFAULT_HOP_LIMIT,
@@ -297,10 +299,11 @@ cdef object _series_arrays(Traits tr, object stamps, object tfs):
 
 
 cdef int _series_check(Traits tr, const double* t, const double* d, Py_ssize_t T,
-                       double* keys) except -1:
+                       double* stamps_to, double* tfs_to, double* keys_to) except -1:
     """``ValueError`` naming the first bad index (its stamp checked before its
-    transform).  With ``keys``, each sample's interpolation key is computed
-    in the same pass, while the transform is in cache."""
+    transform).  With the ``*_to`` pointers (room for ``T`` samples), each
+    checked sample's stamp, transform and interpolation key are written
+    there in the same pass, while the transform is in cache."""
     cdef Py_ssize_t k
     cdef int rc
     for k in range(T):
@@ -309,8 +312,10 @@ cdef int _series_check(Traits tr, const double* t, const double* d, Py_ssize_t T
         rc = tf_check(d + 16 * k, tr.kind)
         if rc != POS_OK:
             raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
-        if keys != NULL:
-            pos_sample_key(tr.kind, d + 16 * k, keys + 4 * k)
+        if tfs_to != NULL:
+            stamps_to[k] = t[k]
+            memcpy(tfs_to + 16 * k, d + 16 * k, 16 * sizeof(double))
+            pos_sample_key(tr.kind, d + 16 * k, keys_to + 4 * k)
     return 0
 
 
@@ -324,7 +329,7 @@ def _check_tf_series(Traits traits, stamps, tfs):
     st, full = arrays
     _series_check(traits, <const double*>cnp.PyArray_DATA(<cnp.ndarray>st),
                   <const double*>cnp.PyArray_DATA(<cnp.ndarray>full),
-                  (<cnp.ndarray>st).shape[0], NULL)
+                  (<cnp.ndarray>st).shape[0], NULL, NULL, NULL)
     return (<cnp.ndarray>st).shape[0]
 
 
@@ -776,19 +781,24 @@ cdef class Coordsys:
         cdef Py_ssize_t T = (<cnp.ndarray>st).shape[0]
         cdef const double* t = <const double*>cnp.PyArray_DATA(<cnp.ndarray>st)
         cdef double* d = <double*>cnp.PyArray_DATA(<cnp.ndarray>full)
-        cdef Py_ssize_t newest = -1, recorded = 0
-        # Room first (more capacity changes nothing seen), so that the check
-        # computes each interpolation key straight into the slot an append
-        # uses, while the transform is in cache.
+        cdef Py_ssize_t newest = T - 1, recorded = T, end
+        # Room first (more capacity changes nothing seen).  A series that only
+        # appends (the common case: a log, a bag) is checked straight into the
+        # slots it will fill, stamp, transform and interpolation key written
+        # while the transform is in cache, then joins the history at once.
         cdef pos_history* h = node_history(self.node)
         cdef int rc = pos_history_reserve_n(h, T)
         if rc != POS_OK:
             raise_status(rc, 0, "set_tf_series")
-        cdef double* keys = h.keys + 4 * (h.start + h.n)
-        _series_check(tr, t, d, T, keys)
-        rc = pos_history_insert_series(h, t, d, keys, T, tr.kind, &newest, &recorded)
-        if rc != POS_OK:
-            raise_status(rc, 0, "set_tf_series")
+        if pos_series_appends(h, t, T):
+            end = h.start + h.n
+            _series_check(tr, t, d, T, h.stamps + end, h.tfs + 16 * end, h.keys + 4 * end)
+            pos_history_append_reserved(h, T)
+        else:
+            _series_check(tr, t, d, T, NULL, NULL, NULL)
+            rc = pos_history_insert_series(h, t, d, NULL, T, tr.kind, &newest, &recorded)
+            if rc != POS_OK:
+                raise_status(rc, 0, "set_tf_series")
         if newest >= 0:
             node_set_local(self.node, d + 16 * newest)
         return recorded

@@ -65,6 +65,9 @@ cdef extern from "ninpos/src/pos_history.h":
                            int* where) noexcept nogil
     void pos_sample_key(int kind, const double* tf, double* key) noexcept nogil
     int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) noexcept nogil
+    int pos_series_appends(const pos_history* h, const double* stamps,
+                           Py_ssize_t count) noexcept nogil
+    void pos_history_append_reserved(pos_history* h, Py_ssize_t count) noexcept nogil
     int pos_history_insert_series(pos_history* h, const double* stamps, const double* tfs,
                                   const double* keys, Py_ssize_t count, int kind,
                                   Py_ssize_t* newest, Py_ssize_t* recorded) noexcept nogil

@@ -25,10 +25,13 @@ NINPOS_CYTHON_DEBUG=1 "$py" setup.py build_ext --inplace -j 2 >"$work/build.log"
     || { tail -30 "$work/build.log"; exit 1; }
 
 if [ "$#" -eq 0 ]; then
-    # test_rosmsg.py: the decoder of bag messages and its fuzz cases (fewer of
-    # them under valgrind), not the bag round trips through rosbags.
+    # test_rosmsg.py: the decoder on message bytes and its fuzz cases (fewer
+    # of them under valgrind), not the tests that write bags with rosbags
+    # (read_tf_bag, bit_for_bit): minutes under valgrind, no ninpos memory
+    # that the others do not reach.
     set -- tests/test_bad_input.py tests/test_deep.py tests/test_stateful.py \
-           tests/test_rosmsg.py -k "not freeing_deep_chains and not read_tf_bag" \
+           tests/test_rosmsg.py \
+           -k "not freeing_deep_chains and not read_tf_bag and not bit_for_bit" \
            -p no:cacheprovider -q
 fi
 export NINPOS_FUZZ_CASES="${NINPOS_FUZZ_CASES:-300}"

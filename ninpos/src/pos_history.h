@@ -390,6 +390,17 @@ static inline int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) {
     return POS_OK;
 }
 
+/* The count samples the caller wrote into the reserved room (slots start + n
+   .. start + n + count of stamps, tfs and keys, after
+   pos_history_reserve_n(h, count); stamps ascending strictly from after the
+   newest, pos_series_appends) join the history: what count appending
+   insertions would leave, pruning included (one prune: it is monotone in
+   the newest stamp). */
+static inline void pos_history_append_reserved(pos_history* h, Py_ssize_t count) {
+    h->n += count;
+    pos_history_prune(h);
+}
+
 /* True when stamps[0 .. count) ascend strictly from after the newest
    sample held: a series that only appends. */
 static inline int pos_series_appends(const pos_history* h, const double* stamps,
