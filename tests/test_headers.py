@@ -27,7 +27,7 @@ from ninpos import WCS, Affine3, Coordsys
 INCLUDE = Path(ninpos.get_include())
 PKG = Path(ninpos.__file__).parent
 HEADERS = ["pos_status.h", "pos_acc.h", "pos_node.h", "pos_walk.h", "pos_walk_impl.h",
-           "pos_cloud.h"]
+           "pos_cloud.h", "pos_rosmsg.h"]
 EXTERN = re.compile(r'^\s*cdef extern from "([^"]+)"', re.MULTILINE)
 INCLUDE_LOCAL = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
 

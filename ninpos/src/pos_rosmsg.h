@@ -34,6 +34,7 @@
 #ifndef NINPOS_POS_ROSMSG_H
 #define NINPOS_POS_ROSMSG_H
 
+#include <Python.h>   /* Py_ssize_t (already included by every Cython module) */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
