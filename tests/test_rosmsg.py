@@ -97,8 +97,10 @@ def serialise(ts, items, ros1, little=True):
     return bytes(ts.serialize_cdr(msg, MT, little_endian=little))
 
 
-def write(path, msgs, *, ros1, storage="sqlite3", little=True, raw=None):
-    """A bag of msgs (scenario()); raw: {k: bytes} replaces message k's bytes."""
+def write(path, msgs, *, ros1, storage="sqlite3", little=True, raw=None, msgtype=MT):
+    """A bag of msgs (scenario()); raw: {k: bytes} replaces message k's bytes;
+    msgtype: the connections' type (ROS 1 ``tf/msg/tfMessage`` has the same
+    layout)."""
     ts = typestore(ros1)
     if ros1:
         writer = Writer1(path)
@@ -109,7 +111,7 @@ def write(path, msgs, *, ros1, storage="sqlite3", little=True, raw=None):
         conns = {}
         for k, (topic, items) in enumerate(msgs):
             if topic not in conns:
-                conns[topic] = writer.add_connection(topic, MT, typestore=ts)
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=ts)
             data = serialise(ts, items, ros1, little) if raw is None or k not in raw \
                 else raw[k]
             writer.write(conns[topic], T0 * 1_000_000_000 + k, data)
@@ -322,6 +324,12 @@ def test_read_tf_bag_is_set_msg_of_every_transform(tmp_path, kind):
     want = sequential(path)
     assert state(got) == state(want)
     assert any(len(got[n].history()[0]) == 0 for n in got if n != "world")   # statics
+
+
+def test_read_tf_bag_ros1_tf_tfmessage(tmp_path):
+    rng = np.random.default_rng(12)
+    path = write(tmp_path / "old.bag", scenario(rng, 40), ros1=True, msgtype="tf/msg/tfMessage")
+    assert state(read_tf_bag(path)) == state(sequential(path))
 
 
 def test_read_tf_bag_big_endian_cdr(tmp_path):
