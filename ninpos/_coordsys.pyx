@@ -298,24 +298,37 @@ cdef object _series_arrays(Traits tr, object stamps, object tfs):
     return st, _series_embed(m, tr.kind, T)
 
 
+cdef extern from "ninpos/src/pos_rotations.h":
+    # streaming stores of 4x4 stacks larger than the caches
+    const Py_ssize_t POS_STREAM_MIN
+    void pos_store16(double* dst, const double* src, int stream) noexcept nogil
+    void pos_stream_end() noexcept nogil
+
+
 cdef int _series_check(Traits tr, const double* t, const double* d, Py_ssize_t T,
                        double* stamps_to, double* tfs_to, double* keys_to) except -1:
     """``ValueError`` naming the first bad index (its stamp checked before its
     transform).  With the ``*_to`` pointers (room for ``T`` samples), each
     checked sample's stamp, transform and interpolation key are written
-    there in the same pass, while the transform is in cache."""
+    there in the same pass, while the transform is in cache (a series larger
+    than the caches with streaming stores, as the transform builders)."""
     cdef Py_ssize_t k
     cdef int rc
-    for k in range(T):
-        if not isfinite(t[k]):
-            raise ValueError(f"set_tf_series: stamps[{k}] is not finite ({t[k]!r})")
-        rc = tf_check(d + 16 * k, tr.kind)
-        if rc != POS_OK:
-            raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
-        if tfs_to != NULL:
-            stamps_to[k] = t[k]
-            memcpy(tfs_to + 16 * k, d + 16 * k, 16 * sizeof(double))
-            pos_sample_key(tr.kind, d + 16 * k, keys_to + 4 * k)
+    cdef int stream = T >= POS_STREAM_MIN
+    try:
+        for k in range(T):
+            if not isfinite(t[k]):
+                raise ValueError(f"set_tf_series: stamps[{k}] is not finite ({t[k]!r})")
+            rc = tf_check(d + 16 * k, tr.kind)
+            if rc != POS_OK:
+                raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
+            if tfs_to != NULL:
+                stamps_to[k] = t[k]
+                pos_store16(tfs_to + 16 * k, d + 16 * k, stream)
+                pos_sample_key(tr.kind, d + 16 * k, keys_to + 4 * k)
+    finally:
+        if stream and tfs_to != NULL:
+            pos_stream_end()
     return 0
 
 

@@ -122,7 +122,12 @@ cdef inline object _try(object obj, str key):
 
 cdef object _get(object obj, str key, str prefix):
     """``_try``, or ``ValueError`` naming the field ``prefix + key``."""
-    r = _try(obj, key)
+    return _get_k(obj, key, prefix, _kind(obj))
+
+
+cdef inline object _get_k(object obj, str key, str prefix, int kind):
+    """``_get`` with the ``kind`` of ``obj`` known."""
+    r = _try_k(obj, key, kind)
     if r is _MISSING:
         raise ValueError(f"the message has no field {prefix}{key}")
     return r
@@ -166,24 +171,28 @@ cdef cnp.ndarray _new_4x4():
     return cnp.PyArray_EMPTY(2, dims, cnp.NPY_DOUBLE, 0)
 
 
-cdef object _from_ros(object msg):
+cdef object _from_ros(object msg, int kind=-1):
+    """``from_ros``; ``kind``: that of ``msg`` when the caller knows it."""
     cdef double t[3]
     cdef double q[4]
     cdef double n2 = 0.0
     cdef str prefix = ""
     cdef str tp = "translation.", rp = "rotation."
-    inner = _try(msg, "transform")
+    if kind < 0:
+        kind = _kind(msg)
+    inner = _try_k(msg, "transform", kind)
     if inner is not _MISSING:
         msg = inner
+        kind = _kind(msg)
         prefix = "transform."
         tp = "transform.translation."
         rp = "transform.rotation."
-    tr = _get(msg, "translation", prefix)
-    cdef int kind = _kind(tr)
-    t[0] = _number(tr, kind, "x", tp)
-    t[1] = _number(tr, kind, "y", tp)
-    t[2] = _number(tr, kind, "z", tp)
-    rot = _get(msg, "rotation", prefix)
+    tr = _get_k(msg, "translation", prefix, kind)
+    cdef int tkind = _kind(tr)
+    t[0] = _number(tr, tkind, "x", tp)
+    t[1] = _number(tr, tkind, "y", tp)
+    t[2] = _number(tr, tkind, "z", tp)
+    rot = _get_k(msg, "rotation", prefix, kind)
     kind = _kind(rot)
     q[0] = _number(rot, kind, "x", rp)
     q[1] = _number(rot, kind, "y", rp)
@@ -325,14 +334,15 @@ def msg_stamp(stamp):
 
 
 cdef object _msg_stamp(object stamp):
-    sec = _try(stamp, "sec")
+    cdef int kind = _kind(stamp)
+    sec = _try_k(stamp, "sec", kind)
     if sec is not _MISSING:
-        ns = _get(stamp, "nanosec", "header.stamp.")
+        ns = _get_k(stamp, "nanosec", "header.stamp.", kind)
     else:
-        sec = _try(stamp, "secs")
+        sec = _try_k(stamp, "secs", kind)
         if sec is _MISSING:
-            _get(stamp, "sec", "header.stamp.")      # raises, naming sec
-        ns = _get(stamp, "nsecs", "header.stamp.")
+            _get_k(stamp, "sec", "header.stamp.", kind)      # raises, naming sec
+        ns = _get_k(stamp, "nsecs", "header.stamp.", kind)
     try:
         return _ros_stamp(sec, ns)
     except TypeError as e:
@@ -363,11 +373,13 @@ def tf_stamped(msg, bint static=False):
     ``static``.  Fields are read in the order header.frame_id,
     child_frame_id, transform, header.stamp; the first bad one raises
     ``ValueError`` naming it."""
-    header = _get(msg, "header", "")
-    parent = _frame_id(_get(header, "frame_id", "header."), "header.frame_id")
-    child = _frame_id(_get(msg, "child_frame_id", ""), "child_frame_id")
-    tf = _from_ros(msg)
-    stamp = None if static else _msg_stamp(_get(header, "stamp", "header."))
+    cdef int kind = _kind(msg)
+    header = _get_k(msg, "header", "", kind)
+    cdef int hkind = _kind(header)
+    parent = _frame_id(_get_k(header, "frame_id", "header.", hkind), "header.frame_id")
+    child = _frame_id(_get_k(msg, "child_frame_id", "", kind), "child_frame_id")
+    tf = _from_ros(msg, kind)
+    stamp = None if static else _msg_stamp(_get_k(header, "stamp", "header.", hkind))
     return child, parent, tf, stamp
 
 
