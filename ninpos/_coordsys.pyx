@@ -9,6 +9,7 @@ moves and locks live in the node, so every linked handle sees them.
 cimport cython
 cimport numpy as cnp
 from cpython.mem cimport PyMem_RawFree
+from libc.math cimport isfinite
 from libc.stdint cimport uintptr_t
 from libc.string cimport memcpy
 
@@ -17,6 +18,7 @@ from ninpos._kernels cimport (
     POS_OK,
     POS_RIGID2,
     POS_RIGID3,
+    tf_check,
     tf_identity,
     tf_invert,
 )
@@ -40,12 +42,17 @@ from ninpos._node cimport (
     node_unlock,
     node_walk,
     pos_history,
+    pos_history_append_reserved,
     pos_history_clear,
     pos_history_insert,
+    pos_history_insert_series,
     pos_history_prune,
+    pos_history_reserve_n,
     pos_hop,
     pos_node,
     pos_path_latest,
+    pos_sample_key,
+    pos_series_appends,
 )
 from ninpos._status cimport (
     POS_NO_HOP_LIMIT,
@@ -59,7 +66,7 @@ from ninpos._status cimport (
 import numpy as np
 
 from ninpos.errors import ExtrapolationError
-from ninpos.traits cimport Traits, traits_of_kind
+from ninpos.traits cimport Traits, real_dtype, traits_of_kind
 
 from ninpos.traits import Rigid3
 
@@ -276,6 +283,103 @@ cdef object tfs_from_c(int kind, const double* m, Py_ssize_t n, object out):
         return res
     out[...] = res
     return out
+
+
+cdef object _series_arrays(Traits tr, object stamps, object tfs):
+    """``(stamps, tfs)`` of a series as C-contiguous float64 arrays, ``(T,)``
+    and the 4x4 embeddings ``(T, 16)``; None for an empty series.  Shapes
+    and dtypes checked, values not yet (``_series_check``)."""
+    st = _series_array(stamps, "stamps")
+    if st.ndim != 1:
+        raise ValueError(f"set_tf_series: stamps must be 1-D, got shape {st.shape}")
+    cdef Py_ssize_t T = st.shape[0]
+    cdef tuple shape = (T,) + tr.tf_shape
+    m = _series_array(tfs, "tfs")
+    if m.shape != shape:
+        if T == 0 and m.size == 0:
+            return None
+        raise ValueError(f"set_tf_series: tfs of {tr.name} must have shape {shape} "
+                         f"(stamps has {T}), got {m.shape}")
+    if T == 0:
+        return None
+    return st, _series_embed(m, tr.kind, T)
+
+
+cdef extern from "ninpos/src/pos_rotations.h":
+    # streaming stores of 4x4 stacks larger than the caches
+    const Py_ssize_t POS_STREAM_MIN
+    void pos_store16(double* dst, const double* src, int stream) noexcept nogil
+    void pos_stream_end() noexcept nogil
+
+
+cdef int _series_check(Traits tr, const double* t, const double* d, Py_ssize_t T,
+                       double* stamps_to, double* tfs_to, double* keys_to) except -1:
+    """``ValueError`` naming the first bad index (its stamp checked before its
+    transform).  With the ``*_to`` pointers (room for ``T`` samples), each
+    checked sample's stamp, transform and interpolation key are written
+    there in the same pass, while the transform is in cache (a series larger
+    than the caches with streaming stores, as the transform builders)."""
+    cdef Py_ssize_t k
+    cdef int rc
+    cdef int stream = T >= POS_STREAM_MIN
+    try:
+        for k in range(T):
+            if not isfinite(t[k]):
+                raise ValueError(f"set_tf_series: stamps[{k}] is not finite ({t[k]!r})")
+            rc = tf_check(d + 16 * k, tr.kind)
+            if rc != POS_OK:
+                raise_status(rc, 0, f"set_tf_series: tfs[{k}] of {tr.name}", d + 16 * k)
+            if tfs_to != NULL:
+                stamps_to[k] = t[k]
+                pos_store16(tfs_to + 16 * k, d + 16 * k, stream)
+                pos_sample_key(tr.kind, d + 16 * k, keys_to + 4 * k)
+    finally:
+        if stream and tfs_to != NULL:
+            pos_stream_end()
+    return 0
+
+
+def _check_tf_series(Traits traits, stamps, tfs):
+    """What ``Coordsys.set_tf_series`` checks, without recording: raises as
+    it would; returns the number of samples.  (``Frames.set_series`` checks
+    a series before it creates or moves a frame.)"""
+    arrays = _series_arrays(traits, stamps, tfs)
+    if arrays is None:
+        return 0
+    st, full = arrays
+    _series_check(traits, <const double*>cnp.PyArray_DATA(<cnp.ndarray>st),
+                  <const double*>cnp.PyArray_DATA(<cnp.ndarray>full),
+                  (<cnp.ndarray>st).shape[0], NULL, NULL, NULL)
+    return (<cnp.ndarray>st).shape[0]
+
+
+cdef object _series_array(object x, str what):
+    """``x`` as a C-contiguous float64 array (integers and floats only)."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"set_tf_series: {what} must be a real numeric array: {exc}") from None
+    if not real_dtype(a.dtype):
+        raise TypeError(f"set_tf_series: {what} must be a real numeric array (integer, "
+                        f"float32 or float64), got dtype {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+cdef cnp.ndarray _series_embed(object m, int kind, Py_ssize_t T):
+    """The ``T`` transforms ``m`` of ``kind`` as their 4x4 embeddings, ``(T, 16)``
+    (``m`` itself when it is 4x4), as ``Traits.tf_to_c`` embeds one."""
+    if kind == POS_RIGID3 or kind == POS_AFFINE3:
+        return <cnp.ndarray>m.reshape(T, 16)
+    cdef cnp.ndarray full = np.zeros((T, 16), dtype=np.float64)
+    full[:, 0] = 1.0
+    full[:, 5] = 1.0
+    full[:, 10] = 1.0
+    full[:, 15] = 1.0
+    if kind == POS_RIGID2:           # [[a b x] [c d y] [0 0 1]] -> rotation about z
+        full[:, [0, 1, 3, 4, 5, 7, 12, 13, 15]] = m.reshape(T, 9)
+    else:                            # Offset3: [I | t]
+        full[:, [3, 7, 11]] = m
+    return full
 
 
 _RIGID2_ENTRIES = np.array([0, 1, 3, 4, 5, 7, 12, 13, 15])
@@ -669,6 +773,69 @@ cdef class Coordsys:
         if where == 1:
             node_set_local(self.node, m)
         return where >= 0
+
+    def set_tf_series(self, stamps, tfs):
+        """Record the samples ``(stamps[k], tfs[k])``, ``k < T``, in one call.
+
+        The same as ``T`` calls of ``set_tf(tfs[k], stamps[k])`` in that
+        order: samples may come in any order, a later one at a stamp held
+        replaces it, a sample more than ``cache_time`` older than the newest
+        is not recorded, and ``cs.tf`` follows the newest.  Everything is
+        checked before anything is recorded: a rejected call changes nothing.
+        An empty series does nothing.
+
+        Parameters
+        ----------
+        stamps : array_like, shape (T,)
+            Finite times in float seconds (integers and floats).
+        tfs : array_like, shape (T,) + traits.tf_shape
+            Local transforms, each validated as ``cs.tf = tf`` validates it.
+
+        Returns
+        -------
+        int
+            The number of samples recorded (those not too old on arrival).
+
+        Raises
+        ------
+        ValueError
+            A WCS handle, shapes that do not match, or the first index ``k``
+            whose stamp is NaN or infinite or whose transform is refused (the
+            message names ``stamps[k]`` or ``tfs[k]``).
+        TypeError
+            Non-numeric stamps or transforms.
+        """
+        cdef Traits tr = coordsys_traits(self)
+        if self.node is None:
+            raise ValueError("cannot record samples on a WCS handle: the world does not move")
+        arrays = _series_arrays(tr, stamps, tfs)
+        if arrays is None:
+            return 0
+        st, full = arrays
+        cdef Py_ssize_t T = (<cnp.ndarray>st).shape[0]
+        cdef const double* t = <const double*>cnp.PyArray_DATA(<cnp.ndarray>st)
+        cdef double* d = <double*>cnp.PyArray_DATA(<cnp.ndarray>full)
+        cdef Py_ssize_t newest = T - 1, recorded = T, end
+        # Room first (more capacity changes nothing seen).  A series that only
+        # appends (the common case: a log, a bag) is checked straight into the
+        # slots it will fill, stamp, transform and interpolation key written
+        # while the transform is in cache, then joins the history at once.
+        cdef pos_history* h = node_history(self.node)
+        cdef int rc = pos_history_reserve_n(h, T)
+        if rc != POS_OK:
+            raise_status(rc, 0, "set_tf_series")
+        if pos_series_appends(h, t, T):
+            end = h.start + h.n
+            _series_check(tr, t, d, T, h.stamps + end, h.tfs + 16 * end, h.keys + 4 * end)
+            pos_history_append_reserved(h, T)
+        else:
+            _series_check(tr, t, d, T, NULL, NULL, NULL)
+            rc = pos_history_insert_series(h, t, d, NULL, T, tr.kind, &newest, &recorded)
+            if rc != POS_OK:
+                raise_status(rc, 0, "set_tf_series")
+        if newest >= 0:
+            node_set_local(self.node, d + 16 * newest)
+        return recorded
 
     @property
     def cache_time(self):

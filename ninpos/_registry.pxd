@@ -85,6 +85,7 @@ cdef class Registry:
     cdef Coordsys _new_handle(self, str name, int kind, const double* m, double cache_time)
     cdef int _attach(self, Coordsys cs, Py_ssize_t p) except -1
     cdef void _own_attach(self, Node node, Node up) noexcept
+    cdef bint _moves(self, Py_ssize_t s, Py_ssize_t p) noexcept
     cdef int _check_no_cycle(self, Py_ssize_t s, Py_ssize_t p) except -1
     cdef int _move(self, Py_ssize_t s, Py_ssize_t p, const double* m,
                    const double* stamp) except -1

@@ -666,10 +666,14 @@ cdef class Registry:
             cs = self._new_handle(name, tr.kind, m, cache_time)   # allocated unlocked
 
     def _reg_set(self, str child, str parent, object tf, object stamp, double cache_time,
-                 bint may_move_root):
+                 bint may_move_root, tuple series=None):
         """``Frames.set``: create, re-parent and move ``child`` in one step
         (an unknown ``parent`` is created unconnected).  Returns its
-        ``Coordsys``."""
+        ``Coordsys``.  With ``series`` (``(stamps, tfs)``, checked by the
+        caller; ``tf`` one of them, ``stamp`` None) it is
+        ``Frames.set_series``: the frame is created with ``tf`` or
+        re-parented (its history cleared), or left where it is, then the
+        series is recorded (``Coordsys.set_tf_series``), in the same step."""
         cdef Traits tr = traits_of_kind(self._kind())
         cdef double m[16]
         cdef double ident[16]
@@ -678,7 +682,7 @@ cdef class Registry:
         cdef double t = 0.0
         if stamp is not None:
             t = as_stamp(stamp, "stamp")
-        cdef Coordsys new_child = None, new_parent = None
+        cdef Coordsys new_child = None, new_parent = None, cs
         cdef Py_ssize_t p, s
         cdef bint need_child, need_parent
         cdef pos_history* h
@@ -704,16 +708,25 @@ cdef class Registry:
                         p = self._append(parent, new_parent,
                                          0 if self.slots[0].node == NULL else -1, True)
                     if s >= 0:
-                        self._move(s, p, m, NULL if stamp is None else &t)
-                        return self.handles[s]
-                    if stamp is not None:
-                        h = node_history(new_child.node)
-                        rc = pos_history_insert(h, t, m, tr.kind, &where)
-                        if rc != POS_OK:
-                            raise_status(rc, 0, "set")
-                    self._attach(new_child, p)
-                    self._append(child, new_child, p, False)
-                    return new_child
+                        if series is None or self._moves(s, p):
+                            self._move(s, p, m, NULL if stamp is None else &t)
+                        else:
+                            self.slots[s].flags &= ~POS_SLOT_UNCONNECTED
+                        cs = self.handles[s]
+                    else:
+                        if stamp is not None:
+                            h = node_history(new_child.node)
+                            rc = pos_history_insert(h, t, m, tr.kind, &where)
+                            if rc != POS_OK:
+                                raise_status(rc, 0, "set")
+                        self._attach(new_child, p)
+                        self._append(child, new_child, p, False)
+                        cs = new_child
+                    if series is not None:
+                        # Checked already: C work on float64 arrays, no
+                        # Python code of anybody else's.
+                        cs.set_tf_series(series[0], series[1])
+                    return cs
             finally:
                 self._unlock()
             # What the step needs, allocated outside the lock; then again.
@@ -721,6 +734,10 @@ cdef class Registry:
                 new_parent = self._new_handle(parent, tr.kind, ident, cache_time)
             if need_child:
                 new_child = self._new_handle(child, tr.kind, m, cache_time)
+
+    cdef bint _moves(self, Py_ssize_t s, Py_ssize_t p) noexcept:
+        """True when slot ``s`` is not under slot ``p`` yet."""
+        return self.slots[s].parent != p or self.slots[s].node.parent != self.slots[p].node
 
     cdef int _check_no_cycle(self, Py_ssize_t s, Py_ssize_t p) except -1:
         """``ValueError`` if slot ``p``'s node is slot ``s``'s node or below it."""

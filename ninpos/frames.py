@@ -20,8 +20,8 @@ import numpy.typing as npt
 
 from ninpos import _registry
 from ninpos._coordsys import NO_HOP_LIMIT, Coordsys, WCS_t, pos_offset_default_hop_limit
-from ninpos._interop import _get, from_ros
 from ninpos._node import _restore_node  # type: ignore[import-not-found]
+from ninpos._ros import tf_stamped
 from ninpos._status import _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
@@ -261,14 +261,59 @@ class Frames(_registry.Registry):
         from the frame ids (ROS 1 style).  A missing or bad field raises
         ``ValueError`` naming it, and nothing changes.
         """
-        from ninpos.io import _msg_stamp  # the one stamp rule, beside ros_stamp
-
-        header = _get(msg, "header", "header")
-        parent = _frame_id(_get(header, "frame_id", "header.frame_id"), "header.frame_id")
-        child = _frame_id(_get(msg, "child_frame_id", "child_frame_id"), "child_frame_id")
-        tf = from_ros(msg)
-        stamp = None if static else _msg_stamp(_get(header, "stamp", "header.stamp"))
+        child, parent, tf, stamp = tf_stamped(msg, static)   # the rules of ninpos._ros
         return self.set(child, parent, tf, stamp=stamp)
+
+    def set_series(self, child: str, parent: str, stamps: npt.ArrayLike,
+                   tfs: npt.ArrayLike) -> Coordsys | None:
+        """``set(child, parent, tfs[k], stamp=stamps[k])`` for every ``k``, in
+        one call (``Coordsys.set_tf_series`` records the samples in C).
+
+        ``child`` is created if new, or re-parented if its parent changed (its
+        history is cleared first: the samples were relative to the old
+        parent), and becomes connected; an unknown ``parent`` is created as
+        an unconnected frame.  Order, duplicates, ``cache_time`` and the
+        present transform are exactly those of the loop of ``set``.
+
+        Parameters
+        ----------
+        child, parent : str
+        stamps : array_like, shape (T,)
+            Finite float seconds, any order.
+        tfs : array_like, shape (T,) + traits.tf_shape
+
+        Returns
+        -------
+        Coordsys or None
+            The child's ``Coordsys``.  An empty series changes nothing and
+            returns the child's ``Coordsys``, or None when it is unknown.
+
+        Raises
+        ------
+        ValueError
+            A bad stamp or transform (naming the first bad index), shapes that
+            do not match, a cycle, the root as ``child``, or ``child ==
+            parent``.  Everything is checked first: a rejected call changes
+            nothing.
+        TypeError
+            A name that is not a str, or non-numeric arrays.
+        """
+        from ninpos._coordsys import _check_tf_series  # type: ignore[attr-defined]
+
+        child = _check_name(child, "child")
+        parent = _check_name(parent, "parent")
+        if child == parent:
+            raise ValueError(f"frame {child!r} cannot be its own parent")
+        st = np.ascontiguousarray(stamps, dtype=np.float64) \
+            if isinstance(stamps, np.ndarray) else stamps
+        if _check_tf_series(self._traits, st, tfs) == 0:      # checks everything
+            return self[child] if child in self else None
+        st = np.ascontiguousarray(st, dtype=np.float64)
+        m = np.ascontiguousarray(tfs, dtype=np.float64)
+        # Created with any valid transform, or re-parented (its history
+        # cleared), then the series recorded: one step of the registry.
+        return self._reg_set(child, parent, m[0], None, self._cache_time,
+                             self._may_move_root, (st, m))
 
     def clear_history(self) -> None:
         """Drop every frame's samples (``Coordsys.clear_history``): for a bag
@@ -333,6 +378,45 @@ class Frames(_registry.Registry):
         self._check_connected(fixed, source)
         self._check_connected(target, fixed)
         return mapCS(src, dst, limit, stamp=stamp, src_stamp=src_stamp, fixed=fcs)
+
+    def lookup_series(self, target: str, source: str, stamps: npt.ArrayLike, *,
+                      out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+        """The transforms from ``source`` to ``target`` at each of ``stamps``
+        (tf2's ``lookupTransform(target, source, t)`` for every ``t``), in one
+        call: ``ninpos.tf_series(fr[source], fr[target], stamps, out=out)``.
+
+        Parameters
+        ----------
+        target, source : str
+        stamps : array_like, shape (T,)
+            Finite float seconds, any order.
+        out : ndarray, optional
+            C-contiguous writeable float64 array of shape ``(T,) + tf_shape``.
+
+        Returns
+        -------
+        ndarray
+            ``(T,) + traits.tf_shape`` (``out`` if given).
+
+        Raises
+        ------
+        KeyError
+            An unknown name.
+        ConnectivityError
+            The path crosses the edge from an unconnected frame to the root
+            (as ``lookup``).
+        ExtrapolationError
+            A stamp is outside the samples of a frame on the path; nothing is
+            written into ``out``.
+        ValueError
+            Bad stamps or ``out``.
+        """
+        from ninpos._transform import tf_series
+
+        src = self[source]
+        dst = self[target]
+        self._check_connected(target, source)
+        return tf_series(src, dst, stamps, out=out)  # type: ignore[no-any-return]
 
     def can_lookup(self, target: str, source: str, *,
                    stamp: float | Literal["latest"] | None = None,
@@ -477,26 +561,13 @@ class Frames(_registry.Registry):
     def __repr__(self) -> str:
         return f"<{type(self).__name__} root={self._root!r} {len(self)} frames {self._traits.name}>"
 
-
-def _default_limit() -> int:
-    from ninpos._coordsys import pos_offset_default_hop_limit
-
-    return pos_offset_default_hop_limit
+    # -- series (self-contained) ----------------------------------------------------------
 
 
 def _restore_frames(cls: type[Frames], state: tuple[Any, ...]) -> Frames:
     fr = cls.__new__(cls)
     fr._restore(state)
     return fr
-
-
-def _frame_id(v: Any, path: str) -> str:
-    if not isinstance(v, str):
-        raise ValueError(f"the message field {path} must be a str, got {type(v).__name__}")
-    name = v[1:] if v.startswith("/") else v
-    if not name:
-        raise ValueError(f"the message field {path} is empty")
-    return name
 
 
 def _check_out(out: object, shape: tuple[int, ...]) -> None:

@@ -6,7 +6,8 @@
 # that passes through ninpos code.
 #
 # Usage: tools/valgrind_core.sh [pytest args...]   (default: the core tests)
-# Env:   NINPOS_VALGRIND_KEEP=1 keeps the temp dir; NINPOS_VALGRIND_LOG=path.
+# Env:   NINPOS_VALGRIND_KEEP=1 keeps the temp dir; NINPOS_VALGRIND_LOG=path;
+#        NINPOS_FUZZ_CASES=n decoder fuzz cases (default 300 here).
 set -euo pipefail
 src="$(cd "$(dirname "$0")/.." && pwd)"
 work="$(mktemp -d)"
@@ -24,14 +25,18 @@ NINPOS_CYTHON_DEBUG=1 "$py" setup.py build_ext --inplace -j 2 >"$work/build.log"
     || { tail -30 "$work/build.log"; exit 1; }
 
 if [ "$#" -eq 0 ]; then
-    # The core, then the named layer and time (registry, threads in this
-    # process, stamped walks); the cost-ratio and 150,000-deep tests are
-    # left out (minutes under memcheck, and they repeat what the others reach).
+    # The core, the named layer and time (registry, stamped walks), and the
+    # ROS message decoder on message bytes with its fuzz cases (fewer under
+    # valgrind).  Left out: the cost-ratio and 150,000-deep tests and the
+    # tests that write bags with rosbags (read_tf_bag, bit_for_bit): minutes
+    # under memcheck, no ninpos memory that the others do not reach.
     set -- tests/test_bad_input.py tests/test_deep.py tests/test_stateful.py \
            tests/test_registry.py tests/test_stateful_registry.py tests/test_frames_time.py \
-           -k "not freeing_deep_chains and not cost_is_linear and not deep_chain" \
+           tests/test_rosmsg.py \
+           -k "not freeing_deep_chains and not cost_is_linear and not deep_chain and not read_tf_bag and not bit_for_bit" \
            -p no:cacheprovider -q
 fi
+export NINPOS_FUZZ_CASES="${NINPOS_FUZZ_CASES:-300}"
 
 echo "== valgrind memcheck: python -m pytest $*"
 start=$(date +%s)
