@@ -8,7 +8,11 @@ anything in the default summary.
 
 Fixtures: ``rng``, a NumPy generator seeded from the test's id (each test
 draws its own reproducible data, whatever else runs).  Random transforms come
-from ``helpers.random_tf``.
+from ``helpers.random_tf``.  ``consumer_build`` builds the Cython consumers of
+``tests/consumer/`` once per session (``tests/consumer/build.py``);
+``consumer`` (the public C API) and ``internal_consumer`` (the internal
+``_node`` / ``_kernels`` interface) are its two modules, shared by
+``test_cython_api.py``, ``test_headers.py`` and the benchmark smoke test.
 """
 
 import zlib
@@ -32,3 +36,26 @@ def pytest_collection_modifyitems(config, items):
 def rng(request):
     """A generator seeded from the test's node id: reproducible per test."""
     return np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
+
+
+@pytest.fixture(scope="session")
+def consumer_build(tmp_path_factory):
+    """The consumers of ``tests/consumer/``, built once: modules and build log."""
+    from consumer.build import build
+
+    try:
+        return build(tmp_path_factory.mktemp("ninpos_consumers"))
+    except RuntimeError as exc:
+        pytest.fail(str(exc))
+
+
+@pytest.fixture(scope="session")
+def consumer(consumer_build):
+    """``tests/consumer/ninpos_consumer.pyx``: the public C API, as a user builds it."""
+    return consumer_build.modules["ninpos_consumer"]
+
+
+@pytest.fixture(scope="session")
+def internal_consumer(consumer_build):
+    """``tests/consumer/ninpos_internal_consumer.pyx``: the internal interface."""
+    return consumer_build.modules["ninpos_internal_consumer"]

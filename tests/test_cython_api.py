@@ -1,20 +1,14 @@
 """The C API (``ninpos/capi.pxd``) used the way a downstream extension does.
 
-The module fixture copies ``tests/consumer/ninpos_consumer.pyx`` to a
-temporary folder, builds it there with ``sys.executable`` and
+The ``consumer`` fixture (``tests/conftest.py``) is
+``tests/consumer/ninpos_consumer.pyx``, built once per session by
+``tests/consumer/build.py`` with ``sys.executable`` and
 ``include_path=[ninpos.get_include()]`` (so it works against an in-place
-build, an editable install and an installed wheel alike), loads it, and the
-tests compare what it computes inside ``with nogil:`` with the Python API and
-with plain NumPy / SciPy.
+build, an editable install and an installed wheel alike); the tests compare
+what it computes inside ``with nogil:`` with the Python API and with plain
+NumPy / SciPy.
 """
 
-import importlib.util
-import os
-import shutil
-import subprocess
-import sys
-import sysconfig
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -24,48 +18,6 @@ import ninpos
 from ninpos import WCS, Affine3, Coordsys, HopLimitExceededError, Rigid2, mapCS
 
 from helpers import rigid
-
-HERE = Path(__file__).parent
-
-SETUP_PY = textwrap.dedent("""
-    import os, sys
-    from Cython.Build import cythonize
-    from setuptools import Extension, setup
-
-    flags = ["-fopenmp"] if os.environ["CONSUMER_OPENMP"] == "1" else []
-    ext = Extension("ninpos_consumer", ["ninpos_consumer.pyx"],
-                    extra_compile_args=["-O3"] + flags, extra_link_args=flags)
-    setup(ext_modules=cythonize([ext], include_path=[os.environ["NINPOS_INCLUDE"]],
-                                quiet=True),
-          script_args=["build_ext", "--inplace"])
-""")
-
-
-def _build(folder, openmp):
-    env = dict(os.environ, NINPOS_INCLUDE=ninpos.get_include(),
-               CONSUMER_OPENMP="1" if openmp else "0")
-    return subprocess.run([sys.executable, "setup.py"], cwd=folder, env=env,
-                          capture_output=True, text=True, timeout=300)
-
-
-@pytest.fixture(scope="module")
-def consumer(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("ninpos_consumer")
-    shutil.copy(HERE / "consumer" / "ninpos_consumer.pyx", folder)
-    (folder / "setup.py").write_text(SETUP_PY)
-    # OpenMP where the compiler is GCC or Clang on a POSIX system (gcc: yes).
-    cc = sysconfig.get_config_var("CC") or ""
-    openmp = os.name == "posix" and sys.platform != "darwin" and ("gcc" in cc or "cc" in cc)
-    res = _build(folder, openmp)
-    if res.returncode != 0 and openmp:   # no OpenMP runtime: prange runs serially
-        res = _build(folder, False)
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    (so,) = [p for p in folder.iterdir() if p.name.startswith("ninpos_consumer.")
-             and p.suffix in (".so", ".pyd")]
-    spec = importlib.util.spec_from_file_location("ninpos_consumer", so)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _chain(depth, rng, parent=WCS):

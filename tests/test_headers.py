@@ -7,14 +7,10 @@ is the include root of both ``cimport ninpos._node`` and
 wheel (``tools/check_packaging.sh`` runs them against the wheel).
 """
 
-import importlib.util
 import os
 import re
-import shutil
 import subprocess
-import sys
 import sysconfig
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -83,107 +79,13 @@ def test_walk_template_refuses_direct_inclusion(tmp_path):
     assert "include ninpos/src/pos_walk.h" in res.stderr
 
 
-CONSUMER_PYX = textwrap.dedent('''
-    # cython: language_level=3
-    from ninpos._coordsys cimport Coordsys
-    from ninpos._kernels cimport (
-        POS_AFFINE3,
-        POS_ERR_HOP_LIMIT,
-        POS_ERR_NOMEM,
-        POS_ERR_SINGULAR,
-        POS_OK,
-        POS_RIGID2,
-        POS_RIGID3,
-        pos_cpu_simd,
-        tf_check,
-        tf_compose,
-        tf_invert_affine,
-    )
-    from ninpos._node cimport node_walk, pos_node
-
-
-    def codes():
-        return dict(POS_OK=POS_OK, POS_ERR_HOP_LIMIT=POS_ERR_HOP_LIMIT,
-                    POS_ERR_SINGULAR=POS_ERR_SINGULAR, POS_ERR_NOMEM=POS_ERR_NOMEM,
-                    POS_RIGID3=POS_RIGID3, POS_AFFINE3=POS_AFFINE3, POS_RIGID2=POS_RIGID2,
-                    simd=pos_cpu_simd())
-
-
-    cdef void _fill(double* m, object a):
-        cdef int i
-        for i in range(16):
-            m[i] = a[i]
-
-
-    def compose(a, b):
-        cdef double ma[16]
-        cdef double mb[16]
-        _fill(ma, a)
-        _fill(mb, b)
-        tf_compose(ma, ma, mb)
-        return [ma[i] for i in range(16)]
-
-
-    def invert_affine(a):
-        cdef double m[16]
-        _fill(m, a)
-        cdef int rc = tf_invert_affine(m, m)
-        return rc, [m[i] for i in range(16)]
-
-
-    def check(a, int kind):
-        cdef double m[16]
-        _fill(m, a)
-        return tf_check(m, kind)
-
-
-    def node_fields(Coordsys cs):
-        cdef const pos_node* n = &cs.node.c
-        return dict(kind=n.kind, locked=n.locked, has_parent=n.parent != NULL,
-                    local=[n.local[i] for i in range(16)])
-
-
-    def walk(Coordsys cs, long hop_limit):
-        cdef double m[16]
-        cdef int rc
-        with nogil:
-            rc = node_walk(&cs.node.c, hop_limit, m)
-        return rc, [m[i] for i in range(16)] if rc == POS_OK else None
-''')
-
-CONSUMER_SETUP = textwrap.dedent("""
-    import os
-    from Cython.Build import cythonize
-    from setuptools import Extension, setup
-
-    inc = os.environ["NINPOS_INCLUDE"]
-    ext = Extension("ninpos_internal_consumer", ["ninpos_internal_consumer.pyx"],
-                    include_dirs=[inc], extra_compile_args=["-Wall"])
-    setup(ext_modules=cythonize([ext], include_path=[inc], quiet=True),
-          script_args=["build_ext", "--inplace"])
-""")
-
-
-@pytest.fixture(scope="module")
-def internal_consumer(tmp_path_factory):
-    """A consumer of the internal interface (``_node``, ``_kernels``), built with
-    ``include_dirs=[ninpos.get_include()]`` and nothing else."""
-    folder = tmp_path_factory.mktemp("ninpos_internal_consumer")
-    (folder / "ninpos_internal_consumer.pyx").write_text(CONSUMER_PYX)
-    (folder / "setup.py").write_text(CONSUMER_SETUP)
-    env = dict(os.environ, NINPOS_INCLUDE=str(INCLUDE))
-    res = subprocess.run([sys.executable, "setup.py"], cwd=folder, env=env,
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    # The headers compile into a consumer without a warning of their own.
-    assert "ninpos/src/" not in res.stdout + res.stderr, res.stderr[-3000:]
-    (so,) = [p for p in folder.iterdir() if p.name.startswith("ninpos_internal_consumer.")
-             and p.suffix in (".so", ".pyd")]
-    spec = importlib.util.spec_from_file_location("ninpos_internal_consumer", so)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    shutil.rmtree(folder / "build", ignore_errors=True)
-    return mod
+def test_internal_consumer_builds_without_header_warnings(consumer_build, internal_consumer):
+    """``tests/consumer/ninpos_internal_consumer.pyx`` (the internal interface,
+    ``_node`` and ``_kernels``) builds with ``include_dirs=[ninpos.get_include()]``
+    and nothing else, and the headers compile into it without a warning of
+    their own."""
+    assert internal_consumer.__name__ == "ninpos_internal_consumer"
+    assert "ninpos/src/" not in consumer_build.log, consumer_build.log[-3000:]
 
 
 def _rigid(rng):
