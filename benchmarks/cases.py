@@ -8,6 +8,11 @@ or an array), so the smoke test can check that every peer agrees with ninpos
 on the shared data.  A peer that is not installed, or a ninpos feature that
 this build does not have, is a ``Skip`` carrying the reason.
 
+Every implementation of one table row does the same work: it computes the
+same matrix (or array) from the same local transforms, and returns it as a
+new array unless the row says ``out=``.  The "C limit" rows
+(``benchmarks/limit.py``) are that work in plain C, the floor of this CPU.
+
 Every timed callable is a ``lambda`` (or a small ``def``) around the
 expression a user writes, for ninpos as for its peers, never a bound method
 handed over as is: each implementation pays the same one Python frame a call.
@@ -24,19 +29,22 @@ import numpy as np
 import ninpos
 from ninpos import WCS, Coordsys, mapCS
 
+from benchmarks import limit
 from benchmarks.capi import capi_walk
 from benchmarks.common import SEED, Case, Chain, Skip, random_tfs
 
 MODE = os.environ.get("NINPOS_BENCH_MODE", "full")
 if MODE == "tiny":  # the smoke test: does everything run, do the answers agree
-    DEPTHS, NPOINTS, NFRAMES, CAPI_DEPTHS = (1, 3), (10,), (50,), (3,)
+    DEPTHS, NPOINTS, NFRAMES, CAPI_DEPTHS, NPOSES = (1, 3), (10,), (50,), (3,), (50,)
 elif MODE == "quick":
     DEPTHS, NPOINTS, NFRAMES, CAPI_DEPTHS = (1, 100), (1000, 100_000), (1000,), (10, 100)
+    NPOSES = (10_000,)
 else:
     DEPTHS = (1, 10, 100, 1000)
     NPOINTS = (1000, 100_000, 1_000_000)
     NFRAMES = (1000, 100_000)
     CAPI_DEPTHS = (10, 100, 1000)
+    NPOSES = (100_000,)
 
 #: Seconds a peer may take to build ``NFRAMES`` frames before it is stopped.
 BUILD_BUDGET = 20.0 if MODE == "full" else 2.0
@@ -57,13 +65,13 @@ pin = _optional("pinocchio")
 scipy_rot = _optional("scipy.spatial.transform")
 
 NO_PT3D = Skip("pytransform3d not installed (pip install -e '.[bench]')")
-NO_PIN = Skip("Pinocchio not installed (pip install pin)")
+NO_PIN = Skip("Pinocchio not installed (pip install pin, in the 'bench' extra)")
 #: Pinocchio's Data holds second-order tensors of nv^3 doubles (590 MB at 200
 #: joints, 4 GB at 400, ~64 GB at 1000): larger models are not built.
 PIN_MAX_JOINTS = 250
 PIN_TOO_BIG = Skip(f"Pinocchio's Data allocates nv^3 tensors: more than {PIN_MAX_JOINTS} "
                    "joints do not fit in memory here")
-NO_SCIPY = Skip("SciPy not installed")
+NO_SCIPY = Skip("SciPy not installed (pip install -e '.[bench]')")
 Bridge = getattr(ninpos, "Bridge", None)
 CoordCloud = getattr(ninpos, "CoordCloud", None)
 
@@ -82,6 +90,15 @@ def np_chain(tfs):
     for m in tfs[1:]:
         acc = acc @ m
     return acc
+
+
+def np_chain_out(tfs, out, tmp):
+    """``np_chain`` into ``out``: products ping-pong between ``out`` and ``tmp``."""
+    bufs = (out, tmp) if len(tfs) % 2 else (tmp, out)   # the last product lands in out
+    np.copyto(bufs[0], tfs[0])
+    for k, m in enumerate(tfs[1:]):
+        np.matmul(bufs[k % 2], m, out=bufs[(k + 1) % 2])
+    return out
 
 
 def rigid_inv(t):
@@ -177,6 +194,7 @@ def frame_to_world(depth):
             return data.oMi[leaf_id].homogeneous
 
         cases["pinocchio FK"] = Case(pin_fk)
+    cases[limit.LIMIT] = limit.walk_case(tfs)
     return cases
 
 
@@ -184,13 +202,16 @@ def frame_to_world_out(depth):
     """frame -> world into a preallocated ``out=``."""
     ch = Chain(depth)
     frame = ch.leaf
-    out = np.empty((4, 4))
+    out, np_out, np_tmp = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    tfs = ch.tfs
     return {"ninpos out=": Case(lambda: frame.tf_to_WCS(out=out)),
-            "numpy": Case(lambda: np_chain(ch.tfs))}
+            "numpy out=": Case(lambda: np_chain_out(tfs, np_out, np_tmp)),
+            limit.LIMIT: limit.walk_case(tfs)}
 
 
 def frame_to_world_locked(depth):
-    """frame -> world on a locked node, and under a locked parent."""
+    """frame -> world on a locked node (its cached pose, a new 4x4), and under
+    a locked parent (the parent's cached pose @ the local)."""
     ch = Chain(depth)
     ch.leaf.lock()
     ch2 = Chain(depth)
@@ -200,7 +221,13 @@ def frame_to_world_locked(depth):
     cases = {"ninpos locked": Case(lambda: leaf.tf_to_WCS())}
     cases["ninpos locked parent"] = (Case(lambda: leaf2.tf_to_WCS()) if depth > 1
                                      else Skip("depth 1 has no ancestor to lock"))
-    cases["numpy"] = Case(lambda: np_chain(ch.tfs))
+    # NumPy doing the same work: a copy of the stored pose, and one product
+    # of the parent's stored pose with the local.
+    world = np_chain(ch.tfs)
+    cases["numpy stored pose .copy()"] = Case(lambda: world.copy())
+    if depth > 1:
+        parent_world, local = np_chain(ch2.tfs[:-1]), ch2.tfs[-1]
+        cases["numpy stored parent @ local"] = Case(lambda: parent_world @ local)
     return cases
 
 
@@ -208,11 +235,10 @@ def leaf_to_leaf(depth):
     """leaf -> leaf in a two-branch tree (``mapCS``), depth per branch."""
     tb = TwoBranch(depth)
     a, b = tb.a, tb.b
+    # The matrix read, as every peer returns it (the snapshot ``mapCS(a, b)``
+    # alone makes no 4x4: less work than the peers' rows).
     cases = {"ninpos": Case(lambda: mapCS(a, b).tf)}
     cases["ninpos np.asarray"] = Case(lambda: np.asarray(mapCS(a, b)))
-    # The snapshot alone, as made to map points or clouds (no 4x4 array).
-    cases["ninpos snapshot mapCS(a, b)"] = Case(lambda: mapCS(a, b),
-                                                answer=lambda: mapCS(a, b).tf)
 
     def numpy_run():
         return rigid_inv(np_chain(tb.b_tfs)) @ np_chain(tb.a_tfs)
@@ -227,9 +253,9 @@ def leaf_to_leaf(depth):
         la, lb = f"a{depth - 1}", f"b{depth - 1}"
         cases["pytransform3d"] = Case(lambda: tm.get_transform(la, lb))
     if pin is None:
-        cases["pinocchio FK"] = NO_PIN
+        cases["pinocchio FK + actInv"] = NO_PIN
     elif len(tb.a_tfs) + len(tb.b_tfs) + 1 > PIN_MAX_JOINTS:
-        cases["pinocchio FK"] = PIN_TOO_BIG
+        cases["pinocchio FK + actInv"] = PIN_TOO_BIG
     else:
         model, data, (ia, ib) = pin_model([tb.a_tfs, tb.b_tfs], tb.root_tf)
         q = pin.neutral(model)
@@ -238,7 +264,8 @@ def leaf_to_leaf(depth):
             pin.forwardKinematics(model, data, q)
             return data.oMi[ib].actInv(data.oMi[ia]).homogeneous
 
-        cases["pinocchio FK"] = Case(pin_run)
+        cases["pinocchio FK + actInv"] = Case(pin_run)
+    cases[limit.LIMIT] = limit.map_case(tb.root_tf, tb.a_tfs, tb.b_tfs)
     return cases
 
 
@@ -296,6 +323,7 @@ def move_then_query(depth):
             return data.oMi[leaf_id].homogeneous
 
         cases["pinocchio FK"] = Case(pin_run)
+    cases[limit.LIMIT] = limit.move_walk_case(ch.tfs, poses)
     return cases
 
 
@@ -379,11 +407,8 @@ def _map_points(n, dtype):
 
         cases["pytransform3d transform"] = Case(pt_run)
 
-    def floor():
-        np.copyto(out, p)
-        return None      # not an answer: the bandwidth floor
-
-    cases["floor: copy (memcpy)"] = Case(floor)
+    cases[limit.LIMIT] = limit.points_case(m, p)
+    cases[limit.COPY] = limit.copy_case(p)     # no answer: the bandwidth floor
     return cases
 
 
@@ -498,6 +523,40 @@ def build_tree(n):
     return cases
 
 
+def tree_poses(n):
+    """every world pose of a tree of N frames (random parents, seeded), per frame."""
+    tfs = random_tfs(min(n, 1000))
+    tfs = [tfs[i % len(tfs)] for i in range(n)]
+    parents = _tree_parents(n)
+    fr = ninpos.Frames()
+    names = [f"f{i}" for i in range(n)]
+    for i in range(n):
+        fr.add(names[i], names[parents[i]] if parents[i] >= 0 else "world", tfs[i])
+    fr.poses()                                   # the pass order is built once
+    out = np.empty((n + 1, 4, 4))
+
+    def into():
+        fr.poses(out=out)
+
+    cases = {"ninpos Frames.poses()": Case(lambda: fr.poses(), per_call=n,
+                                           answer=lambda: fr.poses()[1:]),
+             "ninpos poses(out=)": Case(into, per_call=n, answer=lambda: (into(), out[1:])[1])}
+    np_out = np.empty((n, 4, 4))
+
+    def numpy_loop():
+        for i in range(n):
+            p = parents[i]
+            if p < 0:
+                np_out[i] = tfs[i]
+            else:
+                np.matmul(np_out[p], tfs[i], out=np_out[i])
+        return np_out
+
+    cases["numpy loop of @, out="] = Case(numpy_loop, per_call=n)
+    cases[limit.LIMIT] = limit.refresh_case(tfs, parents)
+    return cases
+
+
 #: operation name -> (case function, size label, sizes)
 OPERATIONS = {
     "frame_to_world": (frame_to_world, "depth", DEPTHS),
@@ -509,5 +568,6 @@ OPERATIONS = {
     "map_points_f64": (map_points_f64, "N", NPOINTS),
     "map_points_f32": (map_points_f32, "N", NPOINTS),
     "build_tree": (build_tree, "N", NFRAMES),
+    "tree_poses": (tree_poses, "N", NPOSES),
     "capi_walk": (capi_walk, "depth", CAPI_DEPTHS),
 }

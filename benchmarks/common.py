@@ -26,6 +26,7 @@ callable; the result maps each name to seconds per call.
 from __future__ import annotations
 
 import statistics
+import time
 import timeit
 from dataclasses import dataclass, field
 
@@ -40,6 +41,11 @@ MIN_REPEAT_S = 0.020
 #: ... and is aimed at this (at most 50 ms for a case whose cost is steady).
 TARGET_REPEAT_S = 0.030
 STATS = {"min": min, "median": statistics.median}
+
+
+def _clock():
+    """The clock of every repeat (a module function, so tests can replace it)."""
+    return time.perf_counter()
 
 
 def _calibrate(timer):
@@ -96,7 +102,7 @@ def measure(cases, *, number=None, repeat=7, warmup=1, stat="min"):
     for name, fn in cases.items():
         if not callable(fn):
             raise TypeError(f"case {name!r} is not callable: {fn!r}")
-    timers = {name: timeit.Timer(fn) for name, fn in cases.items()}
+    timers = {name: timeit.Timer(fn, timer=_clock) for name, fn in cases.items()}
     for timer in timers.values():
         if warmup:
             timer.timeit(warmup)
