@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import sys
 import tempfile
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +25,8 @@ import numpy as np
 import ninpos
 from ninpos import Frames
 from ninpos.io import read_tf_bag
+
+from benchmarks.common import measure
 
 QUICK = "--quick" in sys.argv
 N = 2_000 if QUICK else 20_000
@@ -88,7 +89,8 @@ def rosbags_floor(path):
 
 
 def _median(fn, repeat):
-    return float(np.median(timeit.repeat(fn, number=1, repeat=repeat)))
+    """Seconds of one call: the median of ``repeat`` calls (the suite's timer)."""
+    return measure({"fn": fn}, number=1, repeat=repeat, warmup=0, stat="median")["fn"]
 
 
 def main():

@@ -3,7 +3,9 @@
     python -m benchmarks.dask_clouds                    # 1e8 float32 points
     python -m benchmarks.dask_clouds --points 1e7       # smaller
 
-Measured (best of ``--repeat`` runs each, the same data for all):
+Measured by the suite's one timer (``benchmarks.common.measure``: one call a
+repeat, ``--repeat`` repeats, the minimum; the in-memory and threaded cases
+take turns), on the same data for all:
 
 * ``in-memory``: one ``CoordTf`` call over the whole ``(N, 3)`` array (a new
   output array, whose pages the kernel faults in), and the same call with
@@ -28,9 +30,10 @@ from __future__ import annotations
 import argparse
 import os
 import threading
-import time
 
 import numpy as np
+
+from benchmarks.common import measure
 
 
 class _Sink:
@@ -69,12 +72,8 @@ class _PeakRSS:
 
 
 def _best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    """Seconds of one call of ``fn`` alone: the minimum of ``repeat`` calls."""
+    return measure({"fn": fn}, number=1, repeat=repeat, warmup=0)["fn"]
 
 
 def _frames():
@@ -118,18 +117,22 @@ def run_threads(n, chunk, repeat):
     t = _frames()
     a = np.random.default_rng(0).standard_normal((n, 3), dtype=np.float32)
     x = da.from_array(a, chunks=(chunk, 3))
-    res = {}
-    res["in-memory"] = _best(lambda: t(a), repeat)
     target = np.empty_like(a)
-    res["in-memory, out= (no new pages)"] = _best(lambda: t(a, out=target), repeat)
-    for k in (1, 2):
-        with dask.config.set(scheduler="threads", num_workers=k):
-            res[f"threads={k}"] = _best(
-                lambda: da.store(t(x), _Sink(), lock=False), repeat)
+
+    def threaded(k, sink):
+        def run():
+            with dask.config.set(scheduler="threads", num_workers=k):
+                da.store(t(x), sink, lock=False)
+        return run
+
+    res = measure({
+        "in-memory": lambda: t(a),
+        "in-memory, out= (no new pages)": lambda: t(a, out=target),
+        "threads=1": threaded(1, _Sink()),
+        "threads=2": threaded(2, _Sink()),
+    }, number=1, repeat=repeat, warmup=0)
     target[:] = 0
-    with dask.config.set(scheduler="threads", num_workers=2):
-        res["threads=2, into array"] = _best(
-            lambda: da.store(t(x), target, lock=False), repeat)
+    res["threads=2, into array"] = _best(threaded(2, target), repeat)
     # The runs computed the map (checked on a sample of rows: a full check
     # would hold two more copies of the cloud).
     rows = slice(None, None, 997)

@@ -18,8 +18,10 @@ Measured in one run, side by side, on the URDFs of ``example-robot-data``
   without visuals, which its xacro step fails on; pytorch-kinematics on the
   CPU); each absent one is listed as skipped with the reason.
 
-Each figure is the best of several repeats (the machine is shared: read the
-ratios within one run).  Prints Markdown tables.
+Each figure is timed by the suite's one timer (``benchmarks.common.measure``):
+ninpos and the peers of one row take turns, and each figure is the minimum
+over the repeats (the machine is shared: read the ratios within one run).
+Prints Markdown tables.
 """
 
 from __future__ import annotations
@@ -31,13 +33,13 @@ import io
 import os
 import re
 import sys
-import time
-import timeit
 
 import numpy as np
 
 import ninpos
 from ninpos.urdf import example_robots
+
+from benchmarks.common import measure
 
 ROBOTS = {
     "UR5": "ur_description/urdf/ur5_robot.urdf",
@@ -46,11 +48,6 @@ ROBOTS = {
 MOVING = ("revolute", "continuous", "prismatic")
 
 
-
-
-def best(fn, number, repeat):
-    """Best time of one call, in seconds."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
 def us(t):
@@ -74,12 +71,11 @@ def pin_config(pm, pin, model, q):
 def robot_rows(name, path, quick, skipped):
     """Rows (what, ninpos, peer, ratio) for one robot."""
     rows = []
-    n_small = 2000 if quick else 20000
     rep = 3 if quick else 7
     model = ninpos.load_urdf(path)
     rng = np.random.default_rng(0)
     q = model.random_q(rng)
-    t_ours = best(lambda: (model.set_q(q), model.poses()), n_small, rep)
+    cases = {"ours": lambda: (model.set_q(q), model.poses())}
     pin = _import("pinocchio", skipped, "Pinocchio (pip install pin)")
     if pin is not None:
         pm = pin.buildModelFromUrdf(str(path))
@@ -95,8 +91,11 @@ def robot_rows(name, path, quick, skipped):
             fk()
             return [pd.oMf[i].homogeneous for i in fids]
 
-        t_fk = best(fk, n_small, rep)
-        t_fk_read = best(fk_read, n_small // 10, rep)
+        cases.update(fk=fk, fk_read=fk_read)
+    t = measure(cases, repeat=rep)
+    t_ours = t["ours"]
+    if pin is not None:
+        t_fk, t_fk_read = t["fk"], t["fk_read"]
         rows.append((f"{name}: set_q + poses() vs Pinocchio FK + frames + read every oMf",
                      us(t_ours), us(t_fk_read), f"{t_fk_read / t_ours:.1f}x faster"))
         rows.append((f"{name}: set_q + poses() vs Pinocchio FK + frames (C++, no reads)",
@@ -105,9 +104,8 @@ def robot_rows(name, path, quick, skipped):
         rows.append((f"{name}: set_q + poses()", us(t_ours), "-", "-"))
     B = 1000 if quick else 10_000
     Q = np.stack([model.random_q(rng) for _ in range(B)])
-    t_batch = best(lambda: model.poses(Q), 1, rep)
     out = np.empty((B, len(model), 4, 4))
-    t_batch_out = best(lambda: model.poses(Q, out=out), 1, rep)
+    cases = {"batch": lambda: model.poses(Q), "batch_out": lambda: model.poses(Q, out=out)}
     if pin is not None:
         QP = [pin_config(pm, pin, model, qq) for qq in Q[:1000]]
 
@@ -117,7 +115,11 @@ def robot_rows(name, path, quick, skipped):
                 pin.updateFramePlacements(pm, pd)
                 [pd.oMf[i].homogeneous for i in fids]
 
-        t_loop = best(loop, 1, 3) * B / len(QP)
+        cases["loop"] = loop
+    t = measure(cases, repeat=rep)
+    t_batch, t_batch_out = t["batch"], t["batch_out"]
+    if pin is not None:
+        t_loop = t["loop"] * B / len(QP)
         rows.append((f"{name}: poses(Q), B={B}, vs a Python loop over Pinocchio (FK+frames+reads)",
                      us(t_batch / B) + " /config", us(t_loop / B) + " /config",
                      f"{t_loop / t_batch:.1f}x faster"))
@@ -135,11 +137,11 @@ def robot_rows(name, path, quick, skipped):
 def peer_rows(name, path, model, q, quick, skipped):
     """The other libraries on the same robot: FK of every link."""
     rows = []
-    n = 200 if quick else 1000
     vals = {j.name: (j.mimic[1] * dict(zip(model.joint_names, q, strict=True))[j.mimic[0]]
                      + j.mimic[2]) if j.mimic else None for j in model.joints if j.type in MOVING}
     vals = {k: (v if v is not None else q[model.joint_names.index(k)]) for k, v in vals.items()}
-    t_ours = best(lambda: (model.set_q(q), model.poses()), n * 10, 5)
+    cases = {"ours": lambda: (model.set_q(q), model.poses())}
+    labels = {}
     ptm = _import("pytransform3d.urdf", skipped, "pytransform3d")
     if ptm is not None:
         tm = ptm.UrdfTransformManager()
@@ -150,9 +152,8 @@ def peer_rows(name, path, model, q, quick, skipped):
                 tm.set_joint(k, v)
             return [tm.get_transform(link, model.root) for link in model.names]
 
-        t = best(p3d, max(n // 20, 5), 3)
-        rows.append((f"{name}: set joints + every link pose, pytransform3d UrdfTransformManager",
-                     us(t_ours), us(t), f"{t / t_ours:.0f}x faster"))
+        cases["p3d"] = p3d
+        labels["p3d"] = f"{name}: set joints + every link pose, pytransform3d UrdfTransformManager"
     kp = _import("kinpy", skipped, "kinpy (pip install kinpy)")
     if kp is not None:
         try:
@@ -160,9 +161,8 @@ def peer_rows(name, path, model, q, quick, skipped):
                     contextlib.redirect_stderr(io.StringIO()):   # its parser's warnings
                 chain = kp.build_chain_from_urdf(path.read_bytes())
             kq = {k: v for k, v in vals.items() if k in chain.get_joint_parameter_names()}
-            t = best(lambda: chain.forward_kinematics(kq), max(n // 20, 5), 3)
-            rows.append((f"{name}: every link pose, kinpy forward_kinematics", us(t_ours), us(t),
-                         f"{t / t_ours:.0f}x faster"))
+            cases["kinpy"] = lambda: chain.forward_kinematics(kq)
+            labels["kinpy"] = f"{name}: every link pose, kinpy forward_kinematics"
         except Exception as exc:   # noqa: BLE001  (reported, not hidden)
             skipped[f"kinpy on {name}"] = f"failed: {type(exc).__name__}: {exc}"[:160]
     rtb = _import("roboticstoolbox", skipped, "roboticstoolbox-python")
@@ -170,12 +170,14 @@ def peer_rows(name, path, model, q, quick, skipped):
         try:
             robot = rtb.Robot.URDF(io.StringIO(kinematics_only(path)))
             qr = np.zeros(robot.n)
-            t = best(lambda: robot.fkine_all(qr), max(n // 20, 5), 3)
-            rows.append((f"{name}: every link pose, roboticstoolbox fkine_all", us(t_ours), us(t),
-                         f"{t / t_ours:.0f}x faster"))
+            cases["rtb"] = lambda: robot.fkine_all(qr)
+            labels["rtb"] = f"{name}: every link pose, roboticstoolbox fkine_all"
         except Exception as exc:   # noqa: BLE001  (reported, not hidden)
             skipped[f"roboticstoolbox on {name}"] = f"failed: {type(exc).__name__}: {exc}"[:160]
     _import("pytorch_kinematics", skipped, "pytorch-kinematics")
+    t = measure(cases, repeat=3 if quick else 5)
+    for key, label in labels.items():
+        rows.append((label, us(t["ours"]), us(t[key]), f"{t[key] / t['ours']:.0f}x faster"))
     return rows
 
 
@@ -203,47 +205,50 @@ def frames_rows(quick):
     tfs = [ninpos.transforms.from_rotvec(rng.normal(size=3), rng.normal(size=3))
            for _ in range(n)]
     names = ["world"] + [f"f{i}" for i in range(n)]
-    t_build = []
-    for _ in range(3):
-        t0 = time.perf_counter()
+    built = []
+
+    def build():
         fr = ninpos.Frames()
         add = fr.add
         for i in range(n):
             add(names[i + 1], names[parents[i]], tfs[i])
-        t_build.append(time.perf_counter() - t0)
+        built[:] = [fr]
+
+    t_build = measure({"build": build}, number=1, repeat=3, warmup=0)["build"]
+    fr = built[0]
     fr.poses()                                   # the order is built once
     out = np.empty((n + 1, 4, 4))
-    t_new = best(fr.poses, 5, 5)
-    t_out = best(lambda: fr.poses(out=out), 5, 5)
-    t_copy = best(lambda: np.copyto(out, out[::-1]), 5, 5)
+    t = measure({"new": lambda: fr.poses(), "out": lambda: fr.poses(out=out),
+                 "copy": lambda: np.copyto(out, out[::-1])}, repeat=5)
+    t_new, t_out, t_copy = t["new"], t["out"], t["copy"]
     return [
         (f"Frames.poses() on a {n:.0e}-frame random tree (new array)",
          f"{t_new / n * 1e9:.1f} ns/frame", "goal 15 ns", ""),
         ("Frames.poses(out=) on the same tree", f"{t_out / n * 1e9:.1f} ns/frame",
          f"floor: np.copyto of the poses {t_copy / n * 1e9:.1f} ns/frame", ""),
-        (f"building a {n:.0e}-frame Frames with add", f"{min(t_build):.3f} s", "goal 0.3 s", ""),
+        (f"building a {n:.0e}-frame Frames with add", f"{t_build:.3f} s", "goal 0.3 s", ""),
     ]
 
 
 def load_rows(path, skipped):
     rows = []
-    t = best(lambda: ninpos.load_urdf(path), 3, 3)
-    peers = []
+    cases = {"ninpos": lambda: ninpos.load_urdf(path)}
     pin = _import("pinocchio", skipped, "Pinocchio (pip install pin)")
     if pin is not None:
-        peers.append(("Pinocchio buildModelFromUrdf",
-                      best(lambda: pin.buildModelFromUrdf(str(path)), 3, 3)))
+        cases["Pinocchio buildModelFromUrdf"] = lambda: pin.buildModelFromUrdf(str(path))
     ptm = _import("pytransform3d.urdf", skipped, "pytransform3d")
     if ptm is not None:
         text = path.read_text()
-        peers.append(("pytransform3d UrdfTransformManager.load_urdf",
-                      best(lambda: ptm.UrdfTransformManager().load_urdf(text), 1, 3)))
+        cases["pytransform3d UrdfTransformManager.load_urdf"] = \
+            lambda: ptm.UrdfTransformManager().load_urdf(text)
     rtb = _import("roboticstoolbox", skipped, "roboticstoolbox-python")
     if rtb is not None:
-        text = kinematics_only(path)
-        peers.append(("roboticstoolbox Robot.URDF (no visuals)",
-                      best(lambda: rtb.Robot.URDF(io.StringIO(text)), 1, 3)))
-    for label, tp in peers:
+        text_rtb = kinematics_only(path)
+        cases["roboticstoolbox Robot.URDF (no visuals)"] = \
+            lambda: rtb.Robot.URDF(io.StringIO(text_rtb))
+    times = measure(cases, repeat=3)
+    t = times.pop("ninpos")
+    for label, tp in times.items():
         rows.append((f"load_urdf of Talos vs {label}", f"{t * 1e3:.1f} ms", f"{tp * 1e3:.1f} ms",
                      f"{tp / t:.1f}x"))
     return rows

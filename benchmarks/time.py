@@ -14,21 +14,26 @@ minutes; the machine is shared, so read the ratios):
 * ``cs.set_tf(tf, stamp)`` appending (increasing stamps, the default
   ``cache_time`` pruning as it goes), per call; peer: ``cs.tf = tf``.
 
-Prints a Markdown table (median of repeats).
+Each operation's implementations are timed together by the suite's one
+timer (``benchmarks.common.measure``: they take turns; the minimum over the
+repeats).  Prints a Markdown table.
 """
 
 from __future__ import annotations
 
+import itertools
 import sys
-import timeit
 
 import numpy as np
 
 import ninpos
 from ninpos import WCS, Coordsys, mapCS, tf_series
 
+from benchmarks.common import measure
+
 SEED = 12
 QUICK = "--quick" in sys.argv
+REPEAT = 3 if QUICK else 7
 
 
 def _rigid(rng, n):
@@ -56,10 +61,6 @@ def _chain(rng, depth, samples, span=1.0):
     return nodes, stamps, tfs
 
 
-def _median(stmt, number, repeat=7):
-    return float(np.median(timeit.repeat(stmt, number=number, repeat=repeat))) / number
-
-
 def _fmt(s):
     return f"{s * 1e9:.0f} ns" if s < 1e-6 else f"{s * 1e6:.2f} us"
 
@@ -68,13 +69,10 @@ def bench_stamped_map(rows):
     rng = np.random.default_rng(SEED)
     nodes, stamps, tfs = _chain(rng, 10, 100)
     leaf = nodes[-1]
-    ts = rng.uniform(0.0, 1.0, size=1000)
-    it = iter(np.tile(ts, 1000))
-    t_ninpos = _median(lambda: mapCS(leaf, WCS, stamp=next(it)), 1000)
-    rows.append(("mapCS(stamp=t), depth 10, 100 samples/node", "ninpos", t_ninpos, 1.0))
-    t_present = _median(lambda: mapCS(leaf, WCS), 1000)
-    rows.append(("", "ninpos present-time mapCS (no stamp)", t_present,
-                 t_present / t_ninpos))
+    ts = rng.uniform(0.0, 1.0, size=1000).tolist()
+    it, it2 = itertools.cycle(ts), itertools.cycle(ts)
+    cases = {"ninpos": lambda: mapCS(leaf, WCS, stamp=next(it)),
+             "present": lambda: mapCS(leaf, WCS)}
     try:
         from pytransform3d.trajectories import pqs_from_transforms
         from pytransform3d.transform_manager import (
@@ -82,16 +80,23 @@ def bench_stamped_map(rows):
             TemporalTransformManager,
         )
     except ImportError:
+        pqs_from_transforms = None
+    if pqs_from_transforms is not None:
+        tm = TemporalTransformManager()
+        for k, m in enumerate(tfs):
+            parent = "world" if k == 0 else f"n{k - 1}"
+            tm.add_transform(f"n{k}", parent,
+                             NumpyTimeseriesTransform(stamps, pqs_from_transforms(m)))
+        cases["pt3d"] = lambda: tm.get_transform_at_time("n9", "world", next(it2))
+    t = measure(cases, repeat=REPEAT)
+    rows.append(("mapCS(stamp=t), depth 10, 100 samples/node", "ninpos", t["ninpos"], 1.0))
+    rows.append(("", "ninpos present-time mapCS (no stamp)", t["present"],
+                 t["present"] / t["ninpos"]))
+    if "pt3d" in t:
+        rows.append(("", "pytransform3d TemporalTransformManager", t["pt3d"],
+                     t["pt3d"] / t["ninpos"]))
+    else:
         rows.append(("", "pytransform3d: not installed", float("nan"), float("nan")))
-        return
-    tm = TemporalTransformManager()
-    for k, m in enumerate(tfs):
-        parent = "world" if k == 0 else f"n{k - 1}"
-        tm.add_transform(f"n{k}", parent,
-                         NumpyTimeseriesTransform(stamps, pqs_from_transforms(m)))
-    it2 = iter(np.tile(ts, 100))
-    t_pt = _median(lambda: tm.get_transform_at_time("n9", "world", next(it2)), 20, 3)
-    rows.append(("", "pytransform3d TemporalTransformManager", t_pt, t_pt / t_ninpos))
 
 
 def bench_series(rows):
@@ -101,11 +106,12 @@ def bench_series(rows):
     T = 10_000 if QUICK else 100_000
     ts = np.sort(rng.uniform(0.0, 1.0, size=T))
     out = np.empty((T, 4, 4))
-    t_series = _median(lambda: tf_series(leaf, WCS, ts, out=out), 1, 5) / T
+    few = ts[:2000].tolist()
+    t = measure({"series": lambda: tf_series(leaf, WCS, ts, out=out),
+                 "loop": lambda: [mapCS(leaf, WCS, stamp=s) for s in few]}, repeat=REPEAT)
+    t_series, t_loop = t["series"] / T, t["loop"] / len(few)
     rows.append((f"tf_series, T = {T} sorted, 3-node path, per stamp", "ninpos",
                  t_series, 1.0))
-    few = ts[:2000]
-    t_loop = _median(lambda: [mapCS(leaf, WCS, stamp=t) for t in few], 1, 3) / len(few)
     rows.append(("", "loop of mapCS(stamp=t)", t_loop, t_loop / t_series))
 
 
@@ -113,12 +119,17 @@ def bench_append(rows):
     rng = np.random.default_rng(SEED + 2)
     cs = Coordsys(WCS, np.eye(4))
     m = _rigid(rng, 1)[0]
-    n = 20_000 if QUICK else 200_000
-    stamps = iter(np.arange(10 * n) * 1e-3)   # 10 s window: pruning as it goes
-    t_append = _median(lambda: cs.set_tf(m, next(stamps)), n, 5)
-    rows.append(("set_tf(tf, stamp), appending", "ninpos", t_append, 1.0))
-    t_set = _median(lambda: setattr(cs, "tf", m), n, 5)
-    rows.append(("", "cs.tf = tf (no history)", t_set, t_set / t_append))
+    # Increasing stamps 1 ms apart: past the 10 s window, pruning as it goes.
+    stamps = (k * 1e-3 for k in itertools.count())
+    cs.set_tf(m, next(stamps))
+
+    def assign():
+        cs.tf = m
+
+    t = measure({"append": lambda: cs.set_tf(m, next(stamps)), "assign": assign},
+                repeat=REPEAT)
+    rows.append(("set_tf(tf, stamp), appending", "ninpos", t["append"], 1.0))
+    rows.append(("", "cs.tf = tf (no history)", t["assign"], t["assign"] / t["append"]))
 
 
 def main():
@@ -128,7 +139,7 @@ def main():
     bench_append(rows)
     print(f"ninpos {ninpos.__version__}, NumPy {np.__version__}, Python "
           f"{sys.version.split()[0]}")
-    print("| operation | implementation | median | ratio to ninpos |")
+    print("| operation | implementation | time (min of repeats) | ratio to ninpos |")
     print("|---|---|---|---|")
     for op, impl, t, r in rows:
         print(f"| {op} | {impl} | {_fmt(t) if t == t else '-'} | "
