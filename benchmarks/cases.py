@@ -37,12 +37,12 @@ MODE = os.environ.get("NINPOS_BENCH_MODE", "full")
 if MODE == "tiny":  # the smoke test: does everything run, do the answers agree
     DEPTHS, NPOINTS, NFRAMES, CAPI_DEPTHS, NPOSES = (1, 3), (10,), (50,), (3,), (50,)
 elif MODE == "quick":
-    DEPTHS, NPOINTS, NFRAMES, CAPI_DEPTHS = (1, 100), (1000, 100_000), (1000,), (10, 100)
+    DEPTHS, NPOINTS, NFRAMES, CAPI_DEPTHS = (1, 100), (1000, 100_000), (100, 1000), (10, 100)
     NPOSES = (10_000,)
 else:
     DEPTHS = (1, 10, 100, 1000)
     NPOINTS = (1000, 100_000, 1_000_000)
-    NFRAMES = (1000, 100_000)
+    NFRAMES = (100, 1000, 100_000)
     CAPI_DEPTHS = (10, 100, 1000)
     NPOSES = (100_000,)
 
@@ -210,8 +210,11 @@ def frame_to_world_out(depth):
 
 
 def frame_to_world_locked(depth):
-    """frame -> world on a locked node (its cached pose, a new 4x4), and under
-    a locked parent (the parent's cached pose @ the local)."""
+    """frame -> world on a locked node, and under a locked parent (a new 4x4).
+
+    A locked node's pose is its cache; under a locked parent it is the
+    parent's cache @ the local: NumPy does the same from stored poses.
+    """
     ch = Chain(depth)
     ch.leaf.lock()
     ch2 = Chain(depth)
@@ -494,13 +497,15 @@ def build_tree(n):
             tm.add_transform(f"f{i}", f"f{p}" if p >= 0 else "world", tfs[i])
         return tm
 
-    # Grow the peer by 10x steps while it stays within the budget.
-    size, elapsed = min(n, 1000), 0.0
+    # Grow the peer by 10x steps while its next build, predicted from the
+    # last one as quadratic (every add_transform updates N x N matrices), stays
+    # within the budget (it is built about 5 times: timed, and for its bytes).
+    size, elapsed = min(n, 100), 0.0
     while True:
         t0 = time.perf_counter()
         pt_build(size)
         elapsed = time.perf_counter() - t0
-        if size >= n or size >= PT3D_MAX_FRAMES or elapsed * 10 * 2 > BUILD_BUDGET:
+        if size >= n or size >= PT3D_MAX_FRAMES or elapsed * 100 * 5 > BUILD_BUDGET:
             break
         size *= 10
     if size < n and size >= PT3D_MAX_FRAMES:
@@ -511,8 +516,9 @@ def build_tree(n):
         return cases
     if size < n:
         cases["pytransform3d"] = Skip(
-            f"pytransform3d stops before N={n}: N={size} took {elapsed:.2f} s, "
-            f"so N={n} is beyond the {BUILD_BUDGET:.0f} s budget")
+            f"pytransform3d stops before N={n}: N={size} took {elapsed:.2f} s, so "
+            f"N={10 * size} would take about {elapsed * 100:.0f} s a build (quadratic), "
+            f"and its 5 builds here more than the {BUILD_BUDGET:.0f} s budget")
         return cases
 
     def pt_last(tm):

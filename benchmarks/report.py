@@ -57,6 +57,7 @@ def machine():
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
         "commit": commit,
         "load_average_1min": load,
+        "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
     }
 
 
@@ -155,9 +156,9 @@ SUMMARY = [
     ("leaf_to_leaf", None, "ninpos", "leaf -> leaf, `mapCS(a, b).tf`"),
     ("move_then_query", None, "ninpos", "move a frame, re-query"),
     ("bridge", None, "ninpos bridge", "bridge, nothing moved"),
-    ("map_points_f64", None, "ninpos CoordTf", "map float64 points"),
-    ("map_points_f32", None, "ninpos CoordTf", "map float32 points"),
-    ("tree_poses", None, "ninpos Frames.poses()", "every world pose of a tree, per frame"),
+    ("map_points_f64", None, "ninpos CoordTf out=", "map float64 points, `t(p, out=o)`"),
+    ("map_points_f32", None, "ninpos CoordTf out=", "map float32 points, `t(p, out=o)`"),
+    ("tree_poses", None, "ninpos poses(out=)", "every world pose of a tree, per frame"),
     ("build_tree", None, "ninpos", "build a tree"),
     ("capi_walk", None, "ninpos cimport capi, nogil", "Cython consumer walk, no GIL"),
 ]

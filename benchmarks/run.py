@@ -87,6 +87,9 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parse_args(argv)
     os.environ["NINPOS_BENCH_MODE"] = args.mode
+    # One thread for NumPy's BLAS, as for ninpos and the C limit (its threads
+    # otherwise spin on the cores the other implementations run on).
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if ROOT not in sys.path:
         sys.path.insert(0, ROOT)
     from benchmarks import cases, report, transforms
