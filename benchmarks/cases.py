@@ -498,14 +498,15 @@ def build_tree(n):
         return tm
 
     # Grow the peer by 10x steps while its next build, predicted from the
-    # last one as quadratic (every add_transform updates N x N matrices), stays
-    # within the budget (it is built about 5 times: timed, and for its bytes).
+    # last one as cubic (every add_transform recomputes N x N shortest paths:
+    # N=100 took 0.03 s, N=1000 26 s here), stays within the budget (it is
+    # built about 5 times: timed, and for its bytes).
     size, elapsed = min(n, 100), 0.0
     while True:
         t0 = time.perf_counter()
         pt_build(size)
         elapsed = time.perf_counter() - t0
-        if size >= n or size >= PT3D_MAX_FRAMES or elapsed * 100 * 5 > BUILD_BUDGET:
+        if size >= n or size >= PT3D_MAX_FRAMES or elapsed * 1000 * 5 > BUILD_BUDGET:
             break
         size *= 10
     if size < n and size >= PT3D_MAX_FRAMES:
@@ -517,7 +518,7 @@ def build_tree(n):
     if size < n:
         cases["pytransform3d"] = Skip(
             f"pytransform3d stops before N={n}: N={size} took {elapsed:.2f} s, so "
-            f"N={10 * size} would take about {elapsed * 100:.0f} s a build (quadratic), "
+            f"N={10 * size} would take about {elapsed * 1000:.0f} s a build (cubic), "
             f"and its 5 builds here more than the {BUILD_BUDGET:.0f} s budget")
         return cases
 
