@@ -105,6 +105,13 @@ def fmt_time(s):
     return f"{s * 1e9:.3g} ns"
 
 
+def fmt_size(n):
+    """1000 and below as they are; larger powers of ten as 1e5, 1e6."""
+    n = int(n)
+    exp = len(str(n)) - 1
+    return f"1e{exp}" if n > 1000 and n == 10 ** exp else str(n)
+
+
 def header(result):
     m = result["machine"]
     v = m["versions"]
@@ -203,7 +210,7 @@ def summary(result):
                 continue
             ref = rows[impl]["time_s"]
             extra = rows[impl].get("bytes_per_frame")
-            cells = [what if first else "", f"{op['size_label']} {int(size):g}",
+            cells = [what if first else "", f"{op['size_label']} {fmt_size(size)}",
                      fmt_time(ref) + (f", {extra:.0f} B/frame" if extra else "")]
             cells += [_cell(rows, names, ref) for names in COLUMNS.values()]
             lines.append("| " + " | ".join(cells) + " |")
@@ -229,8 +236,8 @@ def transforms_table(result):
             numpy = [f"{t(i)}" + (f" ({i[6:]})" if i != "numpy" else "")
                      for i in rows if i.startswith("numpy") and "time_s" in rows[i]]
             lines.append("| " + " | ".join(
-                [f"`{name[3:]}`", "single" if size == "1" else f"{int(size):.0e}".replace(
-                    "e+0", "e"), t("ninpos"), *(t(c) for c in TF_COLUMNS),
+                [f"`{name[3:]}`", "single" if size == "1" else fmt_size(size),
+                 t("ninpos"), *(t(c) for c in TF_COLUMNS),
                  ", ".join(numpy) or "–"]) + " |")
     return "\n".join(lines + [""])
 
@@ -295,7 +302,11 @@ def main(argv=None):
     if len(argv) != 1:
         raise SystemExit("usage: python -m benchmarks.report <results/file.json>")
     with open(argv[0]) as f:
-        print(markdown(json.load(f)))
+        result = json.load(f)
+    if "timer" not in result:
+        raise SystemExit(f"{argv[0]}: written by the suite's earlier pytest-benchmark "
+                         "harness (medians), which this report does not read")
+    print(markdown(result))
     return 0
 
 
