@@ -249,6 +249,11 @@ class Frames(_registry.Registry):
     #: A ``Frames``'s root is a WCS handle: it has no parent to set.
     _may_move_root = False
 
+    @property
+    def _unconnected_parent(self) -> str | None:
+        """The registered parent of a new unconnected frame: the root."""
+        return self._root
+
     def set_msg(self, msg: Any, *, static: bool = False) -> Coordsys:
         """``set`` from a ROS ``geometry_msgs/TransformStamped``: an object or
         mapping with ``header.frame_id`` (the parent), ``child_frame_id``,

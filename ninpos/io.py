@@ -12,17 +12,25 @@ models").
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import Any
 
-from ninpos._ros import ros_stamp
+import numpy as np
+
+from ninpos._ros import msg_stamp, ros_stamp
 from ninpos.frames import Frames
 
-__all__ = ["read_tf_bag", "ros_stamp"]
+__all__ = ["JointStatesRead", "read_joint_states", "read_tf_bag", "ros_stamp"]
 
 #: Message types read from the topics: ROS 2 (and ROS 1 ``tf2_msgs``) and ROS 1 ``tf``.
 TF_MSGTYPES = frozenset({"tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"})
+
+
+#: Message types of ``read_joint_states`` (ROS 2 and ROS 1 names).
+JOINT_STATE_MSGTYPES = frozenset({"sensor_msgs/msg/JointState"})
 
 
 def _open_error(path: str, e: BaseException) -> ValueError:
@@ -183,12 +191,12 @@ def _record(fr: Frames, decoded: tuple[Any, ...], static_of: list[bool],
     replay: list[int] = []
     for k in np.flatnonzero(cand).tolist():
         p, c = names[parent[k]], names[child[k]]
-        if c == root:
+        if c == root and not fr._may_move_root:
             raise _Refused(int(msg[k]), f"the root frame {c!r} has no parent to set")
         if c == p:
             raise _Refused(int(msg[k]), f"frame {c!r} cannot be its own parent")
         if p not in up:
-            up[p] = root
+            up[p] = fr._unconnected_parent
         if c in up and up[c] == p:
             continue
         if c in up:
@@ -223,3 +231,132 @@ def _record(fr: Frames, decoded: tuple[Any, ...], static_of: list[bool],
                 fr.set(c, p, tfs[run[-1]])
             else:
                 fr.set_series(c, p, stamps[run], tfs[run])
+
+
+@dataclass(frozen=True)
+class JointStatesRead:
+    """What ``read_joint_states`` read.
+
+    Attributes
+    ----------
+    messages : int
+        ``JointState`` messages read.
+    samples : int
+        Link samples recorded (mimic links included).
+    skipped : int
+        Distinct joint names skipped: names the model does not have, and
+        mimic or fixed joints (their motion comes from elsewhere).
+    skipped_names : tuple of str
+        Those names, sorted.
+    """
+
+    messages: int
+    samples: int
+    skipped: int
+    skipped_names: tuple[str, ...] = ()
+
+
+def read_joint_states(path: str | os.PathLike[str], model: Any, *,
+                      topic: str = "/joint_states") -> JointStatesRead:
+    """Read the ``sensor_msgs/JointState`` messages of a ROS 1 or ROS 2 bag
+    into ``model`` (a ``Model``): robot_state_publisher, offline.
+
+    For each message, the named joints' positions are recorded at its header
+    stamp, as ``model.set_joints(values, stamp=ros_stamp(header stamp))``:
+    a sample on each named joint's link and on the mimic links that follow
+    it; the other joints keep their own histories (a partial message is
+    answered as robot_state_publisher and tf2 would).  Names the model does
+    not have, and names of mimic or fixed joints, are skipped and counted.
+    The ``cache_time`` of every link of a moving joint is set to ``inf``
+    first, so that the whole bag is kept.  Then ``model.lookup(...,
+    stamp=t)`` and ``model.poses(stamp=t)`` answer what tf2 would have
+    answered during the recording; with ``read_tf_bag(path, frames=model)``
+    one ``Model`` holds the robot from its joint states and the world from
+    ``/tf``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ROS 1 ``.bag`` file or a ROS 2 bag directory.
+    model : Model
+    topic : str, optional
+        Default ``"/joint_states"``.
+
+    Returns
+    -------
+    JointStatesRead
+        ``messages``, ``samples`` and ``skipped``, readable as attributes.
+
+    Raises
+    ------
+    ImportError
+        ``rosbags`` is not installed (``pip install ninpos[ros]``).
+    ValueError
+        ``path`` is not a readable bag (naming it); ``topic`` holds another
+        message type (naming the topic and its type); a message whose
+        ``position`` is shorter than its ``name``, or holds a value that is
+        not finite (naming the message index).  The whole bag is read and
+        checked before anything is recorded: a refused bag leaves ``model``
+        unchanged.
+    """
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError as e:        # pragma: no cover - rosbags is in the test extra
+        raise ImportError("ninpos.io.read_joint_states needs the rosbags package: "
+                          "pip install 'ninpos[ros]'") from e
+    from pathlib import Path
+
+    from ninpos.urdf import Model
+
+    if not isinstance(model, Model):
+        raise TypeError(f"model must be a ninpos.Model, got {type(model).__name__}")
+    if not isinstance(topic, str):
+        raise TypeError(f"topic must be a str, got {type(topic).__name__}")
+    name = os.fspath(path)
+    if not os.path.exists(name):
+        raise ValueError(f"{name!r} is not a readable ROS bag (no such file or directory)")
+    read: list[tuple[float, list[str], Any]] = []
+    try:
+        with AnyReader([Path(name)],
+                       default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+            conns = [c for c in reader.connections if c.topic == topic]
+            for c in conns:
+                if c.msgtype not in JOINT_STATE_MSGTYPES:
+                    raise ValueError(f"{name!r}: topic {topic!r} holds {c.msgtype}, "
+                                     f"not sensor_msgs/msg/JointState")
+            for conn, _, raw in reader.messages(connections=conns) if conns else ():
+                msg = reader.deserialize(raw, conn.msgtype)
+                read.append((msg_stamp(msg.header.stamp), list(msg.name),
+                             np.asarray(msg.position, dtype=np.float64)))
+    except ValueError as e:
+        if str(e).startswith(repr(name)):
+            raise
+        raise _open_error(name, e) from e
+    except Exception as e:          # rosbags' readers, sqlite3, struct, zstd ...
+        raise _open_error(name, e) from e
+    wanted = set(model.joint_names)
+    skipped: set[str] = set()
+    plan: list[tuple[float, dict[str, float]]] = []
+    for k, (stamp, names, position) in enumerate(read):
+        if position.shape[0] < len(names):
+            raise ValueError(f"{name!r}: message {k} on {topic!r}: position has "
+                             f"{position.shape[0]} values for {len(names)} names")
+        values = {}
+        for joint, v in zip(names, position.tolist(), strict=False):
+            if joint not in wanted:
+                skipped.add(joint)
+                continue
+            if not math.isfinite(v):
+                raise ValueError(f"{name!r}: message {k} on {topic!r}: joint {joint!r} "
+                                 f"has a position that is not finite ({v})")
+            values[joint] = v
+        plan.append((stamp, values))
+    for link in model._links_moved_by(wanted):      # keep the whole bag
+        model[link].cache_time = math.inf
+    samples = 0
+    for stamp, values in plan:
+        if values:
+            model.set_joints(values, stamp=stamp)
+            samples += len(model._links_moved_by(values))
+    return JointStatesRead(len(read), samples, len(skipped), tuple(sorted(skipped)))

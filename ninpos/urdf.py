@@ -167,6 +167,12 @@ class Model(Frames):
     #: The root link may be given a parent (``model.set(model.root, ...)``).
     _may_move_root = True
 
+    @property
+    def _unconnected_parent(self) -> str | None:
+        """A new unconnected frame hangs from the model's own parent, which
+        is not registered: None."""
+        return None
+
     # -- construction (load_urdf) -------------------------------------------------------
 
     def _build(self, name: str, root: str, links: list[str], joints: tuple[Joint, ...],
@@ -204,6 +210,7 @@ class Model(Frames):
             [j.mimic is None for j in moving],
             len(actuated))
         self._nrows = len(moving)
+        self._row_links = [j.child for j in moving]
         # The rows each entry of q moves: its joint's and its mimics'.
         self._rows_of_q = [np.flatnonzero(np.asarray(reads, dtype=np.intp) == i)
                            for i in range(len(actuated))]
@@ -324,6 +331,14 @@ class Model(Frames):
             q[i] = _joint_value(value, name)
             rows[self._rows_of_q[i]] = 1
         self._reg_set_q(q, stamp, rows)
+
+    def _links_moved_by(self, names: Iterable[str]) -> list[str]:
+        """The links that the actuated joints ``names`` move (their own and
+        their mimics'), each once."""
+        rows: set[int] = set()
+        for name in names:
+            rows.update(self._rows_of_q[self._actuated_index(name)].tolist())
+        return [self._row_links[r] for r in sorted(rows)]
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
         """Uniform joint values within the limits (within [-pi, pi] on a side
