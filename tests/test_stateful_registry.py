@@ -187,6 +187,7 @@ class Registry(RuleBasedStateMachine):
 def test_registry_matches_model():
     # NINPOS_STATEFUL_EXAMPLES: fewer examples under valgrind.
     Registry.TestCase.settings = settings(
-        max_examples=int(os.environ.get("NINPOS_STATEFUL_EXAMPLES", "25")), stateful_step_count=30, deadline=None,
+        max_examples=int(os.environ.get("NINPOS_STATEFUL_EXAMPLES", "25")),
+        stateful_step_count=30, deadline=None,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
     Registry.TestCase("runTest").runTest()
