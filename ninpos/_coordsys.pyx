@@ -57,6 +57,7 @@ from ninpos._node cimport (
 from ninpos._status cimport (
     POS_NO_HOP_LIMIT,
     POS_OFFSET_DEFAULT_HOP_LIMIT,
+    as_cache_time,
     as_hop_limit,
     as_stamp,
     raise_extrapolation,
@@ -853,11 +854,7 @@ cdef class Coordsys:
     def cache_time(self, value):
         if self.node is None:
             raise ValueError("a WCS handle keeps no history")
-        if isinstance(value, bool):
-            raise TypeError("cache_time must be a real number of seconds, got bool")
-        cdef double v = value
-        if not (v >= 0.0):
-            raise ValueError(f"cache_time must be >= 0 (inf allowed), got {value!r}")
+        cdef double v = as_cache_time(value)
         cdef pos_history* h = node_history(self.node)
         h.cache_time = v
         pos_history_prune(h)

@@ -13,6 +13,8 @@ __test__: dict[str, str]
 
 _F64 = npt.NDArray[np.float64]
 
+DEFAULT_CACHE_TIME: float
+
 @disjoint_base
 class Registry:
     def _held(self) -> Any: ...

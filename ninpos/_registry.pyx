@@ -45,6 +45,7 @@ from ninpos._coordsys cimport Coordsys, coordsys_from_node, coordsys_map_at
 from ninpos._kernels cimport POS_ERR_HOP_LIMIT, POS_OK, tf_compose, tf_copy, tf_identity
 from ninpos._node cimport (
     POS_ERR_EXTRAPOLATION,
+    POS_HISTORY_DEFAULT_CACHE_TIME,
     Node,
     node_attach,
     node_history,
@@ -149,8 +150,8 @@ cdef int _walk_at(pos_node* n, double t, long hop_limit, double* out) noexcept n
     return rc
 
 
-def _no_data():
-    """Marker of a value never returned: see _run."""
+#: ``cache_time`` of a new frame, as tf2: the C default (pos_history.h).
+DEFAULT_CACHE_TIME = POS_HISTORY_DEFAULT_CACHE_TIME
 
 
 @cython.final
@@ -612,7 +613,7 @@ cdef class Registry:
         default."""
         cdef Node node = node_new(None, kind, m, name)
         cdef pos_history* h
-        if cache_time != 10.0:
+        if cache_time != POS_HISTORY_DEFAULT_CACHE_TIME:
             h = node_history(node)
             h.cache_time = cache_time
         return coordsys_from_node(node, kind)

@@ -9,6 +9,7 @@ cdef extern from "ninpos/src/pos_defaults.h":
 cdef str status_message(int rc)
 cdef int raise_status(int rc, long hop_limit, str what, const double* m=*) except -1
 cdef long as_hop_limit(object hop_limit) except? -1
+cdef double as_cache_time(object value) except? -1.0
 cdef double as_stamp(object stamp, str what) except? -1.0
 cdef int raise_extrapolation(str what, object frame, object stamp, object oldest,
                              object newest) except -1

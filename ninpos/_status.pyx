@@ -176,6 +176,28 @@ cdef double _other_stamp(object stamp, str what) except? -1.0:
                         f"{type(stamp).__name__}") from None
 
 
+cdef double as_cache_time(object value) except? -1.0:
+    """``cache_time`` as a C double: a real number of seconds >= 0 (inf
+    allowed; not a bool); the one rule, for ``Coordsys.cache_time`` and
+    ``Frames(cache_time=)``."""
+    cdef double v
+    if isinstance(value, bool):
+        raise TypeError("cache_time must be a real number of seconds, got bool")
+    try:
+        v = value
+    except TypeError:
+        raise TypeError(f"cache_time must be a real number of seconds, got "
+                        f"{type(value).__name__}") from None
+    if not (v >= 0.0):
+        raise ValueError(f"cache_time must be >= 0 (inf allowed), got {value!r}")
+    return v
+
+
+def _check_cache_time(value):
+    """``as_cache_time`` for the Python layer."""
+    return as_cache_time(value)
+
+
 def _check_stamp(stamp, what="stamp"):
     """``stamp`` as a float (None stays None): the rule of ``as_stamp`` for
     the Python layer (values and clouds)."""

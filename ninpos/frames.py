@@ -22,15 +22,14 @@ from ninpos import _registry
 from ninpos._coordsys import NO_HOP_LIMIT, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._node import _restore_node  # type: ignore[import-not-found]
 from ninpos._ros import tf_stamped
-from ninpos._status import _check_stamp  # type: ignore[import-not-found]
+from ninpos._status import _check_cache_time, _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
 from ninpos.traits import Rigid3, Traits
 
 __all__ = ["Frames"]
 
-#: ``cache_time`` of a new frame, as tf2 (the C default, pos_history.h).
-DEFAULT_CACHE_TIME = 10.0
+DEFAULT_CACHE_TIME: float = _registry.DEFAULT_CACHE_TIME   # as tf2: 10 s
 
 
 def _check_name(name: object, what: str = "name") -> str:
@@ -40,17 +39,6 @@ def _check_name(name: object, what: str = "name") -> str:
     if not isinstance(name, str):
         raise TypeError(f"frame {what} must be a str, got {type(name).__name__}")
     return str(name)
-
-
-def _check_cache_time(value: object) -> float:
-    """The one rule for a ``cache_time``: a real number >= 0 (inf allowed)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"cache_time must be a real number of seconds, got "
-                        f"{type(value).__name__}")
-    v = float(value)
-    if not v >= 0.0:
-        raise ValueError(f"cache_time must be >= 0 (inf allowed), got {value!r}")
-    return v
 
 
 def _hop_limit(hop_limit: int | None) -> int:
