@@ -15,8 +15,8 @@ import os
 import sys
 
 import numpy as np
-from Cython.Build import cythonize
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext as _build_ext
 
 # The include root: ``cimport ninpos.x`` and ``#include "ninpos/src/x.h"`` both
 # resolve from the project root, where setup.py runs (relative, so that the
@@ -86,10 +86,22 @@ extensions.append(
               extra_link_args=link_args)
 )
 
-setup(
-    ext_modules=cythonize(
-        extensions,
-        compiler_directives=directives,
-        shared_utility_qualified_name=SHARED_UTILITY,
-    ),
-)
+
+
+class build_ext(_build_ext):
+    """Cythonize when the extensions are built, not when setup.py is read:
+    an sdist (or any other command) needs no C and runs no Cython."""
+
+    def finalize_options(self):
+        from Cython.Build import cythonize
+
+        self.distribution.ext_modules = cythonize(
+            extensions,
+            compiler_directives=directives,
+            shared_utility_qualified_name=SHARED_UTILITY,
+        )
+        super().finalize_options()
+
+
+# The shared utility module has no source of its own until cythonize makes it.
+setup(ext_modules=extensions[:-1], cmdclass={"build_ext": build_ext})

@@ -86,8 +86,12 @@ def to_scipy(tf: Any) -> Any:
     >>> rt.apply([0.0, 0.0, 0.0])
     array([1., 2., 3.])
     """
-    import scipy  # type: ignore[import-untyped, unused-ignore]
-    from scipy.spatial import transform as st  # type: ignore[import-untyped, unused-ignore]
+    try:
+        import scipy  # type: ignore[import-untyped, unused-ignore]
+        from scipy.spatial import transform as st  # type: ignore[import-untyped, unused-ignore]
+    except ImportError as e:
+        raise ImportError("transforms.to_scipy needs SciPy: pip install scipy "
+                          "(or 'ninpos[test]')") from e
 
     rigid = getattr(st, "RigidTransform", None)
     if rigid is None:
