@@ -114,12 +114,30 @@ def _history(cs: Coordsys) -> dict[str, float] | None:
     return out
 
 
+def _stamp_text(t: float) -> str:
+    """A stamp as a reader wants it: a plausible Unix epoch time (1973 to
+    2100, as ROS bags hold) as its UTC date and time to the millisecond,
+    anything else as seconds."""
+    if 1e8 < t < 4.1e9:
+        import datetime
+
+        when = datetime.datetime.fromtimestamp(t, datetime.timezone.utc)
+        return when.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+    return f"{t:.6g} s"
+
+
 def _history_text(h: dict[str, float]) -> str:
+    """``history: 11 samples from 10 s over 1 s, 10 Hz``: where the samples
+    start, how long they span and how often they come (epoch stamps as a
+    date: printed as seconds they would all read 1.7e+09)."""
     n = int(h["samples"])
-    text = f"history: {n} sample{'s' if n != 1 else ''}, {h['first']:.6g} .. {h['newest']:.6g} s"
+    if n == 1:
+        return f"history: 1 sample at {_stamp_text(h['first'])}"
+    text = (f"history: {n} samples from {_stamp_text(h['first'])} over "
+            f"{h['newest'] - h['first']:.6g} s")
     if "rate" in h:
         text += f", {h['rate']:.4g} Hz"
-    return text + f", newest {h['newest']:.6g}"
+    return text
 
 
 def _marks(f: _Forest, i: int) -> list[str]:
@@ -222,8 +240,10 @@ def to_dot(x: Any) -> str:
         A ``digraph``: one node a frame (``f0``, ``f1``, ... in `show_tree`'s
         order, labelled with the frame's label and its marks), one edge from
         each parent to each child, labelled ``t = [x, y, z]`` with the child's
-        local translation (``%.6g``) and, for a node with a history, its
-        sample count, mean rate and newest stamp.
+        local translation (``%.6g``), for a link of a ``Model`` the joint
+        that moves it (``joint: name (type)``), and for a node with a
+        history its sample count, first stamp (a UTC date for epoch
+        stamps), span and mean rate.
 
     Examples
     --------
@@ -244,18 +264,23 @@ def to_dot(x: Any) -> str:
         marks = [m for m in _marks(f, i) if not m.startswith("history")]
         text = label + "".join(f"\n[{m}]" for m in marks)
         out.append(f"  f{i} [label={_dot_str(text)}];")
+    joints = getattr(x, "joints", ()) if isinstance(x, Frames) else ()
+    joint_of = {j.child: j for j in joints}
     for i, p in enumerate(f.parent):
         if p < 0:
             continue
         t = ", ".join(f"{v:.6g}" for v in _translation(f.handles[i]) + 0.0)
         text = f"t = [{t}]"
+        j = joint_of.get(f.labels[i])
+        if j is not None:
+            text += f"\njoint: {j.name} ({j.type})"
         h = _history(f.handles[i])
         if h is not None:
-            text += f"\nsamples: {int(h['samples'])}"
+            text += f"\nsamples: {int(h['samples'])}\nfrom: {_stamp_text(h['first'])}"
+            if h["newest"] > h["first"]:
+                text += f"\nspan: {h['newest'] - h['first']:.6g} s"
             if "rate" in h:
                 text += f"\nrate: {h['rate']:.4g} Hz"
-            if "newest" in h:
-                text += f"\nnewest: {h['newest']:.6g}"
         out.append(f"  f{p} -> f{i} [label={_dot_str(text)}];")
     out.append("}")
     return "\n".join(out) + "\n"

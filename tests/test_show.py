@@ -164,11 +164,22 @@ def test_history_summary():
     one.set_tf(np.eye(4), 5.0)
     static = Coordsys(base, np.eye(4), name="static")   # no samples: no mark
     lines = show_tree([cam, one, static]).split("\n")
-    assert lines[2] == "    ├── cam [history: 11 samples, 10 .. 11 s, 10 Hz, newest 11]"
-    assert lines[3] == "    ├── one [history: 1 sample, 5 .. 5 s, newest 5]"
+    assert lines[2] == "    ├── cam [history: 11 samples from 10 s over 1 s, 10 Hz]"
+    assert lines[3] == "    ├── one [history: 1 sample at 5 s]"
     assert lines[4] == "    └── static"
     dot = to_dot([cam])
-    assert 'label="t = [0, 0, 2]\\nsamples: 11\\nrate: 10 Hz\\nnewest: 11"' in dot
+    assert 'label="t = [0, 0, 2]\\nsamples: 11\\nfrom: 10 s\\nspan: 1 s\\nrate: 10 Hz"' in dot
+
+
+def test_history_summary_of_epoch_stamps():
+    """Bag stamps print as a UTC date, with the span and rate in seconds."""
+    cam = Coordsys(WCS, np.eye(4), name="cam")
+    for k in range(51):
+        cam.set_tf(np.eye(4), 1_700_000_000.25 + 0.02 * k)
+    line = show_tree([cam]).split("\n")[1]
+    assert line == ("└── cam [history: 51 samples from 2023-11-14 22:13:20.250 UTC over "
+                    "1 s, 50 Hz]"), line
+    assert "from: 2023-11-14 22:13:20.250 UTC" in to_dot([cam])
 
 
 def test_docstring_examples():
@@ -355,3 +366,10 @@ def test_import_ninpos_loads_no_extra():
             "print(sorted(m for m in ('matplotlib', 'pydot') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "[]", r.stderr
+
+
+def test_to_dot_of_a_model_names_the_joints():
+    arm = ninpos.load_urdf(ninpos.__file__.replace("__init__.py", "data/arm.urdf"))
+    dot = to_dot(arm)
+    for j in arm.joints:
+        assert f"joint: {j.name} ({j.type})" in dot
