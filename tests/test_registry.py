@@ -2,11 +2,12 @@
 values, and the world above a model (docs/design.md, "Named frames and
 robot models"; threads are in ``test_registry_threads.py``).
 
-Cost is tested as a ratio (n against 4n frames, in one test, best of
-three), never as an absolute time: a linear call grows about 4x, a quadratic
-one 16x.
+Cost is tested as a ratio (n against 8n frames, in one test, best of five
+CPU times), never as an absolute time: a linear call grows about 8x, a
+quadratic one 64x.
 """
 
+import gc
 import pickle
 import time
 
@@ -38,49 +39,77 @@ def chain(n):
 
 
 def cost(fn):
-    """Seconds of one run of ``fn``."""
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+    """CPU seconds of one run of ``fn``, the garbage collector paused (its
+    passes depend on everything else the test process holds)."""
+    gc.collect()
+    gc.disable()
+    try:
+        t0 = time.process_time()
+        fn()
+        return time.process_time() - t0
+    finally:
+        gc.enable()
 
 
-def growth(run, small=4000, large=16000, rounds=5):
-    """Cost at ``large`` frames over cost at ``small``: the best of
-    ``rounds`` of each, the two sizes taking turns (so that a busy moment
-    of the machine weighs on both)."""
-    best = {small: float("inf"), large: float("inf")}
+SMALL, LARGE = 2000, 16000
+
+
+def growth(run, rounds=5):
+    """Cost at ``LARGE`` frames over cost at ``SMALL`` (8x the frames): the
+    best of ``rounds`` of each, the two sizes taking turns, so that a busy
+    moment of the machine weighs on both."""
+    best = {SMALL: float("inf"), LARGE: float("inf")}
     for _ in range(rounds):
-        for n in (small, large):
+        for n in (SMALL, LARGE):
             best[n] = min(best[n], run(n))
-    return best[large] / best[small]
+    return best[LARGE] / best[SMALL]
 
 
-@pytest.mark.parametrize("what", ["show_tree", "to_dot", "str", "parent_of_all",
-                                  "children_of_all", "pickle", "remove_all"])
-def test_cost_is_linear(what):
-    trees = {n: random_tree(n) for n in (4000, 16000)}
+@pytest.mark.parametrize("what", ["show_tree", "to_dot", "str", "pickle", "remove_all"])
+def test_whole_tree_calls_are_linear(what):
+    trees = {n: random_tree(n) for n in (SMALL, LARGE)}
 
     def run(n):
         fr = trees[n]
-        names = fr.names
         if what == "show_tree":
             return cost(lambda: ninpos.show_tree(fr))
         if what == "to_dot":
             return cost(lambda: ninpos.to_dot(fr))
         if what == "str":
             return cost(lambda: str(fr))
-        if what == "parent_of_all":
-            return cost(lambda: [fr.parent_of(x) for x in names])
-        if what == "children_of_all":
-            return cost(lambda: [fr.children_of(x) for x in names])
         if what == "pickle":
             return cost(lambda: pickle.loads(pickle.dumps(fr)))
         g = random_tree(n)
         leaves_first = list(reversed(g.names[1:]))      # children before parents
         return cost(lambda: [g.remove(x) for x in leaves_first])
     ratio = growth(run)
-    # Linear is ~4x, quadratic 16x.
-    assert ratio < 10.0, f"{what}: 4x the frames cost {ratio:.1f}x (linear: ~4x)"
+    # Linear is ~8x (a little more as the larger tree leaves the caches),
+    # quadratic 64x.
+    assert ratio < 24.0, f"{what}: 8x the frames cost {ratio:.1f}x (linear: ~8x)"
+
+
+@pytest.mark.parametrize("what", ["getitem", "contains", "parent_of", "children_of",
+                                  "name_of"])
+def test_per_frame_calls_do_not_grow(what):
+    """The same number of calls (on the same kind of frames: 2000 drawn at
+    random) costs about the same in a tree of 8x the frames: O(1), or
+    O(children) for children_of, not O(n)."""
+    trees = {n: random_tree(n) for n in (SMALL, LARGE)}
+    rng = np.random.default_rng(1)
+    picked = {n: [f"f{i}" for i in rng.integers(1, n, 2000)] for n in trees}
+
+    def run(n):
+        fr, names = trees[n], picked[n]
+        handles = [fr[x] for x in names]
+        calls = {"getitem": lambda: [fr[x] for x in names],
+                 "contains": lambda: [x in fr for x in names],
+                 "parent_of": lambda: [fr.parent_of(x) for x in names],
+                 "children_of": lambda: [fr.children_of(x) for x in names],
+                 "name_of": lambda: [fr.name_of(cs) for cs in handles]}
+        return cost(lambda: [calls[what]() for _ in range(5)])
+    ratio = growth(run)
+    # O(1) is ~1x (a little more as the larger tree leaves the caches), O(n) 8x.
+    assert ratio < 4.0, f"{what}: the same calls on 8x the frames cost {ratio:.1f}x"
 
 
 def test_deep_chain_shows_pickles_and_poses():

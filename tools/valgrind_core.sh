@@ -33,7 +33,7 @@ if [ "$#" -eq 0 ]; then
     set -- tests/test_bad_input.py tests/test_deep.py tests/test_stateful.py \
            tests/test_registry.py tests/test_stateful_registry.py tests/test_frames_time.py \
            tests/test_rosmsg.py \
-           -k "not freeing_deep_chains and not cost_is_linear and not deep_chain and not read_tf_bag and not bit_for_bit" \
+           -k "not freeing_deep_chains and not calls_are_linear and not calls_do_not_grow and not deep_chain and not read_tf_bag and not bit_for_bit" \
            -p no:cacheprovider -q
 fi
 export NINPOS_FUZZ_CASES="${NINPOS_FUZZ_CASES:-300}"
