@@ -33,6 +33,8 @@ from benchmarks.common import measure
 
 
 def random_tree(n, seed=0):
+    """A ``Frames`` of ``n`` frames with random parents (each before its
+    child), and the parents and local transforms it was built from."""
     rng = np.random.default_rng(seed)
     parents = [-1] + [int(rng.integers(0, i)) for i in range(1, n)]
     fr = Frames()
@@ -41,6 +43,28 @@ def random_tree(n, seed=0):
     for i in range(1, n):
         fr.add(names[i], names[parents[i]], tfs[i])
     return fr
+
+
+def tree_cases(n, seed=0):
+    """``Frames.poses()``, ``poses(out=)`` and the C limit's refresh of the
+    same tree shape, as zero-argument callables (seconds a call / n: per
+    frame)."""
+    from benchmarks import limit
+
+    rng = np.random.default_rng(seed)
+    parents = [-1] + [int(rng.integers(0, i)) for i in range(1, n)]
+    tfs = transforms.from_rotvec(rng.normal(size=(n, 3)), rng.normal(size=(n, 3)))
+    fr = Frames()
+    names = ["world"] + [f"f{i}" for i in range(1, n)]
+    for i in range(1, n):
+        fr.add(names[i], names[parents[i]], tfs[i])
+    out = np.empty((n, 4, 4))
+    cases = {"ninpos poses()": lambda: fr.poses(), "ninpos poses(out=)": lambda: fr.poses(out=out)}
+    c = limit.refresh_case([np.ascontiguousarray(t) for t in tfs[1:]],
+                           [p - 1 if p > 0 else -1 for p in parents[1:]])
+    if hasattr(c, "fn"):            # (the Case owns the output the C loop writes)
+        cases["C limit refresh"] = lambda c=c: c.fn()
+    return cases
 
 
 def chain(n):
@@ -70,16 +94,6 @@ def remove_all(fr):
     for x in reversed(names):
         fr.remove(x)
     return time.perf_counter() - t0
-
-
-def c_limit_refresh(n):
-    """ns a node of the C limit (benchmarks/limit.c), or None."""
-    try:
-        from benchmarks import limit
-    except ImportError:
-        return None
-    fn = getattr(limit, "refresh_ns", None)
-    return fn(n) if fn is not None else None
 
 
 def robot_cases(path, pin):
@@ -121,18 +135,18 @@ def robots_rows():
 
 def main(argv=None):
     n = 100_000
-    fr = random_tree(n)
-    out = np.empty((n, 4, 4))
-    t = measure({"poses()": lambda: fr.poses(), "poses(out=)": lambda: fr.poses(out=out)},
-                repeat=5)
-    print(f"# ninpos registry benchmarks, {time.strftime('%Y-%m-%d')}, Python "
+    t = measure(tree_cases(n), repeat=7)
+    print(f"# ninpos registry benchmarks, {time.strftime('%Y-%m-%d %H:%M')}, Python "
           f"{sys.version.split()[0]}")
-    print(f"Frames.poses(), 1e5-frame random tree: {t['poses()'] / n * 1e9:.1f} ns a frame; "
-          f"poses(out=) {t['poses(out=)'] / t['poses()']:.2f}x poses()")
-    lim = c_limit_refresh(n)
-    if lim is not None:
-        print(f"  C limit refresh: {lim:.1f} ns a node -> ninpos "
-              f"{t['poses()'] / n * 1e9 / lim:.2f}x the limit")
+    per = {k: v / n * 1e9 for k, v in t.items()}
+    line = (f"Frames.poses(), 1e5-frame random tree: {per['ninpos poses()']:.1f} ns a frame; "
+            f"poses(out=) {per['ninpos poses(out=)']:.1f} ns "
+            f"({t['ninpos poses(out=)'] / t['ninpos poses()']:.2f}x poses())")
+    if "C limit refresh" in per:
+        lim = per["C limit refresh"]
+        line += (f"; C limit {lim:.1f} ns: poses() {per['ninpos poses()'] / lim:.2f}x, "
+                 f"poses(out=) {per['ninpos poses(out=)'] / lim:.2f}x the limit")
+    print(line)
     for label, what in (("show_tree", lambda f: once(lambda: show_tree(f))),
                         ("to_dot", lambda f: once(lambda: to_dot(f))),
                         ("str", lambda f: once(lambda: str(f))),

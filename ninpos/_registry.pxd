@@ -91,8 +91,8 @@ cdef class Registry:
                    const double* stamp) except -1
     cdef list _kid_names(self, Py_ssize_t s)
     cdef int _kind(self) except -1
-    cdef int _fill(self, double* out, Py_ssize_t* eff, const unsigned char* need,
-                   const double* stamp, long hop_limit, long* hops) noexcept
+    cdef int _pass(self, double* out, const unsigned char* need, const double* stamp,
+                   long hop_limit, long* hops) noexcept
     cdef int _need(self, list names, unsigned char* need, Py_ssize_t* sel,
                    bint present) except -1
     cdef int _run(self, double* out, Py_ssize_t n, list names, Py_ssize_t* sel,

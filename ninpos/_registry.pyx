@@ -15,10 +15,13 @@ else's: what it allocates as Python objects (new nodes, output arrays) is
 allocated before, and what it reads of the nodes is read in C, so that
 under the GIL nothing else runs between the first read and the last write.
 A frame re-parented behind the registry's back (a direct
-``Coordsys.set_parent``) is noticed through ``pos_reparents()``, the count
-of re-parentings anywhere, and the parents are read again.  A pass (poses
-for the present, at a stamp, or for joint values) copies what it needs under
-the lock and computes without the GIL, reading only that copy.
+``Coordsys.set_parent``) is noticed through ``node_reparents()``, the count
+of re-parentings anywhere, and the parents are read again.  The poses of
+the present or at a stamp are one pass under the lock, reading each node
+once where it lies (a copy first and a pass without the GIL after cost 1.4x
+as much at 1e5 frames: the copy is a second trip through memory); the
+poses for joint values, ``poses(Q)``, copy what they need under the lock
+and compute without the GIL, in chunks that answer Ctrl-C.
 
 A model's joints are ``pos_joint`` rows: ``set_q`` writes each moving link's
 local transform ``origin @ motion(value)`` from C, and ``poses(Q)`` computes
@@ -77,7 +80,6 @@ cdef extern from "ninpos/src/pos_registry.h":
 
 cdef enum:
     _AHEAD = 8          # nodes prefetched ahead of a pass
-    _NOGIL_MIN = 256    # frames above which a pass releases the GIL
     _SMALL_JOINTS = 64  # joint rows whose transforms set_q keeps on the stack
     _CHUNK = 4096       # configurations of poses(Q) between two looks at Ctrl-C
 
@@ -826,18 +828,21 @@ cdef class Registry:
 
     # -- poses ------------------------------------------------------------------------------
 
-    cdef int _fill(self, double* out, Py_ssize_t* eff, const unsigned char* need,
-                   const double* stamp, long hop_limit, long* hops) noexcept:
-        """Under the lock and the GIL, in C only: ``out[k]`` = what position
-        k starts from (a locked frame's cache, a root's walk to the world, or
-        the local transform, at ``*stamp`` when given), ``eff[k]`` the
-        position to compose it with (-1: none), for the positions ``need``
-        marks (NULL: all).  ``hops`` (NULL: no limit) counts each position's
-        hops, against ``hop_limit``.  Returns _DONE, _STALE, _NO_DATA or a
-        status."""
+    cdef int _pass(self, double* out, const unsigned char* need, const double* stamp,
+                   long hop_limit, long* hops) noexcept:
+        """Under the lock and the GIL, in C only, one pass in plan order:
+        ``out[k]`` = the world pose of position k (a locked frame's cache, a
+        root's walk to the world, else its parent's pose @ its local
+        transform, at ``*stamp`` when given), for the positions ``need``
+        marks (NULL: all).  Each node is read once, where it lies: no copy
+        first, no second pass.  ``hops`` (NULL: no limit) counts each
+        position's hops, against ``hop_limit``.  Returns _DONE, _STALE,
+        _NO_DATA or a status (``out`` partly written then)."""
         cdef Py_ssize_t n = self.nlive, k, pp
         cdef pos_node* nd
         cdef double* o
+        cdef double m[16]
+        cdef const double* local
         cdef long h
         cdef int rc
         for k in range(n):
@@ -845,7 +850,6 @@ cdef class Registry:
                 nd = self.plan[k + _AHEAD].node
                 if nd != NULL:
                     POS_PREFETCH_NODE(nd)
-            eff[k] = -1
             if need != NULL and not need[k]:
                 continue
             nd = self.plan[k].node
@@ -872,10 +876,15 @@ cdef class Registry:
                     _present_hops(nd) if stamp == NULL else _all_hops(nd))
             else:
                 if stamp == NULL:
-                    tf_copy(o, nd.local)
-                elif node_tf_at(nd, stamp[0], o) != POS_OK:
+                    local = nd.local
+                elif node_tf_at(nd, stamp[0], m) == POS_OK:
+                    local = m
+                else:
                     return _NO_DATA
-                eff[k] = pp
+                if pp >= 0:
+                    tf_compose(o, out + 16 * pp, local)
+                else:
+                    tf_copy(o, local)
                 h = 1 + (hops[pp] if pp >= 0 and hops != NULL else 0)
             if hops != NULL:
                 # Only a selected frame's own walk counts against the limit
@@ -913,25 +922,23 @@ cdef class Registry:
                   const double* stamp, long hop_limit) except -2:
         """The poses of the registry into ``out`` (``n * 16`` doubles: the
         registry must have ``n`` frames, else _RESIZED), at ``*stamp`` (NULL:
-        the present), in one step for every other call on the registry: the
-        fill under the lock, then the pass without the GIL.  With ``names``,
-        ``sel`` receives their positions and only they and their ancestors
-        are computed.  A frame without data at the stamp raises the
-        ``ExtrapolationError`` of its own walk (which names it)."""
-        cdef Py_ssize_t* eff = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
+        the present), in one step for every other call on the registry: one
+        pass under the lock (``_pass``).  With ``names``, ``sel`` receives
+        their positions and only they and their ancestors are computed.  A
+        frame without data at the stamp raises the ``ExtrapolationError`` of
+        its own walk (which names it)."""
         cdef long* hops = NULL
         cdef unsigned char* need = NULL
         cdef int rc = _DONE
-        if eff == NULL:
-            raise MemoryError()
         try:
             if hop_limit < POS_NO_HOP_LIMIT:
                 hops = <long*>PyMem_Malloc(max(n, 1) * sizeof(long))
+                if hops == NULL:
+                    raise MemoryError()
             if names is not None:
                 need = <unsigned char*>PyMem_Malloc(max(n, 1))
-            if (hop_limit < POS_NO_HOP_LIMIT and hops == NULL) or (names is not None and
-                                                                   need == NULL):
-                raise MemoryError()
+                if need == NULL:
+                    raise MemoryError()
             self._lock()
             try:
                 if self.nlive != n:
@@ -942,7 +949,7 @@ cdef class Registry:
                     self._ensure_plan()
                     if names is not None:
                         self._need(names, need, sel, stamp == NULL)
-                    rc = self._fill(out, eff, need, stamp, hop_limit, hops)
+                    rc = self._pass(out, need, stamp, hop_limit, hops)
                     if rc != _STALE:
                         break
                     self._rescan()
@@ -952,13 +959,7 @@ cdef class Registry:
                     raise_status(rc, hop_limit, "poses")
             finally:
                 self._unlock()
-            if n > _NOGIL_MIN:
-                with nogil:
-                    _compose_pass(out, eff, n)
-            else:               # releasing the GIL costs more than such a pass
-                _compose_pass(out, eff, n)
         finally:
-            PyMem_Free(eff)
             PyMem_Free(hops)
             PyMem_Free(need)
         return _DONE
@@ -1348,15 +1349,6 @@ cdef void _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1, Py_
             if p >= 0:
                 up = ob + 16 * p
             tf_compose(ob + 16 * k, up, lk)
-
-
-cdef void _compose_pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil:
-    """Each position composed with the one ``eff`` names (-1: none), in order."""
-    cdef Py_ssize_t k, p
-    for k in range(n):
-        p = eff[k]
-        if p >= 0:
-            tf_compose(out + 16 * k, out + 16 * p, out + 16 * k)
 
 
 cdef inline void _heap_push(Py_ssize_t* h, Py_ssize_t* m, Py_ssize_t v) noexcept nogil:

@@ -5,8 +5,8 @@ work on them as on any other.  The registry itself (names, parents, children,
 the parents-first order) is a C structure, ``ninpos._registry.Registry``,
 the base class of ``Frames``: look-ups are O(1), every call is one step for
 the other threads (docs/threading.md), and ``poses()`` gives the world pose
-of every frame in one pass over the tree, in C without the GIL
-(docs/design.md, "Named frames and robot models").  A frame moved with
+of every frame in one pass over the tree, in C (docs/design.md, "Named
+frames and robot models").  A frame moved with
 ``Coordsys.set_parent`` is seen in its new place.
 """
 
@@ -444,8 +444,8 @@ class Frames(_registry.Registry):
         order), an array ``(n,) + traits.tf_shape``.
 
         One pass over the tree, in one step for the other threads: each
-        frame is composed once from its parent's pose, in C without the GIL
-        (what the pass reads is copied under the registry's lock first).  A
+        frame is composed once from its parent's pose, in C, under the
+        registry's lock (each node read once, where it lies).  A
         locked frame's pose is its cache, as in a walk, so each pose equals
         ``fr[name].tf_to_WCS()``.
 
