@@ -239,32 +239,48 @@ def from_ros(msg):
     return _from_ros(msg)
 
 
-def to_ros(tf):
-    """A rigid ``(4, 4)`` as a plain ``geometry_msgs/Transform``-shaped dict.
+def to_ros(tf, *, parent=None, child=None, stamp=None):
+    """A rigid ``(4, 4)`` as a plain ``geometry_msgs/Transform``-shaped dict,
+    or with ``parent``, ``child`` or ``stamp`` a ``TransformStamped``-shaped
+    one.
 
     Parameters
     ----------
     tf : array_like, shape (4, 4), or a Rigid3 CoordTf or Bridge
+    parent, child : str, optional
+        ``header.frame_id`` and ``child_frame_id`` (default ``""``).
+    stamp : float, optional
+        ``header.stamp`` in float seconds, as ``sec``/``nanosec``: the
+        integers whose ``ros_stamp`` is nearest ``stamp`` (exact arithmetic,
+        so ``ros_stamp`` of them gives ``stamp`` back for any stamp that
+        ``ros_stamp`` made); default 0.
 
     Returns
     -------
     dict
         ``{"translation": {"x", "y", "z"}, "rotation": {"x", "y", "z", "w"}}``
         of Python floats; the quaternion is unit, with SciPy's sign choice
-        (see ``as_quaternion``).  ``from_ros`` reads it back.
+        (see ``as_quaternion``).  With a keyword: ``{"header": {"frame_id",
+        "stamp": {"sec", "nanosec"}}, "child_frame_id", "transform"}``.
+        ``from_ros`` and ``Frames.set_msg`` read both back.
 
     Raises
     ------
     ValueError
-        A wrong shape, or a matrix that is not a rigid transform.
+        A wrong shape, a matrix that is not a rigid transform, or a stamp
+        that is not finite.
     TypeError
-        A non-numeric ``tf``.
+        A non-numeric ``tf``, a frame id that is not a str.
 
     Examples
     --------
     >>> from ninpos import transforms
     >>> transforms.to_ros(transforms.translation([1.0, 0.0, 0.0]))["translation"]
     {'x': 1.0, 'y': 0.0, 'z': 0.0}
+    >>> msg = transforms.to_ros(transforms.translation([1.0, 0.0, 0.0]), parent="odom",
+    ...                         child="base_link", stamp=12.5)
+    >>> msg["header"]["stamp"], msg["child_frame_id"]
+    ({'sec': 12, 'nanosec': 500000000}, 'base_link')
     """
     from ninpos import transforms as T
     from ninpos._interop import _rigid_stack   # the rigid-transform check of interop
@@ -273,8 +289,27 @@ def to_ros(tf):
         raise ValueError(f"to_ros takes one (4, 4) transform, got shape {np.shape(tf)}")
     m = _rigid_stack(tf, "tf")[0]
     q = T.as_quaternion(m)
-    return {"translation": dict(zip("xyz", map(float, m[:3, 3]), strict=True)),
-            "rotation": dict(zip("xyzw", map(float, q), strict=True))}
+    transform = {"translation": dict(zip("xyz", map(float, m[:3, 3]), strict=True)),
+                 "rotation": dict(zip("xyzw", map(float, q), strict=True))}
+    if parent is None and child is None and stamp is None:
+        return transform
+    for v, what in ((parent, "parent"), (child, "child")):
+        if v is not None and not isinstance(v, str):
+            raise TypeError(f"to_ros: {what} must be a str, got {type(v).__name__}")
+    sec, nanosec = _sec_nanosec(0.0 if stamp is None else stamp)
+    return {"header": {"frame_id": parent or "", "stamp": {"sec": sec, "nanosec": nanosec}},
+            "child_frame_id": child or "", "transform": transform}
+
+
+cdef tuple _sec_nanosec(object stamp):
+    """The ``(sec, nanosec)`` nearest float seconds ``stamp``, exactly."""
+    from fractions import Fraction
+
+    cdef double t = stamp
+    if not isfinite(t):
+        raise ValueError(f"to_ros: stamp must be finite, got {stamp!r}")
+    total = round(Fraction(t) * 1_000_000_000)
+    return divmod(int(total), 1_000_000_000)
 
 
 # -- stamps and frame ids -----------------------------------------------------------------

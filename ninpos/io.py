@@ -326,7 +326,7 @@ def read_joint_states(path: str | os.PathLike[str], model: Any, *,
                     raise ValueError(f"{name!r}: topic {topic!r} holds {c.msgtype}, "
                                      f"not sensor_msgs/msg/JointState")
             for conn, _, raw in reader.messages(connections=conns) if conns else ():
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg: Any = reader.deserialize(raw, conn.msgtype)
                 read.append((msg_stamp(msg.header.stamp), list(msg.name),
                              np.asarray(msg.position, dtype=np.float64)))
     except ValueError as e:
