@@ -15,6 +15,7 @@ from libc.string cimport memcpy
 
 from ninpos._kernels cimport (
     POS_AFFINE3,
+    POS_ERR_EXTRAPOLATION,
     POS_OK,
     POS_RIGID2,
     POS_RIGID3,
@@ -23,7 +24,6 @@ from ninpos._kernels cimport (
     tf_invert,
 )
 from ninpos._node cimport (
-    POS_ERR_EXTRAPOLATION,
     POS_HISTORY_DEFAULT_CACHE_TIME,
     Node,
     node_attach,

@@ -26,7 +26,10 @@ from libc.math cimport fabs, isfinite, sqrt
 from libc.string cimport memcpy
 
 # Status codes, kinds and tolerances: C enums and macros of
-# ninpos/src/pos_status.h (values and meaning are written there).
+# ninpos/src/pos_status.h (values and meaning are written there).  The one
+# Cython declaration of the codes: every module cimports them from here (the
+# opaque C API, ninpos/capi.pxd, redeclares them with a NINPOS_ prefix for
+# code that may not cimport, and ninpos.capi checks the two agree).
 cdef extern from "ninpos/src/pos_status.h":
     enum:
         POS_OK
@@ -38,6 +41,8 @@ cdef extern from "ninpos/src/pos_status.h":
         POS_ERR_REFLECTION
         POS_ERR_NOT_PLANAR
         POS_ERR_NOMEM
+        POS_ERR_ZERO_NORM
+        POS_ERR_EXTRAPOLATION
         POS_ERR_KIND
         POS_ERR_ARG
     # Kinds of transform (the traits ids stored in each node).

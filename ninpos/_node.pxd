@@ -42,8 +42,6 @@ cdef extern from "ninpos/src/pos_node.h":
 
 # The history of a node and the stamped walk, in C (ninpos/src/pos_history.h).
 cdef extern from "ninpos/src/pos_history.h":
-    enum:
-        POS_ERR_EXTRAPOLATION
     const double POS_HISTORY_DEFAULT_CACHE_TIME
     ctypedef struct pos_hop:
         const double* local   # static transform (n == 0)

@@ -30,6 +30,7 @@ from libc.stdint cimport uint64_t
 from libc.string cimport memcpy
 
 from ninpos._kernels cimport (
+    POS_ERR_EXTRAPOLATION,
     POS_ERR_HOP_LIMIT,
     POS_ERR_NOMEM,
     POS_ERR_SINGULAR,

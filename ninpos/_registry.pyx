@@ -45,9 +45,15 @@ from libc.stdint cimport uint64_t
 from libc.string cimport memcpy, memset
 
 from ninpos._coordsys cimport Coordsys, coordsys_from_node, coordsys_map_at
-from ninpos._kernels cimport POS_ERR_HOP_LIMIT, POS_OK, tf_compose, tf_copy, tf_identity
-from ninpos._node cimport (
+from ninpos._kernels cimport (
     POS_ERR_EXTRAPOLATION,
+    POS_ERR_HOP_LIMIT,
+    POS_OK,
+    tf_compose,
+    tf_copy,
+    tf_identity,
+)
+from ninpos._node cimport (
     POS_HISTORY_DEFAULT_CACHE_TIME,
     Node,
     node_attach,

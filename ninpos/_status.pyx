@@ -29,6 +29,7 @@ import numpy as np
 
 from ninpos._kernels cimport (
     POS_ERR_ARG,
+    POS_ERR_EXTRAPOLATION,
     POS_ERR_HOP_LIMIT,
     POS_ERR_KIND,
     POS_ERR_LAST_ROW,
@@ -38,6 +39,7 @@ from ninpos._kernels cimport (
     POS_ERR_NOT_PLANAR,
     POS_ERR_REFLECTION,
     POS_ERR_SINGULAR,
+    POS_ERR_ZERO_NORM,
     POS_ORTHO_TOL,
     tf_ortho_deviation,
 )
@@ -45,11 +47,6 @@ from ninpos._kernels cimport (
 from ninpos.traits cimport real_dtype
 
 from ninpos.errors import ExtrapolationError, HopLimitExceededError
-
-cdef extern from "ninpos/src/pos_status.h":
-    enum:
-        POS_ERR_ZERO_NORM
-        POS_ERR_EXTRAPOLATION
 
 cdef str status_message(int rc):
     """What a transform check found, as the end of a sentence."""
