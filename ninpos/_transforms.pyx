@@ -20,6 +20,7 @@ import warnings
 import numpy as np
 
 from ninpos._kernels cimport POS_RIGID3, tf_check, tf_compose, tf_invert_affine, tf_invert_rigid
+from ninpos._node cimport pos_simd_level
 from ninpos.traits cimport is_plain_f64, new_f64, real_dtype
 
 cnp.import_array()
@@ -29,13 +30,19 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     double POS_ROT_TOL
     void pos_translation(double* out16, const double* t3)
     void pos_about_axis(double* out16, const double* unit_axis3, double angle)
+    void pos_about_axis_sc(double* out16, const double* unit_axis3, double s, double c)
     int pos_unit_axis(double* out3, const double* a3)
     void pos_quat_to_tf(double* out16, const double* q)
     int pos_quat_normalize(double* out4, const double* q, int scalar_first)
     int pos_quat_any_to_tf(double* out16, const double* q, int scalar_first)
     void pos_rotvec_to_tf(double* out16, const double* v)
+    double pos_rotvec_angle(const double* v)
+    void pos_rotvec_to_quat_sc(double* q, const double* v, double angle, double s, double c)
     void pos_euler_to_tf(double* out16, const double* angles, const int* axes, int n,
                          int intrinsic, double scale)
+    void pos_euler_halves(double* half, const double* angles, int n, double scale)
+    void pos_euler_to_quat_sc(double* q, const double* s, const double* c, const int* axes,
+                              int n, int intrinsic)
     int pos_check_finite(const double* p, long n)
     int pos_check_last_row(const double* m, int dim)
     int pos_rotation_error(const double* m, int stride, double* err, double* det)
@@ -46,6 +53,12 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     Py_ssize_t POS_STREAM_MIN
     void pos_store16(double* dst, const double* src, int stream)
     void pos_stream_end()
+
+# sin and cos of many angles at once, the same bits on every SIMD level
+cdef extern from "ninpos/src/pos_sincos.h" nogil:
+    double POS_SINCOS_MAX
+    void pos_sincos(double x, double* s, double* c)
+    void pos_sincos_n_simd(const double* x, double* s, double* c, long n, int simd)
 
 
 # What one loop builds (``_build``) or reads (``_read``).
@@ -62,6 +75,10 @@ cdef enum:
     R_ROTVEC = 1
     R_EULER = 2
     R_ORTHONORMALIZE = 3
+
+    # Items of a stack whose sines and cosines are computed together: one
+    # pos_sincos_n_simd call per block (a few kB on the stack, in L1).
+    SC_BLOCK = 64
 
 cdef double DEG = M_PI / 180.0
 cdef double RAD = 180.0 / M_PI
@@ -279,6 +296,14 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
     cdef double err, det, scale = b.scale
     cdef int j, sf = b.scalar_first, naxes = b.naxes, intrinsic = b.intrinsic
     cdef int stream = count >= POS_STREAM_MIN
+    cdef int simd = pos_simd_level()
+    cdef Py_ssize_t left, nb
+    # one block's angles (3 a item for Euler angles), their sines, cosines
+    cdef double half[3 * SC_BLOCK]
+    cdef double sn[3 * SC_BLOCK]
+    cdef double cs[3 * SC_BLOCK]
+    cdef double ang[SC_BLOCK]
+    cdef double q[4]
     cdef int axes[3]
     cdef double axis[3]
     for j in range(3):
@@ -291,13 +316,22 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             o += 16
             t += ts
     elif b.kind == B_ROTVEC:
-        for _i in range(count):
-            pos_rotvec_to_tf(m, r)
-            _put_t(m, t)
-            pos_store16(o, m, stream)
-            o += 16
-            r += rs
-            t += ts
+        left = count
+        while left > 0:
+            nb = min(SC_BLOCK, left)
+            left -= nb
+            for j in range(nb):
+                ang[j] = pos_rotvec_angle(r + j * rs)
+                half[j] = ang[j] / 2
+            pos_sincos_n_simd(half, sn, cs, nb, simd)
+            for j in range(nb):
+                pos_rotvec_to_quat_sc(q, r, ang[j], sn[j], cs[j])
+                pos_quat_to_tf(m, q)
+                _put_t(m, t)
+                pos_store16(o, m, stream)
+                o += 16
+                r += rs
+                t += ts
     elif b.kind == B_QUAT:
         for i in range(count):
             if pos_quat_any_to_tf(m, r, sf) != POS_STATUS_OK:
@@ -309,21 +343,36 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             r += rs
             t += ts
     elif b.kind == B_EULER:
-        for _i in range(count):
-            pos_euler_to_tf(m, r, axes, naxes, intrinsic, scale)
-            _put_t(m, t)
-            pos_store16(o, m, stream)
-            o += 16
-            r += rs
-            t += ts
+        left = count
+        while left > 0:
+            nb = min(SC_BLOCK, left)
+            left -= nb
+            for j in range(nb):
+                pos_euler_halves(half + 3 * j, r + j * rs, naxes, scale)
+            pos_sincos_n_simd(half, sn, cs, 3 * nb, simd)
+            for j in range(nb):
+                pos_euler_to_quat_sc(q, sn + 3 * j, cs + 3 * j, axes, naxes, intrinsic)
+                pos_quat_to_tf(m, q)
+                _put_t(m, t)
+                pos_store16(o, m, stream)
+                o += 16
+                r += rs
+                t += ts
     elif b.kind == B_AXIS:
-        for _i in range(count):
-            pos_about_axis(m, axis, r[0])
-            _put_t(m, t)
-            pos_store16(o, m, stream)
-            o += 16
-            r += rs
-            t += ts
+        left = count
+        while left > 0:
+            nb = min(SC_BLOCK, left)
+            left -= nb
+            for j in range(nb):
+                half[j] = r[j * rs]
+            pos_sincos_n_simd(half, sn, cs, nb, simd)
+            for j in range(nb):
+                pos_about_axis_sc(m, axis, sn[j], cs[j])
+                _put_t(m, t)
+                pos_store16(o, m, stream)
+                o += 16
+                r += rs
+                t += ts
     elif b.kind == B_MATRIX:
         for i in range(count):
             if pos_rotation_error(r, 3, &err, &det) != POS_STATUS_OK:
@@ -1381,3 +1430,28 @@ def invert(tf):
     if bad >= 0:
         raise ValueError(f"{_item('tf', n, bad)} is singular; it has no inverse")
     return out
+
+
+# --------------------------------------------------------------------------- #
+# Private: the sine and cosine kernel, for the tests
+# --------------------------------------------------------------------------- #
+
+def _sincos(x):
+    """``(sin(x), cos(x))`` by ``ninpos/src/pos_sincos.h`` on the current SIMD
+    level (``ninpos._node._set_simd``), for a 1-D array of float64.
+
+    The kernel of the builders and of the slerp (docs/design.md, "Sine and
+    cosine"); private, for the tests.
+    """
+    cdef cnp.ndarray a = np.ascontiguousarray(x, dtype=np.float64)
+    if cnp.PyArray_NDIM(a) != 1:
+        raise ValueError(f"x must be 1-D, got shape {(<object>a).shape}")
+    cdef Py_ssize_t dims[1]
+    dims[0] = cnp.PyArray_DIMS(a)[0]
+    cdef cnp.ndarray s = new_f64(1, dims)
+    cdef cnp.ndarray c = new_f64(1, dims)
+    cdef int simd = pos_simd_level()
+    with nogil:
+        pos_sincos_n_simd(<const double*>cnp.PyArray_DATA(a), <double*>cnp.PyArray_DATA(s),
+                          <double*>cnp.PyArray_DATA(c), <long>dims[0], simd)
+    return s, c

@@ -26,6 +26,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "pos_sincos.h"
 #include "pos_status.h"
 
 /* Rotation check of the readers and builders: |R^T R - I| <= POS_ORTHO_TOL
@@ -94,12 +95,12 @@ static inline void pos_translation(double* out16, const double* t3) {
     out16[11] = t3[2];
 }
 
-/* Rotation by `angle` (radians, right-handed) about the unit axis, as a 4x4
-   with zero translation (Rodrigues' formula: c I + s [k]x + (1 - c) k k^T).
-   The axis must have unit norm; pos_unit_axis normalises one. */
-static inline void pos_about_axis(double* out16, const double* unit_axis3, double angle) {
+/* Rotation by the angle whose sine and cosine are s and c (right-handed)
+   about the unit axis, as a 4x4 with zero translation (Rodrigues' formula:
+   c I + s [k]x + (1 - c) k k^T). */
+static inline void pos_about_axis_sc(double* out16, const double* unit_axis3, double s,
+                                     double c) {
     const double x = unit_axis3[0], y = unit_axis3[1], z = unit_axis3[2];
-    const double s = sin(angle), c = cos(angle);
     const double v = 1.0 - c;
     const double xv = x * v, yv = y * v, zv = z * v;
     out16[0] = c + x * xv;
@@ -118,6 +119,15 @@ static inline void pos_about_axis(double* out16, const double* unit_axis3, doubl
     out16[13] = 0.0;
     out16[14] = 0.0;
     out16[15] = 1.0;
+}
+
+/* Rotation by `angle` (radians, right-handed) about the unit axis, as a 4x4
+   with zero translation.  The axis must have unit norm; pos_unit_axis
+   normalises one. */
+static inline void pos_about_axis(double* out16, const double* unit_axis3, double angle) {
+    double s, c;
+    pos_sincos(angle, &s, &c);
+    pos_about_axis_sc(out16, unit_axis3, s, c);
 }
 
 /* out3 = a3 / |a3|: POS_ERR_NONFINITE for NaN/inf, POS_ERR_ZERO_NORM for a
@@ -184,12 +194,17 @@ static inline int pos_quat_any_to_tf(double* out16, const double* q, int scalar_
     return POS_OK;
 }
 
-/* Quaternion of the rotation vector v (SciPy's from_rotvec, with its Taylor
-   series of sin(angle / 2) / angle below 1e-3 rad). */
-static inline void pos_rotvec_to_quat(double* q, const double* v) {
-    const double angle = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    /* sin and cos of the same argument, both always: one sincos call. */
-    const double s = sin(angle / 2), c = cos(angle / 2);
+/* The angle of the rotation vector v, |v|; pos_rotvec_to_quat_sc takes the
+   sine and cosine of half of it. */
+static inline double pos_rotvec_angle(const double* v) {
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* Quaternion of the rotation vector v of angle `angle` (pos_rotvec_angle),
+   given s, c = sin(angle / 2), cos(angle / 2) (SciPy's from_rotvec, with its
+   Taylor series of sin(angle / 2) / angle below 1e-3 rad). */
+static inline void pos_rotvec_to_quat_sc(double* q, const double* v, double angle, double s,
+                                         double c) {
     double scale;
     if (angle <= 1e-3) {
         const double a2 = angle * angle;
@@ -201,6 +216,14 @@ static inline void pos_rotvec_to_quat(double* q, const double* v) {
     q[1] = v[1] * scale;
     q[2] = v[2] * scale;
     q[3] = c;
+}
+
+/* Quaternion of the rotation vector v. */
+static inline void pos_rotvec_to_quat(double* q, const double* v) {
+    const double angle = pos_rotvec_angle(v);
+    double s, c;
+    pos_sincos(angle / 2, &s, &c);
+    pos_rotvec_to_quat_sc(q, v, angle, s, c);
 }
 
 static inline void pos_rotvec_to_tf(double* out16, const double* v) {
@@ -224,12 +247,20 @@ static inline void pos_quat_mul(double* out, const double* p, const double* q) {
     out[3] = r3;
 }
 
-/* Quaternion of the Euler angles angles[0..n-1] (each times `scale`, e.g.
-   pi/180 for degrees) about axes[0..n-1] (0, 1, 2 for x, y, z), intrinsic
-   (moving axes) or extrinsic (fixed axes); 1 <= n <= 3, consecutive axes
-   different (checked by the caller). */
-static inline void pos_euler_to_quat(double* q, const double* angles, const int* axes, int n,
-                                     int intrinsic, double scale) {
+/* The half angles of the Euler angles angles[0..n-1] (each times `scale`,
+   e.g. pi/180 for degrees) into half[0..n-1]: pos_euler_to_quat_sc takes
+   their sines and cosines. */
+static inline void pos_euler_halves(double* half, const double* angles, int n, double scale) {
+    int i;
+    for (i = 0; i < n; i++) half[i] = angles[i] * scale / 2.0;
+}
+
+/* Quaternion of the Euler rotations about axes[0..n-1] (0, 1, 2 for x, y,
+   z), intrinsic (moving axes) or extrinsic (fixed axes), given the sines and
+   cosines s[i], c[i] of their half angles (pos_euler_halves); 1 <= n <= 3,
+   consecutive axes different (checked by the caller). */
+static inline void pos_euler_to_quat_sc(double* q, const double* s, const double* c,
+                                        const int* axes, int n, int intrinsic) {
     double e[4];
     int i;
     q[0] = 0.0;
@@ -237,12 +268,11 @@ static inline void pos_euler_to_quat(double* q, const double* angles, const int*
     q[2] = 0.0;
     q[3] = 1.0;
     for (i = 0; i < n; i++) {
-        const double a = angles[i] * scale;
         e[0] = 0.0;
         e[1] = 0.0;
         e[2] = 0.0;
-        e[3] = cos(a / 2.0);
-        e[axes[i]] = sin(a / 2.0);
+        e[3] = c[i];
+        e[axes[i]] = s[i];
         if (i == 0) {
             q[0] = e[0]; q[1] = e[1]; q[2] = e[2]; q[3] = e[3];
         } else if (intrinsic) {
@@ -251,6 +281,16 @@ static inline void pos_euler_to_quat(double* q, const double* angles, const int*
             pos_quat_mul(q, e, q);
         }
     }
+}
+
+/* Quaternion of the Euler angles angles[0..n-1] (each times `scale`) about
+   axes[0..n-1], intrinsic or extrinsic. */
+static inline void pos_euler_to_quat(double* q, const double* angles, const int* axes, int n,
+                                     int intrinsic, double scale) {
+    double half[3], s[3], c[3];
+    pos_euler_halves(half, angles, n, scale);
+    pos_sincos_n(half, s, c, n);
+    pos_euler_to_quat_sc(q, s, c, axes, n, intrinsic);
 }
 
 static inline void pos_euler_to_tf(double* out16, const double* angles, const int* axes, int n,
