@@ -17,14 +17,16 @@
  *
  * Method:
  *   1. Cody-Waite reduction by pi/2: n = x * 2/pi rounded to nearest (the
- *      1.5 * 2^52 trick: exact for |x * 2/pi| < 2^51), then
- *      x - n pi/2 = x - n P1 - n P2 - n P3 - n P3t with pi/2 split into three
- *      parts of 33 bits (P1 + P2 + P3 + P3t equals pi/2 to 2^-160).  For
- *      |n| < 2^20 the products n P1, n P2, n P3 are exact, x - n P1 is exact
- *      (Sterbenz), and the two further subtractions are error-free
- *      transformations (Knuth's TwoSum), so the reduced argument comes out as
- *      a head y0 and a tail y1 (|y1| <= ulp(y0) / 2) good to about 2^-130,
- *      enough even next to a multiple of pi/2, where x - n pi/2 cancels.
+ *      1.5 * 2^52 trick: exact for |x * 2/pi| < 2^51), then the reduced
+ *      argument x - n pi/2 as a head y0 and a tail y1 (|y1| <= ulp(y0) / 2).
+ *      Short form: x - n P1 - n P1t, pi/2 = P1 (33 bits) + P1t to 2^-87,
+ *      good to 2^-65 relative unless x is within |n| 2^-20 of n pi/2.  Long
+ *      form, for those: pi/2 split into three parts of 33 bits and a fourth
+ *      (P1 + P2 + P3 + P3t equals pi/2 to 2^-160); for |n| < 2^20 the
+ *      products n P1, n P2, n P3 are exact, x - n P1 is exact (Sterbenz),
+ *      and the two further subtractions are error-free (Knuth's TwoSum): good
+ *      to about 2^-130, enough even next to a multiple of pi/2, where
+ *      x - n pi/2 cancels.  Each lane decides by the same rule.
  *   2. sin and cos of y0 + y1 on [-pi/4, pi/4] by fdlibm's minimax
  *      polynomials and its evaluation with the tail (__kernel_sin with iy = 1
  *      and __kernel_cos, as in musl): error below 1 ulp.
@@ -48,9 +50,10 @@
 #define POS_SINCOS_MAX 0x1p20
 
 /* 2/pi, and pi/2 = P1 + P2 + P3 + P3T (P1..P3 of 33 bits: n * Pk is exact
-   for |n| < 2^20). */
+   for |n| < 2^20) = P1 + P1T to 2^-87. */
 #define POS_SC_INV_PIO2 0x1.45f306dc9c883p-1
 #define POS_SC_PIO2_1 0x1.921fb544p+0
+#define POS_SC_PIO2_1T 0x1.0b4611a626331p-34   /* pi/2 - P1, rounded */
 #define POS_SC_PIO2_2 0x1.0b4611a6p-34
 #define POS_SC_PIO2_3 0x1.3198a2ep-69
 #define POS_SC_PIO2_3T 0x1.b839a252049c1p-104
@@ -72,11 +75,23 @@
 #define POS_SC_C5 0x1.1ee9ebdb4b1c4p-29
 #define POS_SC_C6 -0x1.8fae9be8838d4p-37
 
-/* The polynomial path for |x| <= POS_SINCOS_MAX (no check).  The AVX lanes
-   (pos_sincos4_avx) follow this line by line. */
-static inline void pos_sincos_poly(double x, double* s, double* c) {
-    /* 1. n and the reduced argument y0 + y1 = x - n pi/2 */
-    const double fn = (x * POS_SC_INV_PIO2 + POS_SC_ROUND) - POS_SC_ROUND;
+/* Step 1, short form (fdlibm's first round): y0 + y1 = x - n (P1 + P1T),
+   off by at most |n| 2^-85 from x - n pi/2.  Taken when it returns 1,
+   |y0| >= |n| 2^-20 (the error is then below 2^-65 |y0|, and y1 is exact:
+   |x - n P1| > |n P1T|); that leaves out only arguments within |n| 2^-20 of
+   a nonzero multiple of pi/2, where x - n pi/2 cancels.  x = -0.0 gives
+   y0 = -0.0. */
+static inline int pos_sincos_reduce_short(double x, double fn, double* y0, double* y1) {
+    const double r = x - fn * POS_SC_PIO2_1;               /* exact */
+    const double w = fn * POS_SC_PIO2_1T;
+    *y0 = r - w;
+    *y1 = (r - *y0) - w;
+    return fabs(*y0) >= fabs(fn) * 0x1p-20;
+}
+
+/* Step 1, long form: y0 + y1 = x - n (P1 + P2 + P3 + P3T) to about 2^-130,
+   with n P1, n P2, n P3 exact and two TwoSums. */
+static inline void pos_sincos_reduce_long(double x, double fn, double* y0, double* y1) {
     const double r = x - fn * POS_SC_PIO2_1;               /* exact */
     const double w2 = fn * POS_SC_PIO2_2, w3 = fn * POS_SC_PIO2_3;   /* exact */
     const double s1 = r - w2;                              /* s1 + e1 = r - w2 */
@@ -86,9 +101,13 @@ static inline void pos_sincos_poly(double x, double* s, double* c) {
     const double b2 = s2 - s1;
     const double e2 = (s1 - (s2 - b2)) - (w3 + b2);
     const double lo = (e1 + e2) - fn * POS_SC_PIO2_3T;
-    const double y0 = s2 + lo;
-    const double y1 = (s2 - y0) + lo;
-    /* 2. sin and cos of y0 + y1 */
+    *y0 = s2 + lo;
+    *y1 = (s2 - *y0) + lo;
+}
+
+/* Steps 2 and 3: sin and cos of y0 + y1 on [-pi/4, pi/4], then of
+   y0 + y1 + n pi/2 (the quadrant q = n mod 4 swaps them and sets signs). */
+static inline void pos_sincos_finish(double y0, double y1, double fn, double* s, double* c) {
     const double z = y0 * y0, w = z * z;
     const double rs = POS_SC_S2 + z * (POS_SC_S3 + z * POS_SC_S4)
                       + z * w * (POS_SC_S5 + z * POS_SC_S6);
@@ -98,13 +117,23 @@ static inline void pos_sincos_poly(double x, double* s, double* c) {
                       + w * w * (POS_SC_C4 + z * (POS_SC_C5 + z * POS_SC_C6));
     const double hz = 0.5 * z, wc = 1.0 - hz;
     const double cs = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1));
-    /* 3. the quadrant: (sin, cos) of y + q pi/2 */
     const int q = (int)(long)fn & 3;
-    double so = (q & 1) ? cs : sn, co = (q & 1) ? sn : cs;
-    if (q >= 2) so = -so;
-    if (q == 1 || q == 2) co = -co;
-    *s = x == 0.0 ? x : so;     /* keeps the sign of -0.0 */
+    const int odd = q & 1, high = q >> 1;
+    double so = odd ? cs : sn, co = odd ? sn : cs;
+    if (high) so = -so;                     /* q = 2, 3 */
+    if (odd != high) co = -co;              /* q = 1, 2 */
+    *s = so;
     *c = co;
+}
+
+/* The polynomial path for |x| <= POS_SINCOS_MAX (no check).  The AVX lanes
+   (pos_sincos4_avx) follow it operation for operation. */
+static inline void pos_sincos_poly(double x, double* s, double* c) {
+    /* n = x * 2/pi rounded to an integer */
+    const double fn = (x * POS_SC_INV_PIO2 + POS_SC_ROUND) - POS_SC_ROUND;
+    double y0, y1;
+    if (!pos_sincos_reduce_short(x, fn, &y0, &y1)) pos_sincos_reduce_long(x, fn, &y0, &y1);
+    pos_sincos_finish(y0, y1, fn, s, c);
 }
 
 /* sin(x) and cos(x): the polynomial path, or libm beyond POS_SINCOS_MAX. */
@@ -125,15 +154,14 @@ static inline void pos_sincos_n(const double* x, double* s, double* c, long n) {
 }
 
 #if POS_HAVE_AVX_DISPATCH
-/* Four lanes of pos_sincos_poly (no range check). */
-static inline POS_TARGET_AVX void pos_sincos4_avx(__m256d x, __m256d* s, __m256d* c) {
 #define POS_SC_K(v) _mm256_set1_pd(v)
 #define POS_SC_ADD _mm256_add_pd
 #define POS_SC_SUB _mm256_sub_pd
 #define POS_SC_MUL _mm256_mul_pd
-    const __m256d sign = _mm256_set1_pd(-0.0);
-    const __m256d fn = POS_SC_SUB(POS_SC_ADD(POS_SC_MUL(x, POS_SC_K(POS_SC_INV_PIO2)),
-                                             POS_SC_K(POS_SC_ROUND)), POS_SC_K(POS_SC_ROUND));
+
+/* Four lanes of pos_sincos_reduce_long. */
+static inline POS_TARGET_AVX void pos_sincos4_reduce_long(__m256d x, __m256d fn, __m256d* y0,
+                                                          __m256d* y1) {
     const __m256d r = POS_SC_SUB(x, POS_SC_MUL(fn, POS_SC_K(POS_SC_PIO2_1)));
     const __m256d w2 = POS_SC_MUL(fn, POS_SC_K(POS_SC_PIO2_2));
     const __m256d w3 = POS_SC_MUL(fn, POS_SC_K(POS_SC_PIO2_3));
@@ -144,50 +172,74 @@ static inline POS_TARGET_AVX void pos_sincos4_avx(__m256d x, __m256d* s, __m256d
     const __m256d b2 = POS_SC_SUB(s2, s1);
     const __m256d e2 = POS_SC_SUB(POS_SC_SUB(s1, POS_SC_SUB(s2, b2)), POS_SC_ADD(w3, b2));
     const __m256d lo = POS_SC_SUB(POS_SC_ADD(e1, e2), POS_SC_MUL(fn, POS_SC_K(POS_SC_PIO2_3T)));
-    const __m256d y0 = POS_SC_ADD(s2, lo);
-    const __m256d y1 = POS_SC_ADD(POS_SC_SUB(s2, y0), lo);
-    const __m256d z = POS_SC_MUL(y0, y0), w = POS_SC_MUL(z, z);
-    const __m256d rs = POS_SC_ADD(
-        POS_SC_ADD(POS_SC_K(POS_SC_S2),
-                   POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_S3),
-                                            POS_SC_MUL(z, POS_SC_K(POS_SC_S4))))),
-        POS_SC_MUL(POS_SC_MUL(z, w), POS_SC_ADD(POS_SC_K(POS_SC_S5),
-                                                POS_SC_MUL(z, POS_SC_K(POS_SC_S6)))));
-    const __m256d v = POS_SC_MUL(z, y0);
-    const __m256d sn = POS_SC_SUB(y0, POS_SC_SUB(
-        POS_SC_SUB(POS_SC_MUL(z, POS_SC_SUB(POS_SC_MUL(POS_SC_K(0.5), y1), POS_SC_MUL(v, rs))),
-                   y1),
-        POS_SC_MUL(v, POS_SC_K(POS_SC_S1))));
-    const __m256d rc = POS_SC_ADD(
-        POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_C1),
-                                 POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_C2),
-                                                          POS_SC_MUL(z, POS_SC_K(POS_SC_C3)))))),
-        POS_SC_MUL(POS_SC_MUL(w, w),
-                   POS_SC_ADD(POS_SC_K(POS_SC_C4),
-                              POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_C5),
-                                                       POS_SC_MUL(z, POS_SC_K(POS_SC_C6)))))));
-    const __m256d hz = POS_SC_MUL(POS_SC_K(0.5), z);
-    const __m256d wc = POS_SC_SUB(POS_SC_K(1.0), hz);
-    const __m256d cs = POS_SC_ADD(wc, POS_SC_ADD(POS_SC_SUB(POS_SC_SUB(POS_SC_K(1.0), wc), hz),
-                                                 POS_SC_SUB(POS_SC_MUL(z, rc),
-                                                            POS_SC_MUL(y0, y1))));
-    /* q = n mod 4 in 0..3, exactly, in doubles (AVX has no 256-bit integers) */
-    const __m256d q = POS_SC_SUB(fn, POS_SC_MUL(POS_SC_K(4.0), _mm256_floor_pd(
-        POS_SC_MUL(fn, POS_SC_K(0.25)))));
-    const __m256d odd = _mm256_or_pd(_mm256_cmp_pd(q, POS_SC_K(1.0), _CMP_EQ_OQ),
-                                     _mm256_cmp_pd(q, POS_SC_K(3.0), _CMP_EQ_OQ));
-    const __m256d sneg = _mm256_cmp_pd(q, POS_SC_K(2.0), _CMP_GE_OQ);
-    const __m256d cneg = _mm256_or_pd(_mm256_cmp_pd(q, POS_SC_K(1.0), _CMP_EQ_OQ),
-                                      _mm256_cmp_pd(q, POS_SC_K(2.0), _CMP_EQ_OQ));
-    const __m256d so = _mm256_xor_pd(_mm256_blendv_pd(sn, cs, odd), _mm256_and_pd(sneg, sign));
-    const __m256d co = _mm256_xor_pd(_mm256_blendv_pd(cs, sn, odd), _mm256_and_pd(cneg, sign));
-    *s = _mm256_blendv_pd(so, x, _mm256_cmp_pd(x, _mm256_setzero_pd(), _CMP_EQ_OQ));
-    *c = co;
+    *y0 = POS_SC_ADD(s2, lo);
+    *y1 = POS_SC_ADD(POS_SC_SUB(s2, *y0), lo);
+}
+
+/* Four lanes of pos_sincos_poly (no range check): each lane takes the short
+   or the long reduction by the scalar rule. */
+static inline POS_TARGET_AVX void pos_sincos4_avx(__m256d x, __m256d* s, __m256d* c) {
+    const __m256d sign = _mm256_set1_pd(-0.0);
+    const __m256d fn = POS_SC_SUB(POS_SC_ADD(POS_SC_MUL(x, POS_SC_K(POS_SC_INV_PIO2)),
+                                             POS_SC_K(POS_SC_ROUND)), POS_SC_K(POS_SC_ROUND));
+    /* short reduction, and the lanes where it holds */
+    const __m256d r = POS_SC_SUB(x, POS_SC_MUL(fn, POS_SC_K(POS_SC_PIO2_1)));
+    const __m256d wr = POS_SC_MUL(fn, POS_SC_K(POS_SC_PIO2_1T));
+    __m256d y0 = POS_SC_SUB(r, wr);
+    __m256d y1 = POS_SC_SUB(POS_SC_SUB(r, y0), wr);
+    const __m256d ok = _mm256_cmp_pd(_mm256_andnot_pd(sign, y0),
+                                     POS_SC_MUL(_mm256_andnot_pd(sign, fn), POS_SC_K(0x1p-20)),
+                                     _CMP_GE_OQ);
+    if (_mm256_movemask_pd(ok) != 0xF) {
+        __m256d l0, l1;
+        pos_sincos4_reduce_long(x, fn, &l0, &l1);
+        y0 = _mm256_blendv_pd(l0, y0, ok);
+        y1 = _mm256_blendv_pd(l1, y1, ok);
+    }
+    {
+        const __m256d z = POS_SC_MUL(y0, y0), w = POS_SC_MUL(z, z);
+        const __m256d rs = POS_SC_ADD(
+            POS_SC_ADD(POS_SC_K(POS_SC_S2),
+                       POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_S3),
+                                                POS_SC_MUL(z, POS_SC_K(POS_SC_S4))))),
+            POS_SC_MUL(POS_SC_MUL(z, w), POS_SC_ADD(POS_SC_K(POS_SC_S5),
+                                                    POS_SC_MUL(z, POS_SC_K(POS_SC_S6)))));
+        const __m256d v = POS_SC_MUL(z, y0);
+        const __m256d sn = POS_SC_SUB(y0, POS_SC_SUB(
+            POS_SC_SUB(POS_SC_MUL(z, POS_SC_SUB(POS_SC_MUL(POS_SC_K(0.5), y1),
+                                                POS_SC_MUL(v, rs))),
+                       y1),
+            POS_SC_MUL(v, POS_SC_K(POS_SC_S1))));
+        const __m256d rc = POS_SC_ADD(
+            POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_C1),
+                                     POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_C2),
+                                                              POS_SC_MUL(z, POS_SC_K(POS_SC_C3)))))),
+            POS_SC_MUL(POS_SC_MUL(w, w),
+                       POS_SC_ADD(POS_SC_K(POS_SC_C4),
+                                  POS_SC_MUL(z, POS_SC_ADD(POS_SC_K(POS_SC_C5),
+                                                           POS_SC_MUL(z, POS_SC_K(POS_SC_C6)))))));
+        const __m256d hz = POS_SC_MUL(POS_SC_K(0.5), z);
+        const __m256d wc = POS_SC_SUB(POS_SC_K(1.0), hz);
+        const __m256d cs = POS_SC_ADD(wc, POS_SC_ADD(POS_SC_SUB(POS_SC_SUB(POS_SC_K(1.0), wc), hz),
+                                                     POS_SC_SUB(POS_SC_MUL(z, rc),
+                                                                POS_SC_MUL(y0, y1))));
+        /* the quadrant, in doubles (AVX has no 256-bit integers): odd = n is
+           odd, high = floor(n / 2) is odd (q = 2, 3); all exact */
+        const __m256d h = _mm256_floor_pd(POS_SC_MUL(fn, POS_SC_K(0.5)));
+        const __m256d odd = _mm256_cmp_pd(fn, POS_SC_ADD(h, h), _CMP_NEQ_OQ);
+        const __m256d hh = _mm256_floor_pd(POS_SC_MUL(h, POS_SC_K(0.5)));
+        const __m256d high = _mm256_cmp_pd(h, POS_SC_ADD(hh, hh), _CMP_NEQ_OQ);
+        const __m256d so = _mm256_xor_pd(_mm256_blendv_pd(sn, cs, odd), _mm256_and_pd(high, sign));
+        const __m256d co = _mm256_xor_pd(_mm256_blendv_pd(cs, sn, odd),
+                                         _mm256_and_pd(_mm256_xor_pd(odd, high), sign));
+        *s = so;
+        *c = co;
+    }
+}
 #undef POS_SC_K
 #undef POS_SC_ADD
 #undef POS_SC_SUB
 #undef POS_SC_MUL
-}
 
 /* pos_sincos_n on AVX: four at a time, lanes outside the polynomial range
    (and the tail) through pos_sincos.  Call only after pos_cpu_simd() said
