@@ -36,13 +36,13 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     int pos_quat_normalize(double* out4, const double* q, int scalar_first)
     int pos_quat_any_to_tf(double* out16, const double* q, int scalar_first)
     void pos_rotvec_to_tf(double* out16, const double* v)
-    double pos_rotvec_angle(const double* v)
-    void pos_rotvec_to_quat_sc(double* q, const double* v, double angle, double s, double c)
+    void pos_rotvec_to_tf_n(double* o, const double* v, Py_ssize_t vstep, const double* t,
+                            Py_ssize_t tstep, long count, int stream, int simd)
     void pos_euler_to_tf(double* out16, const double* angles, const int* axes, int n,
                          int intrinsic, double scale)
-    void pos_euler_halves(double* half, const double* angles, int n, double scale)
-    void pos_euler_to_quat_sc(double* q, const double* s, const double* c, const int* axes,
-                              int n, int intrinsic)
+    void pos_euler_to_tf_n(double* o, const double* angles, Py_ssize_t astep,
+                           const double* t, Py_ssize_t tstep, long count, const int* axes,
+                           int n, int intrinsic, double scale, int stream, int simd)
     int pos_check_finite(const double* p, long n)
     int pos_check_last_row(const double* m, int dim)
     int pos_rotation_error(const double* m, int stride, double* err, double* det)
@@ -298,12 +298,10 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
     cdef int stream = count >= POS_STREAM_MIN
     cdef int simd = pos_simd_level()
     cdef Py_ssize_t left, nb
-    # one block's angles (3 a item for Euler angles), their sines, cosines
-    cdef double half[3 * SC_BLOCK]
-    cdef double sn[3 * SC_BLOCK]
-    cdef double cs[3 * SC_BLOCK]
-    cdef double ang[SC_BLOCK]
-    cdef double q[4]
+    # one block's angles, their sines and cosines
+    cdef double half[SC_BLOCK]
+    cdef double sn[SC_BLOCK]
+    cdef double cs[SC_BLOCK]
     cdef int axes[3]
     cdef double axis[3]
     for j in range(3):
@@ -316,22 +314,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             o += 16
             t += ts
     elif b.kind == B_ROTVEC:
-        left = count
-        while left > 0:
-            nb = min(SC_BLOCK, left)
-            left -= nb
-            for j in range(nb):
-                ang[j] = pos_rotvec_angle(r + j * rs)
-                half[j] = ang[j] / 2
-            pos_sincos_n_simd(half, sn, cs, nb, simd)
-            for j in range(nb):
-                pos_rotvec_to_quat_sc(q, r, ang[j], sn[j], cs[j])
-                pos_quat_to_tf(m, q)
-                _put_t(m, t)
-                pos_store16(o, m, stream)
-                o += 16
-                r += rs
-                t += ts
+        pos_rotvec_to_tf_n(o, r, rs, t, ts, count, stream, simd)
     elif b.kind == B_QUAT:
         for i in range(count):
             if pos_quat_any_to_tf(m, r, sf) != POS_STATUS_OK:
@@ -343,21 +326,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             r += rs
             t += ts
     elif b.kind == B_EULER:
-        left = count
-        while left > 0:
-            nb = min(SC_BLOCK, left)
-            left -= nb
-            for j in range(nb):
-                pos_euler_halves(half + 3 * j, r + j * rs, naxes, scale)
-            pos_sincos_n_simd(half, sn, cs, 3 * nb, simd)
-            for j in range(nb):
-                pos_euler_to_quat_sc(q, sn + 3 * j, cs + 3 * j, axes, naxes, intrinsic)
-                pos_quat_to_tf(m, q)
-                _put_t(m, t)
-                pos_store16(o, m, stream)
-                o += 16
-                r += rs
-                t += ts
+        pos_euler_to_tf_n(o, r, rs, t, ts, count, axes, naxes, intrinsic, scale, stream, simd)
     elif b.kind == B_AXIS:
         left = count
         while left > 0:

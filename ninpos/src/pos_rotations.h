@@ -24,6 +24,7 @@
 #define NINPOS_POS_ROTATIONS_H
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "pos_sincos.h"
@@ -298,6 +299,308 @@ static inline void pos_euler_to_tf(double* out16, const double* angles, const in
     double q[4];
     pos_euler_to_quat(q, angles, axes, n, intrinsic, scale);
     pos_quat_to_tf(out16, q);
+}
+
+/* ------------------------------------------------------------------------- */
+/* Stacks of Euler angles and rotation vectors, four at a time on AVX        */
+/* ------------------------------------------------------------------------- */
+
+/* One transform of a stack: pos_euler_to_tf, then the translation t3 (NULL:
+   zero), stored with pos_store16. */
+static inline void pos_euler_item(double* o, const double* angles, const double* t3,
+                                  const int* axes, int n, int intrinsic, double scale,
+                                  int stream) {
+    double m[16];
+    pos_euler_to_tf(m, angles, axes, n, intrinsic, scale);
+    if (t3 != NULL) {
+        m[3] = t3[0];
+        m[7] = t3[1];
+        m[11] = t3[2];
+    }
+    pos_store16(o, m, stream);
+}
+
+#if POS_HAVE_AVX_DISPATCH
+/* q = p * e of four quaternions in lanes (x, y, z, w vectors): pos_quat_mul,
+   operation for operation. */
+static inline POS_TARGET_AVX void pos_quat4_mul(__m256d* r, const __m256d* p, const __m256d* q) {
+    const __m256d c0 = _mm256_sub_pd(_mm256_mul_pd(p[1], q[2]), _mm256_mul_pd(p[2], q[1]));
+    const __m256d c1 = _mm256_sub_pd(_mm256_mul_pd(p[2], q[0]), _mm256_mul_pd(p[0], q[2]));
+    const __m256d c2 = _mm256_sub_pd(_mm256_mul_pd(p[0], q[1]), _mm256_mul_pd(p[1], q[0]));
+    const __m256d r0 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(p[3], q[0]),
+                                                   _mm256_mul_pd(q[3], p[0])), c0);
+    const __m256d r1 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(p[3], q[1]),
+                                                   _mm256_mul_pd(q[3], p[1])), c1);
+    const __m256d r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(p[3], q[2]),
+                                                   _mm256_mul_pd(q[3], p[2])), c2);
+    const __m256d r3 = _mm256_sub_pd(_mm256_sub_pd(_mm256_sub_pd(
+        _mm256_mul_pd(p[3], q[3]), _mm256_mul_pd(p[0], q[0])), _mm256_mul_pd(p[1], q[1])),
+        _mm256_mul_pd(p[2], q[2]));
+    r[0] = r0;
+    r[1] = r1;
+    r[2] = r2;
+    r[3] = r3;
+}
+
+/* The 4x4s of four quaternions in lanes (pos_quat_to_tf, operation for
+   operation) with translations tx, ty, tz in lanes, stored at o, o + 16,
+   o + 32, o + 48 (streamed when `stream` and o is 32-byte aligned). */
+static inline POS_TARGET_AVX void pos_quat4_to_tf_store(double* o, const __m256d* q,
+                                                        __m256d tx, __m256d ty, __m256d tz,
+                                                        int stream) {
+    const __m256d x = q[0], y = q[1], z = q[2], w = q[3];
+    const __m256d two = _mm256_set1_pd(2.0), sign = _mm256_set1_pd(-0.0);
+    const __m256d x2 = _mm256_mul_pd(x, x), y2 = _mm256_mul_pd(y, y);
+    const __m256d z2 = _mm256_mul_pd(z, z), w2 = _mm256_mul_pd(w, w);
+    const __m256d xy = _mm256_mul_pd(x, y), zw = _mm256_mul_pd(z, w);
+    const __m256d xz = _mm256_mul_pd(x, z), yw = _mm256_mul_pd(y, w);
+    const __m256d yz = _mm256_mul_pd(y, z), xw = _mm256_mul_pd(x, w);
+    const __m256d nx2 = _mm256_xor_pd(x2, sign);
+    __m256d m[12];
+    __m256d t0, t1, t2, t3;
+    const __m256d last = _mm256_set_pd(1.0, 0.0, 0.0, 0.0);
+    int r, k;
+    m[0] = _mm256_add_pd(_mm256_sub_pd(_mm256_sub_pd(x2, y2), z2), w2);
+    m[1] = _mm256_mul_pd(two, _mm256_sub_pd(xy, zw));
+    m[2] = _mm256_mul_pd(two, _mm256_add_pd(xz, yw));
+    m[3] = tx;
+    m[4] = _mm256_mul_pd(two, _mm256_add_pd(xy, zw));
+    m[5] = _mm256_add_pd(_mm256_sub_pd(_mm256_add_pd(nx2, y2), z2), w2);
+    m[6] = _mm256_mul_pd(two, _mm256_sub_pd(yz, xw));
+    m[7] = ty;
+    m[8] = _mm256_mul_pd(two, _mm256_sub_pd(xz, yw));
+    m[9] = _mm256_mul_pd(two, _mm256_add_pd(yz, xw));
+    m[10] = _mm256_add_pd(_mm256_add_pd(_mm256_sub_pd(nx2, y2), z2), w2);
+    m[11] = tz;
+    stream = stream && ((uintptr_t)o & 31) == 0;
+    for (r = 0; r < 3; r++) {
+        /* transpose: row r of transform k is lane k of m[4r .. 4r + 3] */
+        __m256d row[4];
+        t0 = _mm256_unpacklo_pd(m[4 * r], m[4 * r + 1]);
+        t1 = _mm256_unpackhi_pd(m[4 * r], m[4 * r + 1]);
+        t2 = _mm256_unpacklo_pd(m[4 * r + 2], m[4 * r + 3]);
+        t3 = _mm256_unpackhi_pd(m[4 * r + 2], m[4 * r + 3]);
+        row[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+        row[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+        row[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+        row[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+        for (k = 0; k < 4; k++) {
+            if (stream) _mm256_stream_pd(o + 16 * k + 4 * r, row[k]);
+            else _mm256_storeu_pd(o + 16 * k + 4 * r, row[k]);
+        }
+    }
+    for (k = 0; k < 4; k++) {
+        if (stream) _mm256_stream_pd(o + 16 * k + 12, last);
+        else _mm256_storeu_pd(o + 16 * k + 12, last);
+    }
+}
+
+/* Lane k: p[k * step + j] (a column of four items of a stack). */
+static inline POS_TARGET_AVX __m256d pos_gather4(const double* p, ptrdiff_t step, int j) {
+    return _mm256_set_pd(p[3 * step + j], p[2 * step + j], p[step + j], p[j]);
+}
+
+/* count transforms of Euler angles (pos_euler_item for each: angles + i *
+   astep, translation t + i * tstep or zero when t is NULL) at o, four at a
+   time in AVX lanes, bit for bit what pos_euler_item writes.  A group of
+   four with a half angle beyond POS_SINCOS_MAX goes through pos_euler_item.
+   pos_stream_end() must follow when `stream`.  Call only after
+   pos_cpu_simd() said AVX. */
+static inline POS_TARGET_AVX void pos_euler_to_tf_n_avx(double* o, const double* angles,
+                                                        ptrdiff_t astep, const double* t,
+                                                        ptrdiff_t tstep, long count,
+                                                        const int* axes, int n, int intrinsic,
+                                                        double scale, int stream) {
+    const __m256d lim = _mm256_set1_pd(POS_SINCOS_MAX), sign = _mm256_set1_pd(-0.0);
+    const __m256d vscale = _mm256_set1_pd(scale), zero = _mm256_setzero_pd();
+    long i = 0, k;
+    int j, c;
+    for (; i + 4 <= count; i += 4) {
+        const double* a = angles + i * astep;
+        __m256d half[3], sn[3], cs[3], q[4], e[4];
+        __m256d tx = zero, ty = zero, tz = zero;
+        int bad = 0;
+        for (j = 0; j < n; j++) {
+            half[j] = _mm256_div_pd(_mm256_mul_pd(pos_gather4(a, astep, j), vscale),
+                                    _mm256_set1_pd(2.0));
+            bad |= _mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, half[j]), lim,
+                                                    _CMP_NLE_UQ));
+        }
+        if (bad) {
+            for (k = i; k < i + 4; k++)
+                pos_euler_item(o + 16 * k, angles + k * astep, t == NULL ? NULL : t + k * tstep,
+                               axes, n, intrinsic, scale, stream);
+            continue;
+        }
+        for (j = 0; j < n; j++) pos_sincos4_avx(half[j], sn + j, cs + j);
+        /* pos_euler_to_quat_sc in lanes */
+        q[0] = q[1] = q[2] = zero;
+        q[3] = _mm256_set1_pd(1.0);
+        for (j = 0; j < n; j++) {
+            for (c = 0; c < 3; c++) e[c] = c == axes[j] ? sn[j] : zero;
+            e[3] = cs[j];
+            if (j == 0) {
+                for (c = 0; c < 4; c++) q[c] = e[c];
+            } else if (intrinsic) {
+                pos_quat4_mul(q, q, e);
+            } else {
+                pos_quat4_mul(q, e, q);
+            }
+        }
+        if (t != NULL) {
+            const double* tt = t + i * tstep;
+            tx = pos_gather4(tt, tstep, 0);
+            ty = pos_gather4(tt, tstep, 1);
+            tz = pos_gather4(tt, tstep, 2);
+        }
+        pos_quat4_to_tf_store(o + 16 * i, q, tx, ty, tz, stream);
+    }
+    for (; i < count; i++)
+        pos_euler_item(o + 16 * i, angles + i * astep, t == NULL ? NULL : t + i * tstep, axes,
+                       n, intrinsic, scale, stream);
+}
+#endif
+
+/* pos_euler_to_tf_n_avx on the SIMD level `simd` (0 portable, 1 AVX:
+   pos_cpu_simd() or lower): the same bits on both.  The portable loop takes
+   blocks of POS_EULER_BLOCK transforms, whose sines and cosines it computes
+   together. */
+#define POS_EULER_BLOCK 64
+static inline void pos_euler_to_tf_n(double* o, const double* angles, ptrdiff_t astep,
+                                     const double* t, ptrdiff_t tstep, long count,
+                                     const int* axes, int n, int intrinsic, double scale,
+                                     int stream, int simd) {
+    double half[3 * POS_EULER_BLOCK], sn[3 * POS_EULER_BLOCK], cs[3 * POS_EULER_BLOCK];
+    double q[4], m[16];
+    long i = 0, j, nb;
+#if POS_HAVE_AVX_DISPATCH
+    if (simd >= 1) {
+        pos_euler_to_tf_n_avx(o, angles, astep, t, tstep, count, axes, n, intrinsic, scale,
+                              stream);
+        return;
+    }
+#else
+    (void)simd;
+#endif
+    for (; i < count; i += nb) {
+        nb = count - i < POS_EULER_BLOCK ? count - i : POS_EULER_BLOCK;
+        for (j = 0; j < nb; j++) pos_euler_halves(half + 3 * j, angles + (i + j) * astep, n, scale);
+        for (j = 0; j < nb; j++) pos_sincos_n(half + 3 * j, sn + 3 * j, cs + 3 * j, n);
+        for (j = 0; j < nb; j++) {
+            pos_euler_to_quat_sc(q, sn + 3 * j, cs + 3 * j, axes, n, intrinsic);
+            pos_quat_to_tf(m, q);
+            if (t != NULL) {
+                m[3] = t[(i + j) * tstep];
+                m[7] = t[(i + j) * tstep + 1];
+                m[11] = t[(i + j) * tstep + 2];
+            }
+            pos_store16(o + 16 * (i + j), m, stream);
+        }
+    }
+}
+
+/* One transform of a stack of rotation vectors: pos_rotvec_to_tf, then the
+   translation t3 (NULL: zero), stored with pos_store16. */
+static inline void pos_rotvec_item(double* o, const double* v, const double* t3, int stream) {
+    double m[16];
+    pos_rotvec_to_tf(m, v);
+    if (t3 != NULL) {
+        m[3] = t3[0];
+        m[7] = t3[1];
+        m[11] = t3[2];
+    }
+    pos_store16(o, m, stream);
+}
+
+#if POS_HAVE_AVX_DISPATCH
+/* count transforms of rotation vectors (pos_rotvec_item for each: v + i *
+   vstep, translation t + i * tstep or zero when t is NULL) at o, four at a
+   time in AVX lanes, bit for bit what pos_rotvec_item writes (a group of four
+   with a half angle beyond POS_SINCOS_MAX goes through pos_rotvec_item).
+   pos_stream_end() must follow when `stream`.  Call only after
+   pos_cpu_simd() said AVX. */
+static inline POS_TARGET_AVX void pos_rotvec_to_tf_n_avx(double* o, const double* v,
+                                                         ptrdiff_t vstep, const double* t,
+                                                         ptrdiff_t tstep, long count,
+                                                         int stream) {
+    const __m256d lim = _mm256_set1_pd(POS_SINCOS_MAX), zero = _mm256_setzero_pd();
+    long i = 0, k;
+    for (; i + 4 <= count; i += 4) {
+        const double* p = v + i * vstep;
+        const __m256d x = pos_gather4(p, vstep, 0), y = pos_gather4(p, vstep, 1);
+        const __m256d z = pos_gather4(p, vstep, 2);
+        /* pos_rotvec_angle, pos_rotvec_to_quat_sc in lanes */
+        const __m256d angle = _mm256_sqrt_pd(_mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_mul_pd(z, z)));
+        const __m256d half = _mm256_div_pd(angle, _mm256_set1_pd(2.0));
+        const __m256d a2 = _mm256_mul_pd(angle, angle);
+        const __m256d taylor = _mm256_add_pd(
+            _mm256_sub_pd(_mm256_set1_pd(0.5), _mm256_div_pd(a2, _mm256_set1_pd(48.0))),
+            _mm256_div_pd(_mm256_mul_pd(a2, a2), _mm256_set1_pd(3840.0)));
+        __m256d sn, cs, scale, q[4];
+        __m256d tx = zero, ty = zero, tz = zero;
+        if (_mm256_movemask_pd(_mm256_cmp_pd(half, lim, _CMP_NLE_UQ))) {
+            for (k = i; k < i + 4; k++)
+                pos_rotvec_item(o + 16 * k, v + k * vstep, t == NULL ? NULL : t + k * tstep,
+                                stream);
+            continue;
+        }
+        pos_sincos4_avx(half, &sn, &cs);
+        scale = _mm256_blendv_pd(_mm256_div_pd(sn, angle), taylor,
+                                 _mm256_cmp_pd(angle, _mm256_set1_pd(1e-3), _CMP_LE_OQ));
+        q[0] = _mm256_mul_pd(x, scale);
+        q[1] = _mm256_mul_pd(y, scale);
+        q[2] = _mm256_mul_pd(z, scale);
+        q[3] = cs;
+        if (t != NULL) {
+            const double* tt = t + i * tstep;
+            tx = pos_gather4(tt, tstep, 0);
+            ty = pos_gather4(tt, tstep, 1);
+            tz = pos_gather4(tt, tstep, 2);
+        }
+        pos_quat4_to_tf_store(o + 16 * i, q, tx, ty, tz, stream);
+    }
+    for (; i < count; i++)
+        pos_rotvec_item(o + 16 * i, v + i * vstep, t == NULL ? NULL : t + i * tstep, stream);
+}
+#endif
+
+/* pos_rotvec_to_tf_n_avx on the SIMD level `simd`: the same bits on both.
+   The portable loop takes blocks of POS_EULER_BLOCK transforms, whose sines
+   and cosines it computes together. */
+static inline void pos_rotvec_to_tf_n(double* o, const double* v, ptrdiff_t vstep,
+                                      const double* t, ptrdiff_t tstep, long count,
+                                      int stream, int simd) {
+    double ang[POS_EULER_BLOCK], half[POS_EULER_BLOCK];
+    double sn[POS_EULER_BLOCK], cs[POS_EULER_BLOCK];
+    double q[4], m[16];
+    long i = 0, j, nb;
+#if POS_HAVE_AVX_DISPATCH
+    if (simd >= 1) {
+        pos_rotvec_to_tf_n_avx(o, v, vstep, t, tstep, count, stream);
+        return;
+    }
+#else
+    (void)simd;
+#endif
+    for (; i < count; i += nb) {
+        nb = count - i < POS_EULER_BLOCK ? count - i : POS_EULER_BLOCK;
+        for (j = 0; j < nb; j++) {
+            ang[j] = pos_rotvec_angle(v + (i + j) * vstep);
+            half[j] = ang[j] / 2;
+        }
+        pos_sincos_n(half, sn, cs, nb);
+        for (j = 0; j < nb; j++) {
+            pos_rotvec_to_quat_sc(q, v + (i + j) * vstep, ang[j], sn[j], cs[j]);
+            pos_quat_to_tf(m, q);
+            if (t != NULL) {
+                m[3] = t[(i + j) * tstep];
+                m[7] = t[(i + j) * tstep + 1];
+                m[11] = t[(i + j) * tstep + 2];
+            }
+            pos_store16(o + 16 * (i + j), m, stream);
+        }
+    }
 }
 
 /* ------------------------------------------------------------------------- */
