@@ -68,6 +68,12 @@ cdef extern from "ninpos/src/pos_history.h":
     int pos_path_climb(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,
                        double* ma, double* mb, Py_ssize_t* failed) noexcept nogil
     int pos_path_latest(const pos_hop* hops, Py_ssize_t n, double* t, int* any) noexcept nogil
+    # pos_path_climb at up to POS_HOP_BLOCK stamps at once, bit for bit
+    const Py_ssize_t POS_HOP_BLOCK
+    int pos_path_climb_block(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, const double* t,
+                             Py_ssize_t n, int kind, int simd, double* ma, double* mb,
+                             double* scratch, Py_ssize_t* failed,
+                             Py_ssize_t* failed_stamp) noexcept nogil
 
 
 cdef class Node:

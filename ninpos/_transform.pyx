@@ -3,7 +3,9 @@
 
 cimport cython
 cimport numpy as cnp
+from cpython.exc cimport PyErr_CheckSignals
 from cpython.mem cimport PyMem_RawFree, PyMem_RawMalloc
+from libc.math cimport isfinite
 from libc.string cimport memcpy
 
 import numpy as np
@@ -21,19 +23,25 @@ from ninpos._coordsys cimport (
     tfs_from_c,
 )
 from ninpos._node cimport (
-    node_map_at,
+    POS_ERR_EXTRAPOLATION,
+    POS_HOP_BLOCK,
     node_path,
     pos_hop,
     pos_node,
+    pos_path_climb_block,
+    pos_simd_level,
     pos_stamps_upper,
 )
 from ninpos._kernels cimport (
     POS_AFFINE3,
+    POS_ERR_NOMEM,
+    POS_ERR_NONFINITE,
     POS_OK,
     POS_RIGID3,
     tf_apply_point,
     tf_apply_vector,
     tf_compose,
+    tf_copy,
     tf_invert,
 )
 from ninpos._cloud cimport cloud_input, cloud_map
@@ -163,14 +171,128 @@ cdef object _stamps_array(object stamps):
     return arr
 
 
+cdef int series_plan(pos_series* s, const pos_node* src, const pos_node* dst, int kind,
+                     const double* t, Py_ssize_t T, Py_ssize_t* failed,
+                     double* stamp) noexcept:
+    """Plan a series (declared, with its contract, in _transform.pxd)."""
+    cdef Py_ssize_t i, k, lo, hi, size
+    cdef double tmin = 0.0, tmax = 0.0
+    cdef double* p
+    cdef pos_hop* hp
+    s.hops = NULL
+    s.na = s.nb = 0
+    s.kind = kind
+    s.store = NULL
+    for k in range(T):
+        if not isfinite(t[k]):
+            failed[0] = k
+            return POS_ERR_NONFINITE
+        if k == 0 or t[k] < tmin:
+            tmin = t[k]
+        if k == 0 or t[k] > tmax:
+            tmax = t[k]
+    # NULL, 0: the hops are always a new array (or NULL for an empty path)
+    cdef int rc = node_path(src, dst, POS_OFFSET_DEFAULT_HOP_LIMIT, NULL, 0, &s.hops,
+                            &s.na, &s.nb)
+    if rc != POS_OK:
+        return rc
+    # Check every hop covers [tmin, tmax] (so that the run cannot fail half
+    # way), then copy what the walks read.
+    size = 0
+    for i in range(s.na + s.nb):
+        hp = s.hops + i
+        size += 16
+        if hp.n == 0 or T == 0:
+            continue
+        if tmin < hp.oldest or tmax > hp.newest:
+            failed[0] = i
+            stamp[0] = tmin if tmin < hp.oldest else tmax
+            return POS_ERR_EXTRAPOLATION
+        lo = pos_stamps_upper(hp.stamps, hp.n, tmin) - 1
+        hi = min(hp.n, pos_stamps_upper(hp.stamps, hp.n, tmax) + 1)
+        size += 21 * (hi - lo)
+    s.store = <double*>PyMem_RawMalloc(max(size, 1) * sizeof(double))
+    if s.store == NULL:
+        return POS_ERR_NOMEM
+    p = s.store
+    for i in range(s.na + s.nb):
+        hp = s.hops + i
+        memcpy(p, hp.local, 16 * sizeof(double))
+        hp.local = p
+        p += 16
+        if hp.n == 0 or T == 0:
+            hp.n = 0
+            continue
+        lo = pos_stamps_upper(hp.stamps, hp.n, tmin) - 1
+        hi = min(hp.n, pos_stamps_upper(hp.stamps, hp.n, tmax) + 1)
+        memcpy(p, hp.stamps + lo, (hi - lo) * sizeof(double))
+        hp.stamps = p
+        p += hi - lo
+        memcpy(p, hp.tfs + 16 * lo, (hi - lo) * 16 * sizeof(double))
+        hp.tfs = p
+        p += 16 * (hi - lo)
+        memcpy(p, hp.keys + 4 * lo, (hi - lo) * 4 * sizeof(double))
+        hp.keys = p
+        p += 4 * (hi - lo)
+        hp.n = hi - lo
+        hp.cursor = 0
+    return POS_OK
+
+
+cdef int series_run(pos_series* s, const double* t, Py_ssize_t T, double* out,
+                    Py_ssize_t* failed) noexcept nogil:
+    """Run a planned series (declared, with its contract, in _transform.pxd):
+    node_map_at at each stamp, POS_HOP_BLOCK stamps at a time, bit for bit."""
+    cdef double ma[16 * POS_HOP_BLOCK]
+    cdef double mb[16 * POS_HOP_BLOCK]
+    cdef double scratch[16 * POS_HOP_BLOCK]
+    cdef Py_ssize_t start, n, j, hop = 0, bad = 0
+    cdef int simd = pos_simd_level()
+    cdef int rc
+    start = 0
+    while start < T:
+        n = min(POS_HOP_BLOCK, T - start)
+        rc = pos_path_climb_block(s.hops, s.na, s.nb, t + start, n, s.kind, simd, ma, mb,
+                                  scratch, &hop, &bad)
+        if rc != POS_OK:
+            failed[0] = start + bad
+            return rc
+        for j in range(n):
+            if s.nb == 0:
+                tf_copy(out + 16 * (start + j), ma + 16 * j)
+                continue
+            rc = tf_invert(mb + 16 * j, mb + 16 * j, s.kind)
+            if rc != POS_OK:
+                failed[0] = start + j
+                return rc
+            tf_compose(out + 16 * (start + j), mb + 16 * j, ma + 16 * j)
+        start += n
+    return POS_OK
+
+
+cdef void series_free(pos_series* s) noexcept nogil:
+    PyMem_RawFree(s.store)
+    PyMem_RawFree(s.hops)
+    s.store = NULL
+    s.hops = NULL
+
+
+# Hop evaluations (stamps times hops) per piece of a tf_series run: about
+# 10 to 50 ms of work, after which the GIL is taken to check for signals
+# (Ctrl-C), whatever the depth of the path.
+cdef Py_ssize_t _SERIES_PIECE = 1 << 20
+
+
 def tf_series(a, b, stamps, *, out=None):
     """The transforms from ``a`` to ``b`` at each of ``stamps``, in one call.
 
     ``tf_series(a, b, ts)[k]`` is ``mapCS(a, b, stamp=ts[k]).tf``: each node
     on the path contributes its transform at that time, locks are not used.
     The samples of the path that the stamps need are copied under the GIL;
-    the walks then run in C without it.  With ascending stamps each node's
-    history is walked forward, not searched again.
+    the walks then run in C without it, in pieces of about 10 to 50 ms
+    between which the call checks for signals: Ctrl-C (``KeyboardInterrupt``)
+    stops it within a piece.  With ascending stamps each node's history is
+    walked forward, not searched again.
 
     Parameters
     ----------
@@ -194,6 +316,9 @@ def tf_series(a, b, stamps, *, out=None):
     ExtrapolationError
         A stamp is outside the samples of a node on the path; nothing is
         written into ``out``.
+    KeyboardInterrupt
+        Ctrl-C (or another signal handler's exception) during the run: the
+        tree is unchanged, but ``out``, if given, may be partly written.
     """
     cdef Coordsys src = as_end(a, b, "a")
     cdef Coordsys dst = as_end(b, a, "b")
@@ -210,60 +335,21 @@ def tf_series(a, b, stamps, *, out=None):
                              f"shape {shape}")
     cdef pos_node* pa = &src.node.c if src.node is not None else NULL
     cdef pos_node* pb = &dst.node.c if dst.node is not None else NULL
-    cdef pos_hop buf[32]
-    cdef pos_hop* hops = buf
-    cdef Py_ssize_t na = 0, nb = 0, i, k, lo, hi, size, failed = 0
-    cdef int rc = node_path(pa, pb, POS_OFFSET_DEFAULT_HOP_LIMIT, buf, 32, &hops, &na, &nb)
-    if rc != POS_OK:
-        raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
     cdef const double* t = <const double*>cnp.PyArray_DATA(ts)
-    cdef double tmin = 0.0, tmax = 0.0
-    cdef double* store = NULL
-    cdef double* p
+    cdef pos_series plan
+    cdef Py_ssize_t failed = 0, start, piece
+    cdef double stamp = 0.0
     cdef double* dest
     cdef cnp.ndarray tmp = None
     cdef bint direct
-    if T > 0:
-        tmin = ts.min()
-        tmax = ts.max()
+    cdef int rc = series_plan(&plan, pa, pb, kind, t, T, &failed, &stamp)
     try:
-        # Under the GIL: check every hop covers [tmin, tmax] (so that nothing
-        # can fail half way), then copy what the walks read.
-        size = 0
-        for i in range(na + nb):
-            size += 16
-            if hops[i].n == 0 or T == 0:
-                continue
-            if tmin < hops[i].oldest or tmax > hops[i].newest:
-                hop_extrapolation(src, dst, na, i, hops,
-                                  tmin if tmin < hops[i].oldest else tmax, "tf_series")
-            lo = pos_stamps_upper(hops[i].stamps, hops[i].n, tmin) - 1
-            hi = min(hops[i].n, pos_stamps_upper(hops[i].stamps, hops[i].n, tmax) + 1)
-            size += 21 * (hi - lo)
-        store = <double*>PyMem_RawMalloc(max(size, 1) * sizeof(double))
-        if store == NULL:
+        if rc == POS_ERR_EXTRAPOLATION:
+            hop_extrapolation(src, dst, plan.na, failed, plan.hops, stamp, "tf_series")
+        if rc == POS_ERR_NOMEM:
             raise MemoryError("tf_series")
-        p = store
-        for i in range(na + nb):
-            memcpy(p, hops[i].local, 16 * sizeof(double))
-            hops[i].local = p
-            p += 16
-            if hops[i].n == 0 or T == 0:
-                hops[i].n = 0
-                continue
-            lo = pos_stamps_upper(hops[i].stamps, hops[i].n, tmin) - 1
-            hi = min(hops[i].n, pos_stamps_upper(hops[i].stamps, hops[i].n, tmax) + 1)
-            memcpy(p, hops[i].stamps + lo, (hi - lo) * sizeof(double))
-            hops[i].stamps = p
-            p += hi - lo
-            memcpy(p, hops[i].tfs + 16 * lo, (hi - lo) * 16 * sizeof(double))
-            hops[i].tfs = p
-            p += 16 * (hi - lo)
-            memcpy(p, hops[i].keys + 4 * lo, (hi - lo) * 4 * sizeof(double))
-            hops[i].keys = p
-            p += 4 * (hi - lo)
-            hops[i].n = hi - lo
-            hops[i].cursor = 0
+        if rc != POS_OK:
+            raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
         # Straight into the result when it is 4x4 and cannot fail half way
         # (an interpolated Affine3 transform may be singular).
         direct = (kind == POS_RIGID3 or (kind == POS_AFFINE3 and out is None))
@@ -274,17 +360,18 @@ def tf_series(a, b, stamps, *, out=None):
         else:
             tmp = np.empty((T, 16), dtype=np.float64)
             dest = <double*>cnp.PyArray_DATA(tmp)
-        with nogil:
-            for k in range(T):
-                rc = node_map_at(hops, na, nb, t[k], kind, dest + 16 * k, &failed)
-                if rc != POS_OK:
-                    break
-        if rc != POS_OK:
-            raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
+        piece = max(POS_HOP_BLOCK, _SERIES_PIECE // max(1, plan.na + plan.nb))
+        start = 0
+        while start < T:
+            with nogil:
+                rc = series_run(&plan, t + start, min(piece, T - start), dest + 16 * start,
+                                &failed)
+            if rc != POS_OK:
+                raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
+            start += piece
+            PyErr_CheckSignals()
     finally:
-        PyMem_RawFree(store)
-        if hops != buf:
-            PyMem_RawFree(hops)
+        series_free(&plan)
     if direct:
         return out
     return tfs_from_c(kind, dest, T, out)

@@ -211,3 +211,97 @@ def test_cloud_in_place_and_out_on_every_path(dtype, level):
         np.testing.assert_array_equal(map_array(tf, np.asfortranarray(p)), ref)
         with pytest.raises(ValueError, match="overlaps the input"):
             map_array(tf, p, out=np.lib.stride_tricks.as_strided(p[1:], p.shape, p.strides))
+
+
+# -- the sine and cosine kernel and what uses it (docs/design.md, "Sine and cosine") --------
+
+def _angles(rng):
+    """Arguments for every branch of the kernel: ordinary ones, the
+    neighbours of multiples of pi/2 (the long reduction), zeros, subnormals,
+    and beyond the polynomial bound, NaN and inf (libm)."""
+    k = rng.integers(-600_000, 600_000, 3000)
+    near = k * (np.pi / 2)
+    return np.concatenate([
+        rng.uniform(-100, 100, 4001), near, np.nextafter(near, np.inf),
+        np.nextafter(near, -np.inf), [0.0, -0.0, 5e-324, -1e-310, 2.0**-30],
+        rng.uniform(-2.0**21, 2.0**21, 500), [2.0**20, np.nextafter(2.0**20, np.inf), 1e300],
+        [np.nan, np.inf, -np.inf]])
+
+
+def test_sincos_bit_identical_across_paths():
+    _needs_fast()
+    from ninpos._transforms import _sincos
+    x = _angles(np.random.default_rng(31))
+    rng = np.random.default_rng(32)
+    x = np.concatenate([x, rng.permutation(x)])     # bad lanes beside good ones
+    with simd("portable"):
+        ref = _sincos(x)
+    for level in FAST:
+        with simd(level):
+            got = _sincos(x)
+        assert got[0].tobytes() == ref[0].tobytes(), level
+        assert got[1].tobytes() == ref[1].tobytes(), level
+
+
+def _builder_calls(rng, n):
+    from ninpos import transforms as tr
+    e = rng.uniform(-7, 7, (n, 3))
+    e[::5] *= 1e6                         # half angles past the polynomial bound
+    v = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-6, 1, (n, 1))
+    v[::7] = 0.0
+    v[1::7] *= 1e7
+    t = rng.normal(size=(n, 3))
+    a = rng.uniform(-4, 4, n)
+    calls = [lambda: tr.from_rotvec(v), lambda: tr.from_rotvec(v, t),
+             lambda: tr.from_rotvec(v, t[0]), lambda: tr.from_rotvec(v[0], t),
+             lambda: tr.about_axis([0.3, -0.5, 0.8], a), lambda: tr.about_axis([0, 0, 1], a, t)]
+    for seq in ("xyz", "ZYX", "zxz", "XZX", "yx", "Z"):
+        k = len(seq)
+        calls += [lambda seq=seq, k=k: tr.from_euler(seq, e[:, :k]),
+                  lambda seq=seq, k=k: tr.from_euler(seq, e[:, :k], t, degrees=True),
+                  lambda seq=seq, k=k: tr.from_euler(seq, e[:, :k], t[0])]
+    return calls, e, v, a
+
+
+@pytest.mark.parametrize("n", [1, 3, 4, 5, 8, 63, 64, 65, 300])
+def test_builders_bit_identical_across_paths_and_to_single_calls(n):
+    from ninpos import transforms as tr
+    rng = np.random.default_rng(40 + n)
+    calls, e, v, a = _builder_calls(rng, n)
+    with simd("portable"):
+        ref = [f().tobytes() for f in calls]
+        singles = ([tr.from_rotvec(x) for x in v], [tr.from_euler("xyz", x) for x in e],
+                   [tr.about_axis([0.3, -0.5, 0.8], float(x)) for x in a])
+    for level in FAST:
+        with simd(level):
+            got = [f().tobytes() for f in calls]
+        for i, (g, r) in enumerate(zip(got, ref, strict=True)):
+            assert g == r, (level, i)
+    with simd(BEST):      # a stack's row is the single call's result
+        assert np.array(singles[0]).tobytes() == tr.from_rotvec(v).tobytes()
+        assert np.array(singles[1]).tobytes() == tr.from_euler("xyz", e).tobytes()
+        assert np.array(singles[2]).tobytes() == tr.about_axis([0.3, -0.5, 0.8], a).tobytes()
+
+
+@pytest.mark.parametrize("level", ["portable", *FAST])
+def test_tf_series_equals_stamped_mapcs_on_every_path(level):
+    from ninpos import tf_series
+    rng = np.random.default_rng(50)
+    parent, nodes = WCS, []
+    for _ in range(4):
+        cs = Coordsys(parent, rigid(rng))
+        for t in np.concatenate([[0.0, 5.0], rng.uniform(0, 5, 10)]):
+            cs.set_tf(rigid(rng), t)
+        nodes.append(cs)
+        parent = cs
+    other = Coordsys(nodes[1], rigid(rng))
+    other.set_tf(rigid(rng), 0.0)
+    other.set_tf(rigid(rng), 5.0)
+    stamps = np.concatenate([np.sort(rng.uniform(0, 5, 150)), rng.uniform(0, 5, 70)])
+    with simd("portable"):
+        ref = tf_series(nodes[-1], other, stamps)
+    with simd(level):
+        got = tf_series(nodes[-1], other, stamps)
+        assert got.tobytes() == ref.tobytes()
+        for k in range(0, len(stamps), 7):
+            assert mapCS(nodes[-1], other, stamp=stamps[k]).tf.tobytes() == got[k].tobytes()

@@ -39,6 +39,7 @@
 #include "pos_status.h"
 #include "pos_walk.h"
 #include "pos_rotations.h"
+#include "pos_sincos.h"
 
 struct pos_history {
     double* stamps;        /* cap slots; samples in [start, start + n), ascending */
@@ -233,6 +234,35 @@ static inline void pos_span_of(int kind, const double* ka, const double* kb, dou
     }
 }
 
+/* The translation of out, a fraction u of the way from a's to b's. */
+static inline void pos_interp_translation(const double* a, const double* b, double u,
+                                          double* out) {
+    int i;
+    for (i = 0; i < 3; i++) out[4 * i + 3] = a[4 * i + 3] + u * (b[4 * i + 3] - a[4 * i + 3]);
+}
+
+/* The rotation vector of a Rigid3 interpolation, v = u * span, and its angle
+   |v| (pos_rotvec_angle): the slerp needs the sine and cosine of half of it. */
+static inline double pos_slerp_rotvec(const double* span, double u, double* v) {
+    v[0] = u * span[0];
+    v[1] = u * span[1];
+    v[2] = u * span[2];
+    return pos_rotvec_angle(v);
+}
+
+/* The Rigid3 interpolation from a to b given v, its angle (pos_slerp_rotvec)
+   and the sine s and cosine c of half the angle: r0 * exp(v) with the
+   translation linear. */
+static inline void pos_slerp_finish(const double* a, const double* b, const double* ka,
+                                    const double* v, double angle, double s, double c,
+                                    double u, double* out) {
+    double dq[4], q[4];
+    pos_rotvec_to_quat_sc(dq, v, angle, s, c);
+    pos_quat_mul(q, ka, dq);
+    pos_quat_to_tf(out, q);
+    pos_interp_translation(a, b, u, out);
+}
+
 /* out = the transform a fraction u (0 < u < 1) of the way from a to b (ka:
    a's key, span: pos_span_of the pair).  Rigid3: r0 * exp(u * log(r0^-1 r1))
    with the translation linear, as SciPy's Slerp. */
@@ -247,23 +277,23 @@ static inline void pos_interp_span(int kind, const double* a, const double* b,
         return;
     }
     if (kind == POS_RIGID3) {
-        double v[3], dq[4], q[4];
-        v[0] = u * span[0];
-        v[1] = u * span[1];
-        v[2] = u * span[2];
-        pos_rotvec_to_quat(dq, v);
-        pos_quat_mul(q, ka, dq);
-        pos_quat_to_tf(out, q);
-    } else if (kind == POS_RIGID2) {
-        const double ang = ka[0] + u * span[0];
+        double v[3], sn, cs;
+        const double angle = pos_slerp_rotvec(span, u, v);
+        pos_sincos(angle / 2, &sn, &cs);
+        pos_slerp_finish(a, b, ka, v, angle, sn, cs, u, out);
+        return;
+    }
+    if (kind == POS_RIGID2) {
+        double sn, cs;
+        pos_sincos(ka[0] + u * span[0], &sn, &cs);
         pos_walk_identity(out);
-        out[0] = out[5] = cos(ang);
-        out[4] = sin(ang);
+        out[0] = out[5] = cs;
+        out[4] = sn;
         out[1] = -out[4];
     } else {                                /* POS_OFFSET3: the rotation is I */
         pos_walk_identity(out);
     }
-    for (i = 0; i < 3; i++) out[4 * i + 3] = a[4 * i + 3] + u * (b[4 * i + 3] - a[4 * i + 3]);
+    pos_interp_translation(a, b, u, out);
 }
 
 /* -- the path of a stamped walk ------------------------------------------------------ */
@@ -282,30 +312,147 @@ typedef struct pos_hop {
     double oldest, newest;    /* the range the node holds (of the whole history) */
 } pos_hop;
 
-/* The hop's transform at t: a pointer to a sample or the static transform,
-   or the interpolation written into scratch; NULL when t is outside
-   [oldest, newest] of its samples (t compared with what the hop holds). */
-static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) {
+/* Where t falls in a hop (pos_hop_locate). */
+enum {
+    POS_AT_OUTSIDE = 0,       /* outside [oldest, newest] of what the hop holds */
+    POS_AT_SAMPLE = 1,        /* *m: the sample at t, or the static transform */
+    POS_AT_SPAN = 2           /* inside the pair (*k, *k + 1); hp->span is of it */
+};
+
+/* Find t in the hop's samples: forward from the cursor for sorted stamps
+   (amortised O(1)), else a binary search; the cursor follows, and the span
+   is computed when the pair changes. */
+static inline int pos_hop_locate(pos_hop* hp, double t, int kind, const double** m,
+                                 Py_ssize_t* kout) {
     Py_ssize_t k = hp->cursor;
     const double* s = hp->stamps;
-    if (hp->n == 0) return hp->local;
-    if (t < s[0] || t > s[hp->n - 1]) return NULL;
-    /* k: the last slot with s[k] <= t.  Forward from the cursor for sorted
-       stamps (amortised O(1)), else a binary search. */
+    if (hp->n == 0) {
+        *m = hp->local;
+        return POS_AT_SAMPLE;
+    }
+    if (t < s[0] || t > s[hp->n - 1]) return POS_AT_OUTSIDE;
+    /* k: the last slot with s[k] <= t */
     if (k < 0 || k >= hp->n || s[k] > t) {
         k = pos_stamps_upper(s, hp->n, t) - 1;
     } else {
         while (k + 1 < hp->n && s[k + 1] <= t) k += 1;
     }
     hp->cursor = k;
-    if (s[k] == t) return hp->tfs + 16 * k;
+    if (s[k] == t) {
+        *m = hp->tfs + 16 * k;
+        return POS_AT_SAMPLE;
+    }
     if (hp->span_k != k) {
         pos_span_of(kind, hp->keys + 4 * k, hp->keys + 4 * (k + 1), hp->span);
         hp->span_k = k;
     }
+    *kout = k;
+    return POS_AT_SPAN;
+}
+
+/* The fraction of the way from stamp s[k] to s[k + 1] at which t lies. */
+static inline double pos_hop_fraction(const double* s, Py_ssize_t k, double t) {
+    return (t - s[k]) / (s[k + 1] - s[k]);
+}
+
+/* The hop's transform at t: a pointer to a sample or the static transform,
+   or the interpolation written into scratch; NULL when t is outside
+   [oldest, newest] of its samples (t compared with what the hop holds). */
+static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) {
+    const double* m = NULL;
+    Py_ssize_t k = 0;
+    const int where = pos_hop_locate(hp, t, kind, &m, &k);
+    if (where == POS_AT_OUTSIDE) return NULL;
+    if (where == POS_AT_SAMPLE) return m;
     pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
-                    hp->span, (t - s[k]) / (s[k + 1] - s[k]), scratch);
+                    hp->span, pos_hop_fraction(hp->stamps, k, t), scratch);
     return scratch;
+}
+
+/* Most stamps one pos_hop_block or pos_path_climb_block call takes. */
+#define POS_HOP_BLOCK 64
+
+/* pos_hop_at at n <= POS_HOP_BLOCK stamps t[0 .. n), in order: m[j] is the
+   hop's transform at t[j] (a sample, the static transform, or the
+   interpolation written into scratch + 16 j; scratch holds 16 *
+   POS_HOP_BLOCK doubles), bit for bit what pos_hop_at gives.  The sines and
+   cosines of the Rigid3 slerps are computed together (pos_sincos_n_simd on
+   SIMD level simd).  Returns -1, or the first j whose stamp the hop holds
+   no data at (m is then unspecified). */
+static inline Py_ssize_t pos_hop_block(pos_hop* hp, const double* t, Py_ssize_t n, int kind,
+                                       int simd, double* scratch, const double** m) {
+    Py_ssize_t slot[POS_HOP_BLOCK];     /* the stamp of each slerp */
+    Py_ssize_t pair[POS_HOP_BLOCK];     /* its pair of samples (k, k + 1) */
+    double u[POS_HOP_BLOCK];            /* its fraction of the way */
+    double v[3 * POS_HOP_BLOCK];        /* its rotation vector u * span */
+    double ang[POS_HOP_BLOCK];          /* |v| */
+    double half[POS_HOP_BLOCK], sn[POS_HOP_BLOCK], cs[POS_HOP_BLOCK];
+    Py_ssize_t j, i, k = 0, ns = 0;
+    for (j = 0; j < n; j++) {
+        const int where = pos_hop_locate(hp, t[j], kind, m + j, &k);
+        double frac;
+        if (where == POS_AT_OUTSIDE) return j;
+        if (where == POS_AT_SAMPLE) continue;
+        m[j] = scratch + 16 * j;
+        frac = pos_hop_fraction(hp->stamps, k, t[j]);
+        if (kind != POS_RIGID3) {
+            pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
+                            hp->span, frac, scratch + 16 * j);
+            continue;
+        }
+        slot[ns] = j;
+        pair[ns] = k;
+        u[ns] = frac;
+        ang[ns] = pos_slerp_rotvec(hp->span, frac, v + 3 * ns);   /* the span of k */
+        half[ns] = ang[ns] / 2;
+        ns += 1;
+    }
+    pos_sincos_n_simd(half, sn, cs, (long)ns, simd);
+    for (i = 0; i < ns; i++) {
+        k = pair[i];
+        pos_slerp_finish(hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k, v + 3 * i,
+                         ang[i], sn[i], cs[i], u[i], scratch + 16 * slot[i]);
+    }
+    return -1;
+}
+
+/* pos_path_climb at n <= POS_HOP_BLOCK stamps t[0 .. n): ma + 16 j and
+   mb + 16 j are what pos_path_climb writes for t[j], bit for bit (the same
+   products in the same order; the running products wait in ma and mb
+   between hops).  scratch: 16 * POS_HOP_BLOCK doubles.
+   POS_ERR_EXTRAPOLATION when a hop holds no data at a stamp (*failed = the
+   hop, *failed_stamp = j); ma and mb are then unspecified. */
+static inline int pos_path_climb_block(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb,
+                                       const double* t, Py_ssize_t n, int kind, int simd,
+                                       double* ma, double* mb, double* scratch,
+                                       Py_ssize_t* failed, Py_ssize_t* failed_stamp) {
+    const double* m[POS_HOP_BLOCK];
+    double id[16];
+    double* acc_out;
+    pos_acc acc;
+    Py_ssize_t i, j, side, lo, hi, bad;
+    pos_walk_identity(id);
+    for (side = 0; side < 2; side++) {
+        lo = side == 0 ? 0 : na;
+        hi = side == 0 ? na : na + nb;
+        acc_out = side == 0 ? ma : mb;
+        pos_acc_load(&acc, id);
+        for (j = 0; j < n; j++) pos_acc_store(acc_out + 16 * j, &acc);
+        for (i = lo; i < hi; i++) {
+            bad = pos_hop_block(hops + i, t, n, kind, simd, scratch, m);
+            if (bad >= 0) {
+                *failed = i;
+                *failed_stamp = bad;
+                return POS_ERR_EXTRAPOLATION;
+            }
+            for (j = 0; j < n; j++) {
+                pos_acc_load(&acc, acc_out + 16 * j);
+                pos_acc_lmul(&acc, m[j]);
+                pos_acc_store(acc_out + 16 * j, &acc);
+            }
+        }
+    }
+    return POS_OK;
 }
 
 /* The stamped walk at t over a path of na + nb hops: hops[0 .. na) from the
