@@ -12,7 +12,12 @@
  * angle (radians).  Conventions and arithmetic follow SciPy's Rotation (its
  * compiled backend, 1.15 to 1.17): the same branches (small-angle Taylor
  * series, Shepperd's choice of the largest component) and the same order of
- * floating-point operations, so results agree with SciPy to a few ulps.
+ * floating-point operations, so results agree with SciPy to a few ulps; the
+ * builders take their sines and cosines from pos_sincos.h (within 1 ulp of
+ * libm's, the same bits on every SIMD path: docs/design.md, "Sine and
+ * cosine").  The stacks of Euler angles and rotation vectors have AVX
+ * versions (pos_*_to_tf_n_avx, four transforms in lanes) that give the
+ * bits of the portable loops.
  *
  * Every function is static inline, pure arithmetic on caller-owned memory,
  * safe without the GIL and from any thread.  Those that can fail return a
