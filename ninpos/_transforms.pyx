@@ -30,7 +30,9 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     double POS_ROT_TOL
     void pos_translation(double* out16, const double* t3)
     void pos_about_axis(double* out16, const double* unit_axis3, double angle)
-    void pos_about_axis_sc(double* out16, const double* unit_axis3, double s, double c)
+    void pos_about_axis_n(double* o, const double* unit_axis3, const double* angles,
+                          Py_ssize_t astep, const double* t, Py_ssize_t tstep, long count,
+                          int stream, int simd)
     int pos_unit_axis(double* out3, const double* a3)
     void pos_quat_to_tf(double* out16, const double* q)
     int pos_quat_normalize(double* out4, const double* q, int scalar_first)
@@ -75,10 +77,6 @@ cdef enum:
     R_ROTVEC = 1
     R_EULER = 2
     R_ORTHONORMALIZE = 3
-
-    # Items of a stack whose sines and cosines are computed together: one
-    # pos_sincos_n_simd call per block (a few kB on the stack, in L1).
-    SC_BLOCK = 64
 
 cdef double DEG = M_PI / 180.0
 cdef double RAD = 180.0 / M_PI
@@ -297,11 +295,6 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
     cdef int j, sf = b.scalar_first, naxes = b.naxes, intrinsic = b.intrinsic
     cdef int stream = count >= POS_STREAM_MIN
     cdef int simd = pos_simd_level()
-    cdef Py_ssize_t left, nb
-    # one block's angles, their sines and cosines
-    cdef double half[SC_BLOCK]
-    cdef double sn[SC_BLOCK]
-    cdef double cs[SC_BLOCK]
     cdef int axes[3]
     cdef double axis[3]
     for j in range(3):
@@ -328,20 +321,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
     elif b.kind == B_EULER:
         pos_euler_to_tf_n(o, r, rs, t, ts, count, axes, naxes, intrinsic, scale, stream, simd)
     elif b.kind == B_AXIS:
-        left = count
-        while left > 0:
-            nb = min(SC_BLOCK, left)
-            left -= nb
-            for j in range(nb):
-                half[j] = r[j * rs]
-            pos_sincos_n_simd(half, sn, cs, nb, simd)
-            for j in range(nb):
-                pos_about_axis_sc(m, axis, sn[j], cs[j])
-                _put_t(m, t)
-                pos_store16(o, m, stream)
-                o += 16
-                r += rs
-                t += ts
+        pos_about_axis_n(o, axis, r, rs, t, ts, count, stream, simd)
     elif b.kind == B_MATRIX:
         for i in range(count):
             if pos_rotation_error(r, 3, &err, &det) != POS_STATUS_OK:

@@ -347,36 +347,13 @@ static inline POS_TARGET_AVX void pos_quat4_mul(__m256d* r, const __m256d* p, co
     r[3] = r3;
 }
 
-/* The 4x4s of four quaternions in lanes (pos_quat_to_tf, operation for
-   operation) with translations tx, ty, tz in lanes, stored at o, o + 16,
-   o + 32, o + 48 (streamed when `stream` and o is 32-byte aligned). */
-static inline POS_TARGET_AVX void pos_quat4_to_tf_store(double* o, const __m256d* q,
-                                                        __m256d tx, __m256d ty, __m256d tz,
-                                                        int stream) {
-    const __m256d x = q[0], y = q[1], z = q[2], w = q[3];
-    const __m256d two = _mm256_set1_pd(2.0), sign = _mm256_set1_pd(-0.0);
-    const __m256d x2 = _mm256_mul_pd(x, x), y2 = _mm256_mul_pd(y, y);
-    const __m256d z2 = _mm256_mul_pd(z, z), w2 = _mm256_mul_pd(w, w);
-    const __m256d xy = _mm256_mul_pd(x, y), zw = _mm256_mul_pd(z, w);
-    const __m256d xz = _mm256_mul_pd(x, z), yw = _mm256_mul_pd(y, w);
-    const __m256d yz = _mm256_mul_pd(y, z), xw = _mm256_mul_pd(x, w);
-    const __m256d nx2 = _mm256_xor_pd(x2, sign);
-    __m256d m[12];
-    __m256d t0, t1, t2, t3;
+/* Four transforms whose top 3x4 entries are in lanes (m[e], lane k: entry e
+   of transform k), stored at o, o + 16, o + 32, o + 48 with the last row
+   0 0 0 1 (streamed when `stream` and o is 32-byte aligned). */
+static inline POS_TARGET_AVX void pos_tf4_store(double* o, const __m256d* m, int stream) {
     const __m256d last = _mm256_set_pd(1.0, 0.0, 0.0, 0.0);
+    __m256d t0, t1, t2, t3;
     int r, k;
-    m[0] = _mm256_add_pd(_mm256_sub_pd(_mm256_sub_pd(x2, y2), z2), w2);
-    m[1] = _mm256_mul_pd(two, _mm256_sub_pd(xy, zw));
-    m[2] = _mm256_mul_pd(two, _mm256_add_pd(xz, yw));
-    m[3] = tx;
-    m[4] = _mm256_mul_pd(two, _mm256_add_pd(xy, zw));
-    m[5] = _mm256_add_pd(_mm256_sub_pd(_mm256_add_pd(nx2, y2), z2), w2);
-    m[6] = _mm256_mul_pd(two, _mm256_sub_pd(yz, xw));
-    m[7] = ty;
-    m[8] = _mm256_mul_pd(two, _mm256_sub_pd(xz, yw));
-    m[9] = _mm256_mul_pd(two, _mm256_add_pd(yz, xw));
-    m[10] = _mm256_add_pd(_mm256_add_pd(_mm256_sub_pd(nx2, y2), z2), w2);
-    m[11] = tz;
     stream = stream && ((uintptr_t)o & 31) == 0;
     for (r = 0; r < 3; r++) {
         /* transpose: row r of transform k is lane k of m[4r .. 4r + 3] */
@@ -398,6 +375,36 @@ static inline POS_TARGET_AVX void pos_quat4_to_tf_store(double* o, const __m256d
         if (stream) _mm256_stream_pd(o + 16 * k + 12, last);
         else _mm256_storeu_pd(o + 16 * k + 12, last);
     }
+}
+
+/* The 4x4s of four quaternions in lanes (pos_quat_to_tf, operation for
+   operation) with translations tx, ty, tz in lanes, stored at o, o + 16,
+   o + 32, o + 48 (streamed when `stream` and o is 32-byte aligned). */
+static inline POS_TARGET_AVX void pos_quat4_to_tf_store(double* o, const __m256d* q,
+                                                        __m256d tx, __m256d ty, __m256d tz,
+                                                        int stream) {
+    const __m256d x = q[0], y = q[1], z = q[2], w = q[3];
+    const __m256d two = _mm256_set1_pd(2.0), sign = _mm256_set1_pd(-0.0);
+    const __m256d x2 = _mm256_mul_pd(x, x), y2 = _mm256_mul_pd(y, y);
+    const __m256d z2 = _mm256_mul_pd(z, z), w2 = _mm256_mul_pd(w, w);
+    const __m256d xy = _mm256_mul_pd(x, y), zw = _mm256_mul_pd(z, w);
+    const __m256d xz = _mm256_mul_pd(x, z), yw = _mm256_mul_pd(y, w);
+    const __m256d yz = _mm256_mul_pd(y, z), xw = _mm256_mul_pd(x, w);
+    const __m256d nx2 = _mm256_xor_pd(x2, sign);
+    __m256d m[12];
+    m[0] = _mm256_add_pd(_mm256_sub_pd(_mm256_sub_pd(x2, y2), z2), w2);
+    m[1] = _mm256_mul_pd(two, _mm256_sub_pd(xy, zw));
+    m[2] = _mm256_mul_pd(two, _mm256_add_pd(xz, yw));
+    m[3] = tx;
+    m[4] = _mm256_mul_pd(two, _mm256_add_pd(xy, zw));
+    m[5] = _mm256_add_pd(_mm256_sub_pd(_mm256_add_pd(nx2, y2), z2), w2);
+    m[6] = _mm256_mul_pd(two, _mm256_sub_pd(yz, xw));
+    m[7] = ty;
+    m[8] = _mm256_mul_pd(two, _mm256_sub_pd(xz, yw));
+    m[9] = _mm256_mul_pd(two, _mm256_add_pd(yz, xw));
+    m[10] = _mm256_add_pd(_mm256_add_pd(_mm256_sub_pd(nx2, y2), z2), w2);
+    m[11] = tz;
+    pos_tf4_store(o, m, stream);
 }
 
 /* Lane k: p[k * step + j] (a column of four items of a stack). */
@@ -598,6 +605,108 @@ static inline void pos_rotvec_to_tf_n(double* o, const double* v, ptrdiff_t vste
         for (j = 0; j < nb; j++) {
             pos_rotvec_to_quat_sc(q, v + (i + j) * vstep, ang[j], sn[j], cs[j]);
             pos_quat_to_tf(m, q);
+            if (t != NULL) {
+                m[3] = t[(i + j) * tstep];
+                m[7] = t[(i + j) * tstep + 1];
+                m[11] = t[(i + j) * tstep + 2];
+            }
+            pos_store16(o + 16 * (i + j), m, stream);
+        }
+    }
+}
+
+/* One transform of a stack of angles about a unit axis: pos_about_axis, then
+   the translation t3 (NULL: zero), stored with pos_store16. */
+static inline void pos_about_axis_item(double* o, const double* unit_axis3, double angle,
+                                       const double* t3, int stream) {
+    double m[16];
+    pos_about_axis(m, unit_axis3, angle);
+    if (t3 != NULL) {
+        m[3] = t3[0];
+        m[7] = t3[1];
+        m[11] = t3[2];
+    }
+    pos_store16(o, m, stream);
+}
+
+#if POS_HAVE_AVX_DISPATCH
+/* count rotations by angles[i * astep] about the unit axis (pos_about_axis_item
+   for each, translation t + i * tstep or zero when t is NULL) at o, four at
+   a time in AVX lanes, bit for bit what pos_about_axis_item writes (a group
+   of four with an angle beyond POS_SINCOS_MAX goes through it).
+   pos_stream_end() must follow when `stream`.  Call only after
+   pos_cpu_simd() said AVX. */
+static inline POS_TARGET_AVX void pos_about_axis_n_avx(double* o, const double* unit_axis3,
+                                                       const double* angles, ptrdiff_t astep,
+                                                       const double* t, ptrdiff_t tstep,
+                                                       long count, int stream) {
+    const __m256d lim = _mm256_set1_pd(POS_SINCOS_MAX), zero = _mm256_setzero_pd();
+    const __m256d sign = _mm256_set1_pd(-0.0), one = _mm256_set1_pd(1.0);
+    const __m256d x = _mm256_set1_pd(unit_axis3[0]), y = _mm256_set1_pd(unit_axis3[1]);
+    const __m256d z = _mm256_set1_pd(unit_axis3[2]);
+    long i = 0, k;
+    for (; i + 4 <= count; i += 4) {
+        const __m256d a = pos_gather4(angles + i * astep, astep, 0);
+        __m256d sn, c, v, xv, yv, zv, m[12];
+        if (_mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, a), lim, _CMP_NLE_UQ))) {
+            for (k = i; k < i + 4; k++)
+                pos_about_axis_item(o + 16 * k, unit_axis3, angles[k * astep],
+                                    t == NULL ? NULL : t + k * tstep, stream);
+            continue;
+        }
+        pos_sincos4_avx(a, &sn, &c);
+        /* pos_about_axis_sc in lanes */
+        v = _mm256_sub_pd(one, c);
+        xv = _mm256_mul_pd(x, v);
+        yv = _mm256_mul_pd(y, v);
+        zv = _mm256_mul_pd(z, v);
+        m[0] = _mm256_add_pd(c, _mm256_mul_pd(x, xv));
+        m[1] = _mm256_sub_pd(_mm256_mul_pd(y, xv), _mm256_mul_pd(z, sn));
+        m[2] = _mm256_add_pd(_mm256_mul_pd(z, xv), _mm256_mul_pd(y, sn));
+        m[4] = _mm256_add_pd(_mm256_mul_pd(x, yv), _mm256_mul_pd(z, sn));
+        m[5] = _mm256_add_pd(c, _mm256_mul_pd(y, yv));
+        m[6] = _mm256_sub_pd(_mm256_mul_pd(z, yv), _mm256_mul_pd(x, sn));
+        m[8] = _mm256_sub_pd(_mm256_mul_pd(x, zv), _mm256_mul_pd(y, sn));
+        m[9] = _mm256_add_pd(_mm256_mul_pd(y, zv), _mm256_mul_pd(x, sn));
+        m[10] = _mm256_add_pd(c, _mm256_mul_pd(z, zv));
+        if (t != NULL) {
+            const double* tt = t + i * tstep;
+            m[3] = pos_gather4(tt, tstep, 0);
+            m[7] = pos_gather4(tt, tstep, 1);
+            m[11] = pos_gather4(tt, tstep, 2);
+        } else {
+            m[3] = m[7] = m[11] = zero;
+        }
+        pos_tf4_store(o + 16 * i, m, stream);
+    }
+    for (; i < count; i++)
+        pos_about_axis_item(o + 16 * i, unit_axis3, angles[i * astep],
+                            t == NULL ? NULL : t + i * tstep, stream);
+}
+#endif
+
+/* pos_about_axis_n_avx on the SIMD level `simd`: the same bits on both.  The
+   portable loop takes blocks of POS_EULER_BLOCK angles, whose sines and
+   cosines it computes together. */
+static inline void pos_about_axis_n(double* o, const double* unit_axis3, const double* angles,
+                                    ptrdiff_t astep, const double* t, ptrdiff_t tstep,
+                                    long count, int stream, int simd) {
+    double a[POS_EULER_BLOCK], sn[POS_EULER_BLOCK], cs[POS_EULER_BLOCK], m[16];
+    long i = 0, j, nb;
+#if POS_HAVE_AVX_DISPATCH
+    if (simd >= 1) {
+        pos_about_axis_n_avx(o, unit_axis3, angles, astep, t, tstep, count, stream);
+        return;
+    }
+#else
+    (void)simd;
+#endif
+    for (; i < count; i += nb) {
+        nb = count - i < POS_EULER_BLOCK ? count - i : POS_EULER_BLOCK;
+        for (j = 0; j < nb; j++) a[j] = angles[(i + j) * astep];
+        pos_sincos_n(a, sn, cs, nb);
+        for (j = 0; j < nb; j++) {
+            pos_about_axis_sc(m, unit_axis3, sn[j], cs[j]);
             if (t != NULL) {
                 m[3] = t[(i + j) * tstep];
                 m[7] = t[(i + j) * tstep + 1];
