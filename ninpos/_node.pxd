@@ -19,7 +19,7 @@ cdef extern from "ninpos/src/pos_node.h":
     ctypedef struct pos_history:
         double* stamps        # cap slots; samples in [start, start + n), ascending
         double* tfs           # cap transforms of 16 doubles, slot for slot
-        double* keys          # cap interpolation keys of 4 doubles (pos_sample_key)
+        double* keys          # cap interpolation keys of POS_KEY_WIDTH doubles
         Py_ssize_t start      # slot of the oldest sample
         Py_ssize_t n          # samples held
         Py_ssize_t cap        # slots allocated
@@ -45,6 +45,8 @@ cdef extern from "ninpos/src/pos_history.h":
     enum:
         POS_ERR_EXTRAPOLATION
     const double POS_HISTORY_DEFAULT_CACHE_TIME
+    # doubles a sample's key takes (its quaternion, the span to the next one)
+    const Py_ssize_t POS_KEY_WIDTH
     ctypedef struct pos_hop:
         const double* local   # static transform (n == 0)
         const double* stamps  # n stamps, ascending

@@ -320,7 +320,7 @@ cdef inline void _hop_of(pos_hop* hp, const pos_node* n) noexcept nogil:
     hp.n = h.n
     hp.stamps = h.stamps + h.start
     hp.tfs = h.tfs + 16 * h.start
-    hp.keys = h.keys + 4 * h.start
+    hp.keys = h.keys + POS_KEY_WIDTH * h.start
     hp.oldest = hp.stamps[0]
     hp.newest = hp.stamps[h.n - 1]
 

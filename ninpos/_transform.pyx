@@ -25,6 +25,7 @@ from ninpos._coordsys cimport (
 from ninpos._node cimport (
     POS_ERR_EXTRAPOLATION,
     POS_HOP_BLOCK,
+    POS_KEY_WIDTH,
     node_path,
     pos_hop,
     pos_node,
@@ -210,7 +211,7 @@ cdef int series_plan(pos_series* s, const pos_node* src, const pos_node* dst, in
             return POS_ERR_EXTRAPOLATION
         lo = pos_stamps_upper(hp.stamps, hp.n, tmin) - 1
         hi = min(hp.n, pos_stamps_upper(hp.stamps, hp.n, tmax) + 1)
-        size += 21 * (hi - lo)
+        size += (17 + POS_KEY_WIDTH) * (hi - lo)
     s.store = <double*>PyMem_RawMalloc(max(size, 1) * sizeof(double))
     if s.store == NULL:
         return POS_ERR_NOMEM
@@ -231,9 +232,9 @@ cdef int series_plan(pos_series* s, const pos_node* src, const pos_node* dst, in
         memcpy(p, hp.tfs + 16 * lo, (hi - lo) * 16 * sizeof(double))
         hp.tfs = p
         p += 16 * (hi - lo)
-        memcpy(p, hp.keys + 4 * lo, (hi - lo) * 4 * sizeof(double))
+        memcpy(p, hp.keys + POS_KEY_WIDTH * lo, (hi - lo) * POS_KEY_WIDTH * sizeof(double))
         hp.keys = p
-        p += 4 * (hi - lo)
+        p += POS_KEY_WIDTH * (hi - lo)
         hp.n = hi - lo
         hp.cursor = 0
     return POS_OK

@@ -19,10 +19,10 @@
  *   POS_OFFSET3  translation linear;
  *   POS_AFFINE3  every entry linear.
  *
- * Each sample keeps its rotation as a quaternion (computed once, on
- * insertion), and a walk keeps, per node, what the pair of samples around its
- * last stamp needs (the rotation vector between them), so that a series of
- * sorted stamps only evaluates the slerp itself.
+ * Each sample keeps its rotation as a quaternion and what the pair of it and
+ * the next sample needs (the rotation vector between them, pos_span_of),
+ * both computed on insertion (pos_history_respan), so that a look-up at any
+ * stamp only evaluates the slerp itself.
  *
  * The stamped walk (pos_path_climb) runs over a path of pos_hop records,
  * one per node whose local transform enters the product: a view of a node's
@@ -44,8 +44,9 @@
 struct pos_history {
     double* stamps;        /* cap slots; samples in [start, start + n), ascending */
     double* tfs;           /* cap transforms of 16 doubles, slot for slot */
-    double* keys;          /* cap interpolation keys of 4 doubles, slot for slot
-                              (pos_sample_key: computed once, on insertion) */
+    double* keys;          /* cap interpolation keys of POS_KEY_WIDTH doubles, slot
+                              for slot (pos_sample_key, and the span to the next
+                              sample: computed on insertion) */
     Py_ssize_t start;      /* slot of the oldest sample */
     Py_ssize_t n;          /* samples held */
     Py_ssize_t cap;        /* slots allocated */
@@ -53,6 +54,9 @@ struct pos_history {
 };
 
 #define POS_HISTORY_DEFAULT_CACHE_TIME 10.0
+/* Doubles a sample's key takes: [0, 4) pos_sample_key, [4, 7) pos_span_of
+   this sample and the next one (zero for the newest), [7] unused. */
+#define POS_KEY_WIDTH 8
 #define POS_TWO_PI 6.283185307179586
 
 static inline pos_history* pos_history_new(double cache_time) {
@@ -107,7 +111,8 @@ static inline int pos_history_reserve(pos_history* h) {
     if (h->start > 0 && h->start >= h->n) {
         memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
         memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
-        memmove(h->keys, h->keys + 4 * h->start, (size_t)h->n * 4 * sizeof(double));
+        memmove(h->keys, h->keys + POS_KEY_WIDTH * h->start,
+                (size_t)h->n * POS_KEY_WIDTH * sizeof(double));
         h->start = 0;
         return POS_OK;
     }
@@ -118,7 +123,7 @@ static inline int pos_history_reserve(pos_history* h) {
     m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
     if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
     h->tfs = m;
-    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * 4 * sizeof(double));
+    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * POS_KEY_WIDTH * sizeof(double));
     if (k == NULL) return POS_ERR_NOMEM;
     h->keys = k;
     h->cap = cap;
@@ -148,10 +153,26 @@ static inline void pos_sample_key(int kind, const double* tf, double* key) {
     else if (kind == POS_RIGID2) key[0] = atan2(tf[4], tf[0]);
 }
 
+static inline void pos_span_of(int kind, const double* ka, const double* kb, double* span);
+
+/* The span cached in the key of sample i (slots from h->start), to sample
+   i + 1; zero for the newest.  Nothing for i outside [0, n). */
+static inline void pos_history_respan(pos_history* h, Py_ssize_t i, int kind) {
+    double* key = h->keys + POS_KEY_WIDTH * (h->start + i);
+    if (i < 0 || i >= h->n) return;
+    if (i + 1 < h->n) {
+        pos_span_of(kind, key, key + POS_KEY_WIDTH, key + 4);
+    } else {
+        key[4] = key[5] = key[6] = 0.0;
+    }
+    key[7] = 0.0;
+}
+
 /* Record the sample (t, tf) (t finite, tf checked).  *where says what
    happened: 1 recorded as the newest sample (or replacing it), 0 recorded
    before the newest, -1 not recorded (more than cache_time older than the
-   newest).  POS_ERR_NOMEM leaves the history unchanged. */
+   newest).  The spans of the pairs it is part of are computed again.
+   POS_ERR_NOMEM leaves the history unchanged. */
 static inline int pos_history_insert(pos_history* h, double t, const double* tf, int kind,
                                      int* where) {
     double* s = h->stamps + h->start;
@@ -167,7 +188,9 @@ static inline int pos_history_insert(pos_history* h, double t, const double* tf,
     k = h->n == 0 || t > s[h->n - 1] ? h->n : pos_stamps_upper(s, h->n, t);
     if (k > 0 && s[k - 1] == t) {        /* a sample at an existing stamp replaces it */
         memcpy(h->tfs + 16 * (h->start + k - 1), tf, 16 * sizeof(double));
-        memcpy(h->keys + 4 * (h->start + k - 1), key, 4 * sizeof(double));
+        memcpy(h->keys + POS_KEY_WIDTH * (h->start + k - 1), key, 4 * sizeof(double));
+        pos_history_respan(h, k - 2, kind);
+        pos_history_respan(h, k - 1, kind);
         *where = k == h->n ? 1 : 0;
         return POS_OK;
     }
@@ -178,13 +201,16 @@ static inline int pos_history_insert(pos_history* h, double t, const double* tf,
         memmove(s + k + 1, s + k, (size_t)(h->n - k) * sizeof(double));
         memmove(h->tfs + 16 * (h->start + k + 1), h->tfs + 16 * (h->start + k),
                 (size_t)(h->n - k) * 16 * sizeof(double));
-        memmove(h->keys + 4 * (h->start + k + 1), h->keys + 4 * (h->start + k),
-                (size_t)(h->n - k) * 4 * sizeof(double));
+        memmove(h->keys + POS_KEY_WIDTH * (h->start + k + 1),
+                h->keys + POS_KEY_WIDTH * (h->start + k),
+                (size_t)(h->n - k) * POS_KEY_WIDTH * sizeof(double));
     }
     s[k] = t;
     memcpy(h->tfs + 16 * (h->start + k), tf, 16 * sizeof(double));
-    memcpy(h->keys + 4 * (h->start + k), key, 4 * sizeof(double));
+    memcpy(h->keys + POS_KEY_WIDTH * (h->start + k), key, 4 * sizeof(double));
     h->n += 1;
+    pos_history_respan(h, k - 1, kind);
+    pos_history_respan(h, k, kind);
     if (k == h->n - 1) {
         *where = 1;
         pos_history_prune(h);
@@ -201,14 +227,15 @@ static inline pos_history* pos_history_copy(const pos_history* src) {
     if (h == NULL || src->n == 0) return h;
     h->stamps = (double*)PyMem_RawMalloc((size_t)src->n * sizeof(double));
     h->tfs = (double*)PyMem_RawMalloc((size_t)src->n * 16 * sizeof(double));
-    h->keys = (double*)PyMem_RawMalloc((size_t)src->n * 4 * sizeof(double));
+    h->keys = (double*)PyMem_RawMalloc((size_t)src->n * POS_KEY_WIDTH * sizeof(double));
     if (h->stamps == NULL || h->tfs == NULL || h->keys == NULL) {
         pos_history_free(h);
         return NULL;
     }
     memcpy(h->stamps, src->stamps + src->start, (size_t)src->n * sizeof(double));
     memcpy(h->tfs, src->tfs + 16 * src->start, (size_t)src->n * 16 * sizeof(double));
-    memcpy(h->keys, src->keys + 4 * src->start, (size_t)src->n * 4 * sizeof(double));
+    memcpy(h->keys, src->keys + POS_KEY_WIDTH * src->start,
+           (size_t)src->n * POS_KEY_WIDTH * sizeof(double));
     h->n = h->cap = src->n;
     return h;
 }
@@ -304,7 +331,7 @@ typedef struct pos_hop {
     const double* local;      /* static transform (n == 0) */
     const double* stamps;     /* n stamps, ascending */
     const double* tfs;        /* n transforms, 16 doubles each */
-    const double* keys;       /* n interpolation keys, 4 doubles each */
+    const double* keys;       /* n interpolation keys, POS_KEY_WIDTH doubles each */
     Py_ssize_t n;
     Py_ssize_t cursor;        /* slot of the last look-up: a sorted series walks on */
     Py_ssize_t span_k;        /* the pair (span_k, span_k + 1) span is of, -1: none */
@@ -342,8 +369,8 @@ static inline int pos_hop_locate(pos_hop* hp, double t, int kind, const double**
         *m = hp->tfs + 16 * k;
         return POS_AT_SAMPLE;
     }
-    if (hp->span_k != k) {
-        pos_span_of(kind, hp->keys + 4 * k, hp->keys + 4 * (k + 1), hp->span);
+    if (hp->span_k != k) {                  /* cached in the key (pos_history_respan) */
+        memcpy(hp->span, hp->keys + POS_KEY_WIDTH * k + 4, 3 * sizeof(double));
         hp->span_k = k;
     }
     *kout = k;
@@ -364,7 +391,7 @@ static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* 
     const int where = pos_hop_locate(hp, t, kind, &m, &k);
     if (where == POS_AT_OUTSIDE) return NULL;
     if (where == POS_AT_SAMPLE) return m;
-    pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
+    pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + POS_KEY_WIDTH * k,
                     hp->span, pos_hop_fraction(hp->stamps, k, t), scratch);
     return scratch;
 }
@@ -396,7 +423,7 @@ static inline Py_ssize_t pos_hop_block(pos_hop* hp, const double* t, Py_ssize_t 
         m[j] = scratch + 16 * j;
         frac = pos_hop_fraction(hp->stamps, k, t[j]);
         if (kind != POS_RIGID3) {
-            pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
+            pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + POS_KEY_WIDTH * k,
                             hp->span, frac, scratch + 16 * j);
             continue;
         }
@@ -410,7 +437,7 @@ static inline Py_ssize_t pos_hop_block(pos_hop* hp, const double* t, Py_ssize_t 
     pos_sincos_n_simd(half, sn, cs, (long)ns, simd);
     for (i = 0; i < ns; i++) {
         k = pair[i];
-        pos_slerp_finish(hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k, v + 3 * i,
+        pos_slerp_finish(hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + POS_KEY_WIDTH * k, v + 3 * i,
                          ang[i], sn[i], cs[i], u[i], scratch + 16 * slot[i]);
     }
     return -1;
