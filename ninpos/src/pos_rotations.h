@@ -418,23 +418,28 @@ static inline POS_TARGET_AVX __m256d pos_gather4(const double* p, ptrdiff_t step
    four with a half angle beyond POS_SINCOS_MAX goes through pos_euler_item.
    pos_stream_end() must follow when `stream`.  Call only after
    pos_cpu_simd() said AVX. */
-static inline POS_TARGET_AVX void pos_euler_to_tf_n_avx(double* o, const double* angles,
-                                                        ptrdiff_t astep, const double* t,
-                                                        ptrdiff_t tstep, long count,
-                                                        const int* axes, int n, int intrinsic,
-                                                        double scale, int stream) {
+/* The loop of pos_euler_to_tf_n_avx for n angles a transform; inlined with
+   n a constant (1, 2 or 3), so that the lanes stay in registers. */
+static inline __attribute__((always_inline)) POS_TARGET_AVX void pos_euler_loop_avx(
+        double* o, const double* angles, ptrdiff_t astep, const double* t, ptrdiff_t tstep,
+        long count, const int* axes, const int n, int intrinsic, double scale, int stream) {
     const __m256d lim = _mm256_set1_pd(POS_SINCOS_MAX), sign = _mm256_set1_pd(-0.0);
     const __m256d vscale = _mm256_set1_pd(scale), zero = _mm256_setzero_pd();
+    const __m256d ones = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+    __m256d pick[3][3];          /* pick[j][c]: all ones where axes[j] == c */
     long i = 0, k;
     int j, c;
+    for (j = 0; j < n; j++)
+        for (c = 0; c < 3; c++) pick[j][c] = c == axes[j] ? ones : zero;
     for (; i + 4 <= count; i += 4) {
         const double* a = angles + i * astep;
         __m256d half[3], sn[3], cs[3], q[4], e[4];
         __m256d tx = zero, ty = zero, tz = zero;
         int bad = 0;
         for (j = 0; j < n; j++) {
-            half[j] = _mm256_div_pd(_mm256_mul_pd(pos_gather4(a, astep, j), vscale),
-                                    _mm256_set1_pd(2.0));
+            /* x / 2.0, as the scalar code: times 0.5 is the same exact halving */
+            half[j] = _mm256_mul_pd(_mm256_mul_pd(pos_gather4(a, astep, j), vscale),
+                                    _mm256_set1_pd(0.5));
             bad |= _mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, half[j]), lim,
                                                     _CMP_NLE_UQ));
         }
@@ -445,11 +450,11 @@ static inline POS_TARGET_AVX void pos_euler_to_tf_n_avx(double* o, const double*
             continue;
         }
         for (j = 0; j < n; j++) pos_sincos4_avx(half[j], sn + j, cs + j);
-        /* pos_euler_to_quat_sc in lanes */
+        /* pos_euler_to_quat_sc in lanes (e: sin on its axis, +0.0 elsewhere) */
         q[0] = q[1] = q[2] = zero;
         q[3] = _mm256_set1_pd(1.0);
         for (j = 0; j < n; j++) {
-            for (c = 0; c < 3; c++) e[c] = c == axes[j] ? sn[j] : zero;
+            for (c = 0; c < 3; c++) e[c] = _mm256_and_pd(pick[j][c], sn[j]);
             e[3] = cs[j];
             if (j == 0) {
                 for (c = 0; c < 4; c++) q[c] = e[c];
@@ -470,6 +475,19 @@ static inline POS_TARGET_AVX void pos_euler_to_tf_n_avx(double* o, const double*
     for (; i < count; i++)
         pos_euler_item(o + 16 * i, angles + i * astep, t == NULL ? NULL : t + i * tstep, axes,
                        n, intrinsic, scale, stream);
+}
+
+static inline POS_TARGET_AVX void pos_euler_to_tf_n_avx(double* o, const double* angles,
+                                                        ptrdiff_t astep, const double* t,
+                                                        ptrdiff_t tstep, long count,
+                                                        const int* axes, int n, int intrinsic,
+                                                        double scale, int stream) {
+    if (n == 3)
+        pos_euler_loop_avx(o, angles, astep, t, tstep, count, axes, 3, intrinsic, scale, stream);
+    else if (n == 2)
+        pos_euler_loop_avx(o, angles, astep, t, tstep, count, axes, 2, intrinsic, scale, stream);
+    else
+        pos_euler_loop_avx(o, angles, astep, t, tstep, count, axes, 1, intrinsic, scale, stream);
 }
 #endif
 
@@ -544,11 +562,8 @@ static inline POS_TARGET_AVX void pos_rotvec_to_tf_n_avx(double* o, const double
         /* pos_rotvec_angle, pos_rotvec_to_quat_sc in lanes */
         const __m256d angle = _mm256_sqrt_pd(_mm256_add_pd(
             _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_mul_pd(z, z)));
-        const __m256d half = _mm256_div_pd(angle, _mm256_set1_pd(2.0));
-        const __m256d a2 = _mm256_mul_pd(angle, angle);
-        const __m256d taylor = _mm256_add_pd(
-            _mm256_sub_pd(_mm256_set1_pd(0.5), _mm256_div_pd(a2, _mm256_set1_pd(48.0))),
-            _mm256_div_pd(_mm256_mul_pd(a2, a2), _mm256_set1_pd(3840.0)));
+        const __m256d half = _mm256_mul_pd(angle, _mm256_set1_pd(0.5));   /* angle / 2 */
+        const __m256d small = _mm256_cmp_pd(angle, _mm256_set1_pd(1e-3), _CMP_LE_OQ);
         __m256d sn, cs, scale, q[4];
         __m256d tx = zero, ty = zero, tz = zero;
         if (_mm256_movemask_pd(_mm256_cmp_pd(half, lim, _CMP_NLE_UQ))) {
@@ -558,8 +573,14 @@ static inline POS_TARGET_AVX void pos_rotvec_to_tf_n_avx(double* o, const double
             continue;
         }
         pos_sincos4_avx(half, &sn, &cs);
-        scale = _mm256_blendv_pd(_mm256_div_pd(sn, angle), taylor,
-                                 _mm256_cmp_pd(angle, _mm256_set1_pd(1e-3), _CMP_LE_OQ));
+        scale = _mm256_div_pd(sn, angle);
+        if (_mm256_movemask_pd(small)) {    /* the Taylor series below 1e-3 rad */
+            const __m256d a2 = _mm256_mul_pd(angle, angle);
+            const __m256d taylor = _mm256_add_pd(
+                _mm256_sub_pd(_mm256_set1_pd(0.5), _mm256_div_pd(a2, _mm256_set1_pd(48.0))),
+                _mm256_div_pd(_mm256_mul_pd(a2, a2), _mm256_set1_pd(3840.0)));
+            scale = _mm256_blendv_pd(scale, taylor, small);
+        }
         q[0] = _mm256_mul_pd(x, scale);
         q[1] = _mm256_mul_pd(y, scale);
         q[2] = _mm256_mul_pd(z, scale);
