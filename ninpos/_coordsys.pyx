@@ -25,6 +25,7 @@ from ninpos._kernels cimport (
 )
 from ninpos._node cimport (
     POS_HISTORY_DEFAULT_CACHE_TIME,
+    POS_KEY_WIDTH,
     Node,
     node_attach,
     node_clone,
@@ -333,7 +334,7 @@ cdef int _series_check(Traits tr, const double* t, const double* d, Py_ssize_t T
             if tfs_to != NULL:
                 stamps_to[k] = t[k]
                 pos_store16(tfs_to + 16 * k, d + 16 * k, stream)
-                pos_sample_key(tr.kind, d + 16 * k, keys_to + 4 * k)
+                pos_sample_key(tr.kind, d + 16 * k, keys_to + POS_KEY_WIDTH * k)
     finally:
         if stream and tfs_to != NULL:
             pos_stream_end()
@@ -827,8 +828,9 @@ cdef class Coordsys:
             raise_status(rc, 0, "set_tf_series")
         if pos_series_appends(h, t, T):
             end = h.start + h.n
-            _series_check(tr, t, d, T, h.stamps + end, h.tfs + 16 * end, h.keys + 4 * end)
-            pos_history_append_reserved(h, T)
+            _series_check(tr, t, d, T, h.stamps + end, h.tfs + 16 * end,
+                          h.keys + POS_KEY_WIDTH * end)
+            pos_history_append_reserved(h, T, tr.kind)
         else:
             _series_check(tr, t, d, T, NULL, NULL, NULL)
             rc = pos_history_insert_series(h, t, d, NULL, T, tr.kind, &newest, &recorded)

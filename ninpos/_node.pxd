@@ -19,7 +19,7 @@ cdef extern from "ninpos/src/pos_node.h":
     ctypedef struct pos_history:
         double* stamps        # cap slots; samples in [start, start + n), ascending
         double* tfs           # cap transforms of 16 doubles, slot for slot
-        double* keys          # cap interpolation keys of 4 doubles (pos_sample_key)
+        double* keys          # cap interpolation keys of POS_KEY_WIDTH doubles
         Py_ssize_t start      # slot of the oldest sample
         Py_ssize_t n          # samples held
         Py_ssize_t cap        # slots allocated
@@ -43,6 +43,8 @@ cdef extern from "ninpos/src/pos_node.h":
 # The history of a node and the stamped walk, in C (ninpos/src/pos_history.h).
 cdef extern from "ninpos/src/pos_history.h":
     const double POS_HISTORY_DEFAULT_CACHE_TIME
+    # doubles a sample's key takes (its quaternion, the span to the next one)
+    const Py_ssize_t POS_KEY_WIDTH
     ctypedef struct pos_hop:
         const double* local   # static transform (n == 0)
         const double* stamps  # n stamps, ascending
@@ -65,7 +67,7 @@ cdef extern from "ninpos/src/pos_history.h":
     int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) noexcept nogil
     int pos_series_appends(const pos_history* h, const double* stamps,
                            Py_ssize_t count) noexcept nogil
-    void pos_history_append_reserved(pos_history* h, Py_ssize_t count) noexcept nogil
+    void pos_history_append_reserved(pos_history* h, Py_ssize_t count, int kind) noexcept nogil
     int pos_history_insert_series(pos_history* h, const double* stamps, const double* tfs,
                                   const double* keys, Py_ssize_t count, int kind,
                                   Py_ssize_t* newest, Py_ssize_t* recorded) noexcept nogil
@@ -74,6 +76,12 @@ cdef extern from "ninpos/src/pos_history.h":
     int pos_path_climb(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, double t, int kind,
                        double* ma, double* mb, Py_ssize_t* failed) noexcept nogil
     int pos_path_latest(const pos_hop* hops, Py_ssize_t n, double* t, int* any) noexcept nogil
+    # pos_path_climb at up to POS_HOP_BLOCK stamps at once, bit for bit
+    const Py_ssize_t POS_HOP_BLOCK
+    int pos_path_climb_block(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb, const double* t,
+                             Py_ssize_t n, int kind, int simd, double* ma, double* mb,
+                             double* scratch, Py_ssize_t* failed,
+                             Py_ssize_t* failed_stamp) noexcept nogil
 
 
 cdef class Node:

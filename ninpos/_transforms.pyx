@@ -20,6 +20,7 @@ import warnings
 import numpy as np
 
 from ninpos._kernels cimport POS_RIGID3, tf_check, tf_compose, tf_invert_affine, tf_invert_rigid
+from ninpos._node cimport pos_simd_level
 from ninpos.traits cimport is_plain_f64, new_f64, real_dtype
 
 cnp.import_array()
@@ -29,13 +30,21 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     double POS_ROT_TOL
     void pos_translation(double* out16, const double* t3)
     void pos_about_axis(double* out16, const double* unit_axis3, double angle)
+    void pos_about_axis_n(double* o, const double* unit_axis3, const double* angles,
+                          Py_ssize_t astep, const double* t, Py_ssize_t tstep, long count,
+                          int stream, int simd)
     int pos_unit_axis(double* out3, const double* a3)
     void pos_quat_to_tf(double* out16, const double* q)
     int pos_quat_normalize(double* out4, const double* q, int scalar_first)
     int pos_quat_any_to_tf(double* out16, const double* q, int scalar_first)
     void pos_rotvec_to_tf(double* out16, const double* v)
+    void pos_rotvec_to_tf_n(double* o, const double* v, Py_ssize_t vstep, const double* t,
+                            Py_ssize_t tstep, long count, int stream, int simd)
     void pos_euler_to_tf(double* out16, const double* angles, const int* axes, int n,
                          int intrinsic, double scale)
+    void pos_euler_to_tf_n(double* o, const double* angles, Py_ssize_t astep,
+                           const double* t, Py_ssize_t tstep, long count, const int* axes,
+                           int n, int intrinsic, double scale, int stream, int simd)
     int pos_check_finite(const double* p, long n)
     int pos_check_last_row(const double* m, int dim)
     int pos_rotation_error(const double* m, int stride, double* err, double* det)
@@ -46,6 +55,12 @@ cdef extern from "ninpos/src/pos_rotations.h" nogil:
     Py_ssize_t POS_STREAM_MIN
     void pos_store16(double* dst, const double* src, int stream)
     void pos_stream_end()
+
+# sin and cos of many angles at once, the same bits on every SIMD level
+cdef extern from "ninpos/src/pos_sincos.h" nogil:
+    double POS_SINCOS_MAX
+    void pos_sincos(double x, double* s, double* c)
+    void pos_sincos_n_simd(const double* x, double* s, double* c, long n, int simd)
 
 
 # What one loop builds (``_build``) or reads (``_read``).
@@ -279,6 +294,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
     cdef double err, det, scale = b.scale
     cdef int j, sf = b.scalar_first, naxes = b.naxes, intrinsic = b.intrinsic
     cdef int stream = count >= POS_STREAM_MIN
+    cdef int simd = pos_simd_level()
     cdef int axes[3]
     cdef double axis[3]
     for j in range(3):
@@ -291,13 +307,7 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             o += 16
             t += ts
     elif b.kind == B_ROTVEC:
-        for _i in range(count):
-            pos_rotvec_to_tf(m, r)
-            _put_t(m, t)
-            pos_store16(o, m, stream)
-            o += 16
-            r += rs
-            t += ts
+        pos_rotvec_to_tf_n(o, r, rs, t, ts, count, stream, simd)
     elif b.kind == B_QUAT:
         for i in range(count):
             if pos_quat_any_to_tf(m, r, sf) != POS_STATUS_OK:
@@ -309,21 +319,9 @@ cdef Py_ssize_t _build_loop(double* out, Py_ssize_t count, build_t* b) noexcept 
             r += rs
             t += ts
     elif b.kind == B_EULER:
-        for _i in range(count):
-            pos_euler_to_tf(m, r, axes, naxes, intrinsic, scale)
-            _put_t(m, t)
-            pos_store16(o, m, stream)
-            o += 16
-            r += rs
-            t += ts
+        pos_euler_to_tf_n(o, r, rs, t, ts, count, axes, naxes, intrinsic, scale, stream, simd)
     elif b.kind == B_AXIS:
-        for _i in range(count):
-            pos_about_axis(m, axis, r[0])
-            _put_t(m, t)
-            pos_store16(o, m, stream)
-            o += 16
-            r += rs
-            t += ts
+        pos_about_axis_n(o, axis, r, rs, t, ts, count, stream, simd)
     elif b.kind == B_MATRIX:
         for i in range(count):
             if pos_rotation_error(r, 3, &err, &det) != POS_STATUS_OK:
@@ -1381,3 +1379,28 @@ def invert(tf):
     if bad >= 0:
         raise ValueError(f"{_item('tf', n, bad)} is singular; it has no inverse")
     return out
+
+
+# --------------------------------------------------------------------------- #
+# Private: the sine and cosine kernel, for the tests
+# --------------------------------------------------------------------------- #
+
+def _sincos(x):
+    """``(sin(x), cos(x))`` by ``ninpos/src/pos_sincos.h`` on the current SIMD
+    level (``ninpos._node._set_simd``), for a 1-D array of float64.
+
+    The kernel of the builders and of the slerp (docs/design.md, "Sine and
+    cosine"); private, for the tests.
+    """
+    cdef cnp.ndarray a = np.ascontiguousarray(x, dtype=np.float64)
+    if cnp.PyArray_NDIM(a) != 1:
+        raise ValueError(f"x must be 1-D, got shape {(<object>a).shape}")
+    cdef Py_ssize_t dims[1]
+    dims[0] = cnp.PyArray_DIMS(a)[0]
+    cdef cnp.ndarray s = new_f64(1, dims)
+    cdef cnp.ndarray c = new_f64(1, dims)
+    cdef int simd = pos_simd_level()
+    with nogil:
+        pos_sincos_n_simd(<const double*>cnp.PyArray_DATA(a), <double*>cnp.PyArray_DATA(s),
+                          <double*>cnp.PyArray_DATA(c), <long>dims[0], simd)
+    return s, c

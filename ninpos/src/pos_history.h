@@ -19,10 +19,10 @@
  *   POS_OFFSET3  translation linear;
  *   POS_AFFINE3  every entry linear.
  *
- * Each sample keeps its rotation as a quaternion (computed once, on
- * insertion), and a walk keeps, per node, what the pair of samples around its
- * last stamp needs (the rotation vector between them), so that a series of
- * sorted stamps only evaluates the slerp itself.
+ * Each sample keeps its rotation as a quaternion and what the pair of it and
+ * the next sample needs (the rotation vector between them, pos_span_of),
+ * both computed on insertion (pos_history_respan), so that a look-up at any
+ * stamp only evaluates the slerp itself.
  *
  * The stamped walk (pos_path_climb) runs over a path of pos_hop records,
  * one per node whose local transform enters the product: a view of a node's
@@ -39,12 +39,14 @@
 #include "pos_status.h"
 #include "pos_walk.h"
 #include "pos_rotations.h"
+#include "pos_sincos.h"
 
 struct pos_history {
     double* stamps;        /* cap slots; samples in [start, start + n), ascending */
     double* tfs;           /* cap transforms of 16 doubles, slot for slot */
-    double* keys;          /* cap interpolation keys of 4 doubles, slot for slot
-                              (pos_sample_key: computed once, on insertion) */
+    double* keys;          /* cap interpolation keys of POS_KEY_WIDTH doubles, slot
+                              for slot (pos_sample_key, and the span to the next
+                              sample: computed on insertion) */
     Py_ssize_t start;      /* slot of the oldest sample */
     Py_ssize_t n;          /* samples held */
     Py_ssize_t cap;        /* slots allocated */
@@ -52,6 +54,9 @@ struct pos_history {
 };
 
 #define POS_HISTORY_DEFAULT_CACHE_TIME 10.0
+/* Doubles a sample's key takes: [0, 4) pos_sample_key, [4, 7) pos_span_of
+   this sample and the next one (zero for the newest), [7] unused. */
+#define POS_KEY_WIDTH 8
 #define POS_TWO_PI 6.283185307179586
 
 static inline pos_history* pos_history_new(double cache_time) {
@@ -106,7 +111,8 @@ static inline int pos_history_reserve(pos_history* h) {
     if (h->start > 0 && h->start >= h->n) {
         memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
         memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
-        memmove(h->keys, h->keys + 4 * h->start, (size_t)h->n * 4 * sizeof(double));
+        memmove(h->keys, h->keys + POS_KEY_WIDTH * h->start,
+                (size_t)h->n * POS_KEY_WIDTH * sizeof(double));
         h->start = 0;
         return POS_OK;
     }
@@ -117,7 +123,7 @@ static inline int pos_history_reserve(pos_history* h) {
     m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
     if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
     h->tfs = m;
-    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * 4 * sizeof(double));
+    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * POS_KEY_WIDTH * sizeof(double));
     if (k == NULL) return POS_ERR_NOMEM;
     h->keys = k;
     h->cap = cap;
@@ -147,10 +153,26 @@ static inline void pos_sample_key(int kind, const double* tf, double* key) {
     else if (kind == POS_RIGID2) key[0] = atan2(tf[4], tf[0]);
 }
 
+static inline void pos_span_of(int kind, const double* ka, const double* kb, double* span);
+
+/* The span cached in the key of sample i (slots from h->start), to sample
+   i + 1; zero for the newest.  Nothing for i outside [0, n). */
+static inline void pos_history_respan(pos_history* h, Py_ssize_t i, int kind) {
+    double* key = h->keys + POS_KEY_WIDTH * (h->start + i);
+    if (i < 0 || i >= h->n) return;
+    if (i + 1 < h->n) {
+        pos_span_of(kind, key, key + POS_KEY_WIDTH, key + 4);
+    } else {
+        key[4] = key[5] = key[6] = 0.0;
+    }
+    key[7] = 0.0;
+}
+
 /* Record the sample (t, tf) (t finite, tf checked).  *where says what
    happened: 1 recorded as the newest sample (or replacing it), 0 recorded
    before the newest, -1 not recorded (more than cache_time older than the
-   newest).  POS_ERR_NOMEM leaves the history unchanged. */
+   newest).  The spans of the pairs it is part of are computed again.
+   POS_ERR_NOMEM leaves the history unchanged. */
 static inline int pos_history_insert(pos_history* h, double t, const double* tf, int kind,
                                      int* where) {
     double* s = h->stamps + h->start;
@@ -166,7 +188,9 @@ static inline int pos_history_insert(pos_history* h, double t, const double* tf,
     k = h->n == 0 || t > s[h->n - 1] ? h->n : pos_stamps_upper(s, h->n, t);
     if (k > 0 && s[k - 1] == t) {        /* a sample at an existing stamp replaces it */
         memcpy(h->tfs + 16 * (h->start + k - 1), tf, 16 * sizeof(double));
-        memcpy(h->keys + 4 * (h->start + k - 1), key, 4 * sizeof(double));
+        memcpy(h->keys + POS_KEY_WIDTH * (h->start + k - 1), key, 4 * sizeof(double));
+        pos_history_respan(h, k - 2, kind);
+        pos_history_respan(h, k - 1, kind);
         *where = k == h->n ? 1 : 0;
         return POS_OK;
     }
@@ -177,13 +201,16 @@ static inline int pos_history_insert(pos_history* h, double t, const double* tf,
         memmove(s + k + 1, s + k, (size_t)(h->n - k) * sizeof(double));
         memmove(h->tfs + 16 * (h->start + k + 1), h->tfs + 16 * (h->start + k),
                 (size_t)(h->n - k) * 16 * sizeof(double));
-        memmove(h->keys + 4 * (h->start + k + 1), h->keys + 4 * (h->start + k),
-                (size_t)(h->n - k) * 4 * sizeof(double));
+        memmove(h->keys + POS_KEY_WIDTH * (h->start + k + 1),
+                h->keys + POS_KEY_WIDTH * (h->start + k),
+                (size_t)(h->n - k) * POS_KEY_WIDTH * sizeof(double));
     }
     s[k] = t;
     memcpy(h->tfs + 16 * (h->start + k), tf, 16 * sizeof(double));
-    memcpy(h->keys + 4 * (h->start + k), key, 4 * sizeof(double));
+    memcpy(h->keys + POS_KEY_WIDTH * (h->start + k), key, 4 * sizeof(double));
     h->n += 1;
+    pos_history_respan(h, k - 1, kind);
+    pos_history_respan(h, k, kind);
     if (k == h->n - 1) {
         *where = 1;
         pos_history_prune(h);
@@ -200,14 +227,15 @@ static inline pos_history* pos_history_copy(const pos_history* src) {
     if (h == NULL || src->n == 0) return h;
     h->stamps = (double*)PyMem_RawMalloc((size_t)src->n * sizeof(double));
     h->tfs = (double*)PyMem_RawMalloc((size_t)src->n * 16 * sizeof(double));
-    h->keys = (double*)PyMem_RawMalloc((size_t)src->n * 4 * sizeof(double));
+    h->keys = (double*)PyMem_RawMalloc((size_t)src->n * POS_KEY_WIDTH * sizeof(double));
     if (h->stamps == NULL || h->tfs == NULL || h->keys == NULL) {
         pos_history_free(h);
         return NULL;
     }
     memcpy(h->stamps, src->stamps + src->start, (size_t)src->n * sizeof(double));
     memcpy(h->tfs, src->tfs + 16 * src->start, (size_t)src->n * 16 * sizeof(double));
-    memcpy(h->keys, src->keys + 4 * src->start, (size_t)src->n * 4 * sizeof(double));
+    memcpy(h->keys, src->keys + POS_KEY_WIDTH * src->start,
+           (size_t)src->n * POS_KEY_WIDTH * sizeof(double));
     h->n = h->cap = src->n;
     return h;
 }
@@ -233,6 +261,35 @@ static inline void pos_span_of(int kind, const double* ka, const double* kb, dou
     }
 }
 
+/* The translation of out, a fraction u of the way from a's to b's. */
+static inline void pos_interp_translation(const double* a, const double* b, double u,
+                                          double* out) {
+    int i;
+    for (i = 0; i < 3; i++) out[4 * i + 3] = a[4 * i + 3] + u * (b[4 * i + 3] - a[4 * i + 3]);
+}
+
+/* The rotation vector of a Rigid3 interpolation, v = u * span, and its angle
+   |v| (pos_rotvec_angle): the slerp needs the sine and cosine of half of it. */
+static inline double pos_slerp_rotvec(const double* span, double u, double* v) {
+    v[0] = u * span[0];
+    v[1] = u * span[1];
+    v[2] = u * span[2];
+    return pos_rotvec_angle(v);
+}
+
+/* The Rigid3 interpolation from a to b given v, its angle (pos_slerp_rotvec)
+   and the sine s and cosine c of half the angle: r0 * exp(v) with the
+   translation linear. */
+static inline void pos_slerp_finish(const double* a, const double* b, const double* ka,
+                                    const double* v, double angle, double s, double c,
+                                    double u, double* out) {
+    double dq[4], q[4];
+    pos_rotvec_to_quat_sc(dq, v, angle, s, c);
+    pos_quat_mul(q, ka, dq);
+    pos_quat_to_tf(out, q);
+    pos_interp_translation(a, b, u, out);
+}
+
 /* out = the transform a fraction u (0 < u < 1) of the way from a to b (ka:
    a's key, span: pos_span_of the pair).  Rigid3: r0 * exp(u * log(r0^-1 r1))
    with the translation linear, as SciPy's Slerp. */
@@ -247,23 +304,23 @@ static inline void pos_interp_span(int kind, const double* a, const double* b,
         return;
     }
     if (kind == POS_RIGID3) {
-        double v[3], dq[4], q[4];
-        v[0] = u * span[0];
-        v[1] = u * span[1];
-        v[2] = u * span[2];
-        pos_rotvec_to_quat(dq, v);
-        pos_quat_mul(q, ka, dq);
-        pos_quat_to_tf(out, q);
-    } else if (kind == POS_RIGID2) {
-        const double ang = ka[0] + u * span[0];
+        double v[3], sn, cs;
+        const double angle = pos_slerp_rotvec(span, u, v);
+        pos_sincos(angle / 2, &sn, &cs);
+        pos_slerp_finish(a, b, ka, v, angle, sn, cs, u, out);
+        return;
+    }
+    if (kind == POS_RIGID2) {
+        double sn, cs;
+        pos_sincos(ka[0] + u * span[0], &sn, &cs);
         pos_walk_identity(out);
-        out[0] = out[5] = cos(ang);
-        out[4] = sin(ang);
+        out[0] = out[5] = cs;
+        out[4] = sn;
         out[1] = -out[4];
     } else {                                /* POS_OFFSET3: the rotation is I */
         pos_walk_identity(out);
     }
-    for (i = 0; i < 3; i++) out[4 * i + 3] = a[4 * i + 3] + u * (b[4 * i + 3] - a[4 * i + 3]);
+    pos_interp_translation(a, b, u, out);
 }
 
 /* The fraction (t - t0) / (t1 - t0) of the way from t0 to t1 (t0 < t < t1, all
@@ -288,7 +345,7 @@ typedef struct pos_hop {
     const double* local;      /* static transform (n == 0) */
     const double* stamps;     /* n stamps, ascending */
     const double* tfs;        /* n transforms, 16 doubles each */
-    const double* keys;       /* n interpolation keys, 4 doubles each */
+    const double* keys;       /* n interpolation keys, POS_KEY_WIDTH doubles each */
     Py_ssize_t n;
     Py_ssize_t cursor;        /* slot of the last look-up: a sorted series walks on */
     Py_ssize_t span_k;        /* the pair (span_k, span_k + 1) span is of, -1: none */
@@ -296,30 +353,148 @@ typedef struct pos_hop {
     double oldest, newest;    /* the range the node holds (of the whole history) */
 } pos_hop;
 
-/* The hop's transform at t: a pointer to a sample or the static transform,
-   or the interpolation written into scratch; NULL when t is outside
-   [oldest, newest] of its samples (t compared with what the hop holds). */
-static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) {
+/* Where t falls in a hop (pos_hop_locate). */
+enum {
+    POS_AT_OUTSIDE = 0,       /* outside [oldest, newest] of what the hop holds */
+    POS_AT_SAMPLE = 1,        /* *m: the sample at t, or the static transform */
+    POS_AT_SPAN = 2           /* inside the pair (*k, *k + 1); hp->span is of it */
+};
+
+/* Find t in the hop's samples: forward from the cursor for sorted stamps
+   (amortised O(1)), else a binary search; the cursor follows, and the span
+   is computed when the pair changes. */
+static inline int pos_hop_locate(pos_hop* hp, double t, int kind, const double** m,
+                                 Py_ssize_t* kout) {
     Py_ssize_t k = hp->cursor;
     const double* s = hp->stamps;
-    if (hp->n == 0) return hp->local;
-    if (t < s[0] || t > s[hp->n - 1]) return NULL;
-    /* k: the last slot with s[k] <= t.  Forward from the cursor for sorted
-       stamps (amortised O(1)), else a binary search. */
+    if (hp->n == 0) {
+        *m = hp->local;
+        return POS_AT_SAMPLE;
+    }
+    if (t < s[0] || t > s[hp->n - 1]) return POS_AT_OUTSIDE;
+    /* k: the last slot with s[k] <= t */
     if (k < 0 || k >= hp->n || s[k] > t) {
         k = pos_stamps_upper(s, hp->n, t) - 1;
     } else {
         while (k + 1 < hp->n && s[k + 1] <= t) k += 1;
     }
     hp->cursor = k;
-    if (s[k] == t) return hp->tfs + 16 * k;
-    if (hp->span_k != k) {
-        pos_span_of(kind, hp->keys + 4 * k, hp->keys + 4 * (k + 1), hp->span);
+    if (s[k] == t) {
+        *m = hp->tfs + 16 * k;
+        return POS_AT_SAMPLE;
+    }
+    if (hp->span_k != k) {                  /* cached in the key (pos_history_respan) */
+        memcpy(hp->span, hp->keys + POS_KEY_WIDTH * k + 4, 3 * sizeof(double));
         hp->span_k = k;
     }
-    pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + 4 * k,
-                    hp->span, pos_stamp_fraction(s[k], t, s[k + 1]), scratch);
+    *kout = k;
+    return POS_AT_SPAN;
+}
+
+/* The fraction of the way from stamp s[k] to s[k + 1] at which t lies
+   (pos_stamp_fraction: safe where the difference of the stamps overflows). */
+static inline double pos_hop_fraction(const double* s, Py_ssize_t k, double t) {
+    return pos_stamp_fraction(s[k], t, s[k + 1]);
+}
+
+/* The hop's transform at t: a pointer to a sample or the static transform,
+   or the interpolation written into scratch; NULL when t is outside
+   [oldest, newest] of its samples (t compared with what the hop holds). */
+static inline const double* pos_hop_at(pos_hop* hp, double t, int kind, double* scratch) {
+    const double* m = NULL;
+    Py_ssize_t k = 0;
+    const int where = pos_hop_locate(hp, t, kind, &m, &k);
+    if (where == POS_AT_OUTSIDE) return NULL;
+    if (where == POS_AT_SAMPLE) return m;
+    pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + POS_KEY_WIDTH * k,
+                    hp->span, pos_hop_fraction(hp->stamps, k, t), scratch);
     return scratch;
+}
+
+/* Most stamps one pos_hop_block or pos_path_climb_block call takes. */
+#define POS_HOP_BLOCK 64
+
+/* pos_hop_at at n <= POS_HOP_BLOCK stamps t[0 .. n), in order: m[j] is the
+   hop's transform at t[j] (a sample, the static transform, or the
+   interpolation written into scratch + 16 j; scratch holds 16 *
+   POS_HOP_BLOCK doubles), bit for bit what pos_hop_at gives.  The sines and
+   cosines of the Rigid3 slerps are computed together (pos_sincos_n_simd on
+   SIMD level simd).  Returns -1, or the first j whose stamp the hop holds
+   no data at (m is then unspecified). */
+static inline Py_ssize_t pos_hop_block(pos_hop* hp, const double* t, Py_ssize_t n, int kind,
+                                       int simd, double* scratch, const double** m) {
+    Py_ssize_t slot[POS_HOP_BLOCK];     /* the stamp of each slerp */
+    Py_ssize_t pair[POS_HOP_BLOCK];     /* its pair of samples (k, k + 1) */
+    double u[POS_HOP_BLOCK];            /* its fraction of the way */
+    double v[3 * POS_HOP_BLOCK];        /* its rotation vector u * span */
+    double ang[POS_HOP_BLOCK];          /* |v| */
+    double half[POS_HOP_BLOCK], sn[POS_HOP_BLOCK], cs[POS_HOP_BLOCK];
+    Py_ssize_t j, i, k = 0, ns = 0;
+    for (j = 0; j < n; j++) {
+        const int where = pos_hop_locate(hp, t[j], kind, m + j, &k);
+        double frac;
+        if (where == POS_AT_OUTSIDE) return j;
+        if (where == POS_AT_SAMPLE) continue;
+        m[j] = scratch + 16 * j;
+        frac = pos_hop_fraction(hp->stamps, k, t[j]);
+        if (kind != POS_RIGID3) {
+            pos_interp_span(kind, hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + POS_KEY_WIDTH * k,
+                            hp->span, frac, scratch + 16 * j);
+            continue;
+        }
+        slot[ns] = j;
+        pair[ns] = k;
+        u[ns] = frac;
+        ang[ns] = pos_slerp_rotvec(hp->span, frac, v + 3 * ns);   /* the span of k */
+        half[ns] = ang[ns] / 2;
+        ns += 1;
+    }
+    pos_sincos_n_simd(half, sn, cs, (long)ns, simd);
+    for (i = 0; i < ns; i++) {
+        k = pair[i];
+        pos_slerp_finish(hp->tfs + 16 * k, hp->tfs + 16 * (k + 1), hp->keys + POS_KEY_WIDTH * k, v + 3 * i,
+                         ang[i], sn[i], cs[i], u[i], scratch + 16 * slot[i]);
+    }
+    return -1;
+}
+
+/* pos_path_climb at n <= POS_HOP_BLOCK stamps t[0 .. n): ma + 16 j and
+   mb + 16 j are what pos_path_climb writes for t[j], bit for bit (the same
+   products in the same order; the running products wait in ma and mb
+   between hops).  scratch: 16 * POS_HOP_BLOCK doubles.
+   POS_ERR_EXTRAPOLATION when a hop holds no data at a stamp (*failed = the
+   hop, *failed_stamp = j); ma and mb are then unspecified. */
+static inline int pos_path_climb_block(pos_hop* hops, Py_ssize_t na, Py_ssize_t nb,
+                                       const double* t, Py_ssize_t n, int kind, int simd,
+                                       double* ma, double* mb, double* scratch,
+                                       Py_ssize_t* failed, Py_ssize_t* failed_stamp) {
+    const double* m[POS_HOP_BLOCK];
+    double id[16];
+    double* acc_out;
+    pos_acc acc;
+    Py_ssize_t i, j, side, lo, hi, bad;
+    pos_walk_identity(id);
+    for (side = 0; side < 2; side++) {
+        lo = side == 0 ? 0 : na;
+        hi = side == 0 ? na : na + nb;
+        acc_out = side == 0 ? ma : mb;
+        pos_acc_load(&acc, id);
+        for (j = 0; j < n; j++) pos_acc_store(acc_out + 16 * j, &acc);
+        for (i = lo; i < hi; i++) {
+            bad = pos_hop_block(hops + i, t, n, kind, simd, scratch, m);
+            if (bad >= 0) {
+                *failed = i;
+                *failed_stamp = bad;
+                return POS_ERR_EXTRAPOLATION;
+            }
+            for (j = 0; j < n; j++) {
+                pos_acc_load(&acc, acc_out + 16 * j);
+                pos_acc_lmul(&acc, m[j]);
+                pos_acc_store(acc_out + 16 * j, &acc);
+            }
+        }
+    }
+    return POS_OK;
 }
 
 /* The stamped walk at t over a path of na + nb hops: hops[0 .. na) from the
@@ -386,7 +561,8 @@ static inline int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) {
     if (h->start > 0) {
         memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
         memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
-        memmove(h->keys, h->keys + 4 * h->start, (size_t)h->n * 4 * sizeof(double));
+        memmove(h->keys, h->keys + POS_KEY_WIDTH * h->start,
+                (size_t)h->n * POS_KEY_WIDTH * sizeof(double));
         h->start = 0;
         if (need <= h->cap) return POS_OK;
     }
@@ -397,21 +573,32 @@ static inline int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) {
     m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
     if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
     h->tfs = m;
-    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * 4 * sizeof(double));
+    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * POS_KEY_WIDTH * sizeof(double));
     if (k == NULL) return POS_ERR_NOMEM;
     h->keys = k;
     h->cap = cap;
     return POS_OK;
 }
 
+/* The spans cached in the keys of samples first - 1 .. last (see
+   pos_history_respan): after samples first .. last were appended. */
+static inline void pos_history_respan_range(pos_history* h, Py_ssize_t first,
+                                            Py_ssize_t last, int kind) {
+    Py_ssize_t i;
+    for (i = first - 1; i <= last; i++) pos_history_respan(h, i, kind);
+}
+
 /* The count samples the caller wrote into the reserved room (slots start + n
-   .. start + n + count of stamps, tfs and keys, after
+   .. start + n + count of stamps, tfs and keys (the first 4 doubles of each
+   POS_KEY_WIDTH: pos_sample_key), after
    pos_history_reserve_n(h, count); stamps ascending strictly from after the
    newest, pos_series_appends) join the history: what count appending
    insertions would leave, pruning included (one prune: it is monotone in
    the newest stamp). */
-static inline void pos_history_append_reserved(pos_history* h, Py_ssize_t count) {
+static inline void pos_history_append_reserved(pos_history* h, Py_ssize_t count, int kind) {
+    const Py_ssize_t first = h->n;
     h->n += count;
+    pos_history_respan_range(h, first, h->n - 1, kind);
     pos_history_prune(h);
 }
 
@@ -433,9 +620,7 @@ static inline int pos_series_appends(const pos_history* h, const double* stamps,
    when none: the node's present transform follows that sample, as set_tf
    makes it.  *recorded = the samples recorded (not refused as too old).
    keys, when not NULL, holds the pos_sample_key of each transform (4
-   doubles each, computed by the caller while it checked them); it may be
-   the reserved room itself, h->keys + 4 (start + n), after
-   pos_history_reserve_n(h, count): no copy then.
+   doubles each, computed by the caller while it checked them).
    Room is reserved first, so POS_ERR_NOMEM leaves the samples unchanged and
    nothing fails later. */
 static inline int pos_history_insert_series(pos_history* h, const double* stamps,
@@ -452,15 +637,16 @@ static inline int pos_history_insert_series(pos_history* h, const double* stamps
            append and prune; pruning is monotone in the newest stamp, so one
            prune at the end drops exactly what the insertions would have. */
         const Py_ssize_t end = h->start + h->n;
+        const Py_ssize_t first = h->n;
         memcpy(h->stamps + end, stamps, (size_t)count * sizeof(double));
         memcpy(h->tfs + 16 * end, tfs, (size_t)count * 16 * sizeof(double));
-        if (keys == h->keys + 4 * end)
-            ;                             /* computed in place, in the reserved room */
-        else if (keys != NULL)
-            memcpy(h->keys + 4 * end, keys, (size_t)count * 4 * sizeof(double));
-        else
-            for (i = 0; i < count; i++) pos_sample_key(kind, tfs + 16 * i, h->keys + 4 * (end + i));
+        for (i = 0; i < count; i++) {
+            double* key = h->keys + POS_KEY_WIDTH * (end + i);
+            if (keys != NULL) memcpy(key, keys + 4 * i, 4 * sizeof(double));
+            else pos_sample_key(kind, tfs + 16 * i, key);
+        }
         h->n += count;
+        pos_history_respan_range(h, first, h->n - 1, kind);
         pos_history_prune(h);
         *newest = count - 1;
         *recorded = count;
