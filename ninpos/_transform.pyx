@@ -26,7 +26,6 @@ from ninpos._node cimport (
     POS_HOP_BLOCK,
     POS_KEY_WIDTH,
     Node,
-    node_map_at,
     node_path,
     pos_hop,
     pos_node,
