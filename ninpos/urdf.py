@@ -27,6 +27,7 @@ import re
 import site
 import sys
 import sysconfig
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -652,13 +653,20 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         parent joints, a cycle, no root or several roots, a zero axis on a
         moving joint, ``<limit>`` with ``lower > upper``, a non-numeric or
         non-finite attribute (mimic ``multiplier`` and ``offset``
-        included), a mimic of an unknown joint, of a mimic, of a fixed,
-        floating or planar joint, or a mimic on a joint that does not move.
+        included), a mimic of a mimic (chains and cycles), of a fixed,
+        floating or planar joint, or a mimic on a floating or planar joint.
     TypeError
         ``source`` is neither a path nor a string; ``parent`` is not a
         Rigid3 frame.
     FileNotFoundError
         A path that does not exist.
+
+    Warns
+    -----
+    UserWarning
+        A ``<mimic>`` that urdfdom (and so Pinocchio) ignores is ignored,
+        with a warning naming the joint: one on a fixed joint, and one naming
+        a joint that does not exist (the joint then has a value of its own).
 
     Notes
     -----
@@ -732,13 +740,37 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
     if len(order) != len(links):
         cyc = [name for name in links if name not in set(order)]
         raise ValueError(f"{where}: a cycle of joints through links {', '.join(map(repr, cyc))}")
+    joints = _resolve_mimics(joints, where)
+    # Links in document order, parents before children: the registry order.
+    doc_order = _parents_first(links, roots[0], parent_joint)
+    model = Model.__new__(Model)
+    model._build(robot_name, roots[0], doc_order, tuple(joints), parent)
+    return model
+
+
+def _resolve_mimics(joints: list[Joint], where: str) -> list[Joint]:
+    """The joints with the ``<mimic>`` elements urdfdom (and so Pinocchio)
+    ignores dropped, each with a ``UserWarning`` naming the joint: a mimic on
+    a fixed joint (it has no value to follow with), and a mimic naming a
+    joint that does not exist.  What stays is checked: a mimic of a mimic
+    (chains and cycles), of a fixed, floating or planar joint, or on a
+    floating or planar joint, is refused (``ValueError``)."""
     by_name = {j.name: j for j in joints}
+    out: list[Joint] = []
     for j in joints:
+        if j.mimic is not None and (j.type == "fixed" or j.mimic[0] not in by_name):
+            why = ("it is fixed" if j.type == "fixed"
+                   else f"joint {j.mimic[0]!r} does not exist")
+            warnings.warn(f"{where}: joint {j.name!r}: <mimic joint={j.mimic[0]!r}> "
+                          f"ignored: {why}", UserWarning, stacklevel=3)
+            j = Joint(j.name, j.type, j.parent, j.child, j.origin, j.axis, j.lower,
+                      j.upper, None)
+        out.append(j)
+    by_name = {j.name: j for j in out}
+    for j in out:
         if j.mimic is None:
             continue
-        ref = by_name.get(j.mimic[0])
-        if ref is None:
-            raise ValueError(f"{where}: joint {j.name!r} mimics unknown joint {j.mimic[0]!r}")
+        ref = by_name[j.mimic[0]]
         if j.type not in _MOVING:
             raise ValueError(f"{where}: joint {j.name!r} is {j.type}: it cannot mimic")
         if ref.mimic is not None:
@@ -746,11 +778,7 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
                              f"(chains and cycles of mimics are refused)")
         if ref.type in _NO_MIMIC_TARGET:
             raise ValueError(f"{where}: joint {j.name!r} mimics {ref.name!r}, a {ref.type} joint")
-    # Links in document order, parents before children: the registry order.
-    doc_order = _parents_first(links, roots[0], parent_joint)
-    model = Model.__new__(Model)
-    model._build(robot_name, roots[0], doc_order, tuple(joints), parent)
-    return model
+    return out
 
 
 def _parents_first(links: list[str], root: str, parent_joint: dict[str, Joint]) -> list[str]:

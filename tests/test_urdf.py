@@ -274,7 +274,6 @@ BAD = [
     (urdf(joint(inner='<limit lower="x" upper="1"/>')), "joint 'j'.*limit.*not numeric"),
     (urdf(joint(jtype="screw")), "joint 'j': unknown type 'screw'"),
     (urdf('<joint name="j" type="fixed"><child link="b"/></joint>'), "joint 'j': missing <parent"),
-    (urdf(joint(inner='<mimic joint="ghost"/>')), "joint 'j' mimics unknown joint 'ghost'"),
     (urdf(joint("j1") + joint("j2", parent="b", child="c", inner='<mimic joint="j1"/>')
           + joint("j3", parent="c", child="d", inner='<mimic joint="j2"/>'),
           links=("a", "b", "c", "d")), "'j3' mimics 'j2', itself a mimic"),
@@ -286,11 +285,45 @@ BAD = [
     (urdf(joint("j1", "floating") + joint("j2", parent="b", child="c",
                                           inner='<mimic joint="j1"/>'),
           links=("a", "b", "c")), "mimics 'j1', a floating joint"),
-    (urdf(joint("j1") + joint("j2", "fixed", parent="b", child="c", inner='<mimic joint="j1"/>'),
-          links=("a", "b", "c")), "'j2' is fixed: it cannot mimic"),
     (urdf(joint(inner='<mimic joint="j" multiplier="a"/>')), "multiplier.*not numeric"),
+    (urdf(joint("j1") + joint("j2", "floating", parent="b", child="c",
+                              inner='<mimic joint="j1"/>'), links=("a", "b", "c")),
+     "'j2' is floating: it cannot mimic"),
+    (urdf(joint("j1", inner='<mimic joint="j3"/>') + joint("j3", "fixed", parent="b", child="c",
+                                                            inner='<mimic joint="j1"/>'),
+          links=("a", "b", "c")), "mimics 'j3', a fixed joint"),
     ('<robot><link/></robot>', "<link> has no name"),
 ]
+
+
+# <mimic> elements that urdfdom (and so Pinocchio) ignores: on a fixed joint,
+# or naming a joint that does not exist.  The joint keeps no mimic, and a
+# moving one gets a value of its own.
+IGNORED_MIMICS = [
+    (joint("j1") + joint("j2", "fixed", parent="b", child="c", inner='<mimic joint="j1"/>'),
+     "j2", "it is fixed", ("j1",)),
+    (joint("j1") + joint("j2", "fixed", parent="b", child="c", inner='<mimic joint="ghost"/>'),
+     "j2", "it is fixed", ("j1",)),
+    (joint("j1") + joint("j2", parent="b", child="c", inner='<mimic joint="ghost"/>'),
+     "j2", "joint 'ghost' does not exist", ("j1", "j2")),
+    # j3 mimics j2, whose own mimic is ignored: j2 is actuated, no chain.
+    (joint("j1") + joint("j2", parent="b", child="c", inner='<mimic joint="ghost"/>')
+     + joint("j3", parent="c", child="d", inner='<mimic joint="j2" multiplier="2"/>'),
+     "j2", "joint 'ghost' does not exist", ("j1", "j2")),
+]
+
+
+@pytest.mark.parametrize("joints, name, why, actuated", IGNORED_MIMICS)
+def test_ignored_mimic_warns_and_is_dropped(joints, name, why, actuated):
+    doc = urdf(joints, links=("a", "b", "c", "d")[:2 + joints.count("<joint") - 1])
+    with pytest.warns(UserWarning, match=f"joint '{name}'.*<mimic.*ignored: {why}"):
+        m = load_urdf(doc)
+    assert m.joint_names == actuated
+    j = next(j for j in m.joints if j.name == name)
+    assert j.mimic is None
+    q = np.arange(1.0, m.nq + 1.0) / 10
+    np.testing.assert_allclose(m.poses(q), [reference_poses(m, q)[n] for n in m.names],
+                               atol=1e-12, rtol=0)
 
 
 @pytest.mark.parametrize("doc, message", BAD)

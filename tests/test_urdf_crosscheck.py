@@ -10,6 +10,8 @@ from ``poses()``, ``poses(q)``, ``poses(Q)`` and ``model[link].tf_to_WCS()``,
 must agree within 1e-10 for random configurations.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -115,6 +117,72 @@ def test_against_pytransform3d(robot):
                                        rtol=0, err_msg=name)
             compared += 1
         assert compared >= len(model) - 4
+
+
+ALL_URDFS = sorted(str(p.relative_to(ROBOTS_DIR)) for p in ROBOTS_DIR.rglob("*.urdf")) \
+    if ROBOTS_DIR is not None else []
+
+
+def pinocchio_q(model, pm, q):
+    """Pinocchio's configuration for ninpos's ``q``: each joint's values by
+    name (Pinocchio orders joints depth-first, its continuous joints take
+    ``(cos, sin)``); mimic joints, independent joints in Pinocchio, get
+    ``multiplier * q_ref + offset``."""
+    qp = pin_module().neutral(pm)
+    for name, v in joint_values(model, q).items():
+        jm = pm.joints[pm.getJointId(name)]
+        if jm.nq == 2:                      # continuous: (cos, sin)
+            qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
+        else:
+            qp[jm.idx_q] = v
+    return qp
+
+
+def pin_module():
+    return pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is the "
+                               "reference")
+
+
+@needs_robots
+@pytest.mark.parametrize("rel", ALL_URDFS)
+def test_every_example_robot_pinocchio_loads(rel):
+    """Every example-robot-data URDF that Pinocchio loads, ninpos loads, and
+    every link's world pose agrees within 1e-10 at random configurations.
+    The ``<mimic>`` elements urdfdom ignores (on fixed joints, or naming no
+    joint) are ignored with a warning."""
+    pin = pin_module()
+    path = str(ROBOTS_DIR / rel)
+    try:
+        pm = pin.buildModelFromUrdf(path)
+    except Exception as exc:        # noqa: BLE001 - the reference refuses the file
+        pytest.skip(f"Pinocchio does not load it: {str(exc).replace(path, rel).splitlines()[0]}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        model = load_urdf(path)
+    pd = pm.createData()
+    ids = [pm.getFrameId(name, pin.BODY) for name in model.names]
+    assert all(i < len(pm.frames) for i in ids)
+    rng = np.random.default_rng(sum(map(ord, rel)))
+    Q = np.stack([model.random_q(rng) for _ in range(4)])
+    batch = model.poses(Q)
+    for b, q in enumerate(Q):
+        pin.framesForwardKinematics(pm, pd, pinocchio_q(model, pm, q))
+        want = np.array([pd.oMf[i].homogeneous for i in ids])
+        np.testing.assert_allclose(batch[b], want, atol=TOL, rtol=0)
+        model.set_q(q)
+        np.testing.assert_allclose(model.poses(), want, atol=TOL, rtol=0)
+
+
+@needs_robots
+@pytest.mark.parametrize("rel, joint", [
+    ("talos_data/robots/talos_reduced.urdf", "gripper_left_inner_double_joint"),
+    ("talos_data/robots/talos_left_arm.urdf", "gripper_left_inner_double_joint"),
+    ("alex_description/urdf/alex_psyonic_hands.urdf", "Left_index_q2"),
+])
+def test_ignored_mimics_of_example_robots_warn(rel, joint):
+    with pytest.warns(UserWarning, match=f"joint '{joint}'.*ignored"):
+        model = load_urdf(ROBOTS_DIR / rel)
+    assert all(j.mimic is None for j in model.joints if j.name == joint)
 
 
 def test_example_robots_finds_the_folder_or_says_none(tmp_path, monkeypatch):
