@@ -14,6 +14,9 @@ cdef extern from "ninpos/src/pos_registry.h":
         POS_SLOT_UNCONNECTED
         POS_JOINT_REVOLUTE
         POS_JOINT_PRISMATIC
+        POS_JOINT_FREE
+        POS_JOINT_PLANAR
+        POS_JOINT_BALL
     ctypedef struct pos_slot:
         pos_node* node          # NULL: a WCS handle, or a dead slot
         const pos_node* up      # node.parent as last recorded
@@ -33,9 +36,10 @@ cdef extern from "ninpos/src/pos_registry.h":
         double axis[3]          # unit axis
         double mult             # value = mult * q[qi] + offset
         double offset
-        Py_ssize_t qi           # entry of q read
+        Py_ssize_t qi           # first entry of q read
+        Py_ssize_t nqv          # entries read from qi (1; free 7, planar 3, ball 4)
         Py_ssize_t slot         # slot of the child link moved
-        int type                # POS_JOINT_REVOLUTE or POS_JOINT_PRISMATIC
+        int type                # POS_JOINT_*
         int actuated            # 1: q[qi] is its own value (not a mimic's)
     void pos_zeroupper() noexcept nogil
 
@@ -101,6 +105,7 @@ cdef class Registry:
     cdef Py_ssize_t _locals(self, const double* q, const unsigned char* rows,
                             double* out) noexcept nogil
     cdef int set_q_c(self, const double* q, Py_ssize_t nq) except -1
+    cdef int _refuse_row(self, Py_ssize_t bad, str where) except -1
     cdef int _apply(self, const double* q, const unsigned char* rows,
                     const double* stamp) except -1
     cdef int poses_c(self, double* out, Py_ssize_t n) except -1

@@ -37,7 +37,7 @@ from cpython.pythread cimport (
     PyThread_free_lock,
     PyThread_release_lock,
 )
-from libc.math cimport isfinite
+from libc.math cimport fabs, isfinite
 from libc.stdint cimport uint64_t
 from libc.string cimport memcpy, memset
 
@@ -70,6 +70,8 @@ cnp.import_array()
 cdef extern from "ninpos/src/pos_rotations.h":
     void pos_about_axis(double* out16, const double* unit_axis3, double angle) noexcept nogil
     void pos_translation(double* out16, const double* t3) noexcept nogil
+    void pos_quat_to_tf(double* out16, const double* q) noexcept nogil
+    int pos_quat_normalize(double* out4, const double* q, int scalar_first) noexcept nogil
 
 cdef extern from "ninpos/src/pos_registry.h":
     void POS_PREFETCH_NODE(const void* p) noexcept nogil
@@ -94,19 +96,94 @@ cdef inline double* _f64(cnp.ndarray a) noexcept:
     return <double*>cnp.PyArray_DATA(a)
 
 
-cdef inline void _joint_local(double* out, const pos_joint* j, double v) noexcept nogil:
-    """``out`` = origin @ motion(v) of joint row ``j``."""
+cdef inline bint _unit_quat(double* out4, const double* q) noexcept nogil:
+    """``out4`` = the quaternion ``q`` (x y z w) normalised, scaled by its
+    largest magnitude first so that the norm neither overflows nor
+    underflows; False for a zero quaternion."""
+    cdef double big = 0.0, a
+    cdef double s[4]
+    cdef int i
+    for i in range(4):
+        a = fabs(q[i])
+        if a > big:
+            big = a
+    if not big > 0.0:
+        return False
+    for i in range(4):
+        s[i] = q[i] / big
+    return pos_quat_normalize(out4, s, 0) == POS_OK
+
+
+cdef inline bint _joint_local(double* out, const pos_joint* j, const double* q) noexcept nogil:
+    """``out`` = origin @ motion of joint row ``j`` for the configuration
+    ``q`` (the row reads ``q[j.qi .. j.qi + j.nqv]``): the one rule from
+    joint values to a local transform.  False when the values give no
+    motion: a non-finite joint value (a mimic's ``mult * q + offset``
+    overflowing) or a zero quaternion."""
     cdef double m[16]
     cdef double t[3]
-    if j.type == POS_JOINT_REVOLUTE:
-        pos_about_axis(m, j.axis, v)
+    cdef double u[4]
+    cdef const double* v = q + j.qi
+    cdef double x
+    if j.type == POS_JOINT_REVOLUTE or j.type == POS_JOINT_PRISMATIC:
+        x = j.mult * v[0] + j.offset
+        if j.type == POS_JOINT_REVOLUTE:
+            pos_about_axis(m, j.axis, x)
+            pos_zeroupper()
+        else:
+            t[0] = x * j.axis[0]
+            t[1] = x * j.axis[1]
+            t[2] = x * j.axis[2]
+            pos_translation(m, t)
+        tf_compose(out, j.origin, m)
+        return isfinite(x)
+    if j.type == POS_JOINT_PLANAR:
+        # Pinocchio's JointModelPlanar: a turn about z, then x y in the plane.
+        t[0] = 0.0
+        t[1] = 0.0
+        t[2] = 1.0
+        pos_about_axis(m, t, v[2])
         pos_zeroupper()
-    else:
-        t[0] = v * j.axis[0]
-        t[1] = v * j.axis[1]
-        t[2] = v * j.axis[2]
-        pos_translation(m, t)
+        m[3] = v[0]
+        m[7] = v[1]
+        tf_compose(out, j.origin, m)
+        return True
+    # free (x y z, then the quaternion) and ball (the quaternion alone)
+    if not _unit_quat(u, v + 3 if j.type == POS_JOINT_FREE else v):
+        tf_copy(out, j.origin)
+        return False
+    pos_quat_to_tf(m, u)
+    if j.type == POS_JOINT_FREE:
+        m[3] = v[0]
+        m[7] = v[1]
+        m[11] = v[2]
     tf_compose(out, j.origin, m)
+    return True
+
+
+cdef inline Py_ssize_t _joint_nqv(int jtype) noexcept nogil:
+    """Values of q a joint of type ``jtype`` reads; -1 for an unknown type."""
+    if jtype == POS_JOINT_REVOLUTE or jtype == POS_JOINT_PRISMATIC:
+        return 1
+    if jtype == POS_JOINT_FREE:
+        return 7
+    if jtype == POS_JOINT_PLANAR:
+        return 3
+    if jtype == POS_JOINT_BALL:
+        return 4
+    return -1
+
+
+cdef inline void _own_q(double* dst, const pos_joint* j, const double* q) noexcept nogil:
+    """``dst[j.qi ..]`` = the row's own values of ``q``, quaternions
+    normalised (checked by ``_joint_local`` first)."""
+    cdef Py_ssize_t i
+    for i in range(j.nqv):
+        dst[j.qi + i] = q[j.qi + i]
+    if j.type == POS_JOINT_FREE:
+        _unit_quat(dst + j.qi + 3, q + j.qi + 3)
+    elif j.type == POS_JOINT_BALL:
+        _unit_quat(dst + j.qi, q + j.qi)
 
 
 cdef inline bint _finite16(const double* m) noexcept nogil:
@@ -1049,8 +1126,12 @@ cdef class Registry:
     def _reg_set_joints(self, list child_names, jtype, origin, axis, qi, mult, offset,
                         actuated, Py_ssize_t nq):
         """The joint rows of a model (once, at construction): row j moves the
-        frame ``child_names[j]`` by ``value_j = mult[j] * q[qi[j]] + offset[j]``."""
-        cdef Py_ssize_t nj = len(child_names), j, s, i
+        frame ``child_names[j]`` by ``value_j = mult[j] * q[qi[j]] + offset[j]``
+        (revolute, prismatic), or by the values ``q[qi[j] .. qi[j] + n]`` of
+        a free (n = 7), planar (3) or ball (4) joint, which are actuated and
+        mimicked by none.  The present q starts at zero, with identity
+        quaternions."""
+        cdef Py_ssize_t nj = len(child_names), j, s, i, w
         jt = np.ascontiguousarray(jtype, dtype=np.intc).reshape(nj)
         org = np.ascontiguousarray(origin, dtype=np.float64).reshape(nj, 16)
         ax = np.ascontiguousarray(axis, dtype=np.float64).reshape(nj, 3)
@@ -1059,7 +1140,9 @@ cdef class Registry:
         of = np.ascontiguousarray(offset, dtype=np.float64).reshape(nj)
         act = np.ascontiguousarray(actuated, dtype=np.intc).reshape(nj)
         for j in range(nj):
-            if not 0 <= qix[j] < nq or jt[j] not in (POS_JOINT_REVOLUTE, POS_JOINT_PRISMATIC):
+            w = _joint_nqv(jt[j])
+            if w < 0 or not 0 <= qix[j] <= nq - w or (w > 1 and not (act[j] and mu[j] == 1.0
+                                                                     and of[j] == 0.0)):
                 raise ValueError("bad joint table row")
         cdef pos_joint* rows = <pos_joint*>PyMem_Malloc(max(nj, 1) * sizeof(pos_joint))
         cdef double* q = <double*>PyMem_Malloc(max(nq, 1) * sizeof(double))
@@ -1067,6 +1150,7 @@ cdef class Registry:
             PyMem_Free(rows)
             PyMem_Free(q)
             raise MemoryError()
+        memset(q, 0, max(nq, 1) * sizeof(double))
         self._lock()
         try:
             for j in range(nj):
@@ -1078,9 +1162,12 @@ cdef class Registry:
                 rows[j].mult = mu[j]
                 rows[j].offset = of[j]
                 rows[j].qi = qix[j]
+                rows[j].nqv = _joint_nqv(jt[j])
                 rows[j].slot = s
                 rows[j].type = jt[j]
                 rows[j].actuated = act[j]
+                if rows[j].type == POS_JOINT_FREE or rows[j].type == POS_JOINT_BALL:
+                    q[rows[j].qi + rows[j].nqv - 1] = 1.0      # qw of the identity
                 self.slots[s].jrow = j
             PyMem_Free(self.joints)
             PyMem_Free(self.q)
@@ -1088,7 +1175,6 @@ cdef class Registry:
             self.q = q
             self.nj = nj
             self.nq = nq
-            memset(q, 0, max(nq, 1) * sizeof(double))
         except BaseException:
             PyMem_Free(rows)
             PyMem_Free(q)
@@ -1099,18 +1185,15 @@ cdef class Registry:
     cdef Py_ssize_t _locals(self, const double* q, const unsigned char* rows,
                             double* out) noexcept nogil:
         """``out[j]`` = the local transform of joint row j for ``q``, for
-        the rows ``rows`` marks (NULL: all); the first row whose transform is
-        not finite, or -1."""
+        the rows ``rows`` marks (NULL: all); the first row whose values give
+        no motion (``_joint_local``) or whose transform is not finite, or
+        -1."""
         cdef Py_ssize_t j
-        cdef const pos_joint* r
-        cdef double v
         for j in range(self.nj):
             if rows != NULL and not rows[j]:
                 continue
-            r = &self.joints[j]
-            v = r.mult * q[r.qi] + r.offset
-            _joint_local(out + 16 * j, r, v)
-            if not isfinite(v) or not _finite16(out + 16 * j):
+            if not _joint_local(out + 16 * j, &self.joints[j], q) or \
+                    not _finite16(out + 16 * j):
                 return j
         return -1
 
@@ -1141,11 +1224,7 @@ cdef class Registry:
             pos_zeroupper()
             bad = self._locals(q, rows, loc)
             if bad >= 0:
-                raise ValueError(
-                    f"joint values give a transform that is not finite at link "
-                    f"{self.slot_names[self.joints[bad].slot]!r} (value "
-                    f"{self.joints[bad].mult!r} * q[{self.joints[bad].qi}] + "
-                    f"{self.joints[bad].offset!r})")
+                self._refuse_row(bad, "")
             self._lock()
             try:
                 if stamp != NULL:
@@ -1166,13 +1245,28 @@ cdef class Registry:
                         tf_copy(nd.local, loc + 16 * j)
                         node_touch(nd)
                         if r.actuated:
-                            self.q[r.qi] = q[r.qi]
+                            _own_q(self.q, r, q)
             finally:
                 self._unlock()
         finally:
             if loc != small:
                 PyMem_Free(loc)
         return 0
+
+    cdef int _refuse_row(self, Py_ssize_t bad, str where) except -1:
+        """``ValueError`` for joint row ``bad``, whose values give no motion
+        (``_joint_local``) or a transform that is not finite."""
+        cdef pos_joint* r = &self.joints[bad]
+        cdef str link = repr(self.slot_names[r.slot])
+        if r.type == POS_JOINT_FREE or r.type == POS_JOINT_BALL:
+            k = r.qi + (3 if r.type == POS_JOINT_FREE else 0)
+            raise ValueError(f"{where}the quaternion q[{k}:{k + 4}] of the joint moving link "
+                             f"{link} is zero: it gives no rotation")
+        if r.nqv > 1:
+            raise ValueError(f"{where}joint values q[{r.qi}:{r.qi + r.nqv}] give a transform "
+                             f"that is not finite at link {link}")
+        raise ValueError(f"{where}joint values give a transform that is not finite at link "
+                         f"{link} (value {r.mult!r} * q[{r.qi}] + {r.offset!r})")
 
     def _reg_set_q(self, cnp.ndarray q, object stamp, cnp.ndarray rows):
         """``q`` (float64 C-contiguous ``(nq,)``, finite: checked by the
@@ -1236,7 +1330,7 @@ cdef class Registry:
         cdef cnp.ndarray sel = None
         if sel_names is not None:
             sel = np.empty(len(sel_names), dtype=np.intp)
-        cdef Py_ssize_t n, k, s, b, b1
+        cdef Py_ssize_t n, k, s, b, b1, bad
         cdef cnp.ndarray out
         cdef double* base = NULL
         cdef double* pre = NULL
@@ -1296,7 +1390,9 @@ cdef class Registry:
                 while b < B:
                     b1 = min(B, b + _CHUNK)
                     with nogil:
-                        _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows)
+                        bad = _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows)
+                    if bad >= 0:
+                        self._refuse_row(jrow[bad % n], f"poses: configuration {bad // n}: ")
                     b = b1
                     if b < B:
                         PyErr_CheckSignals()    # Ctrl-C between chunks
@@ -1320,25 +1416,26 @@ cdef class Registry:
         return 0
 
 
-cdef void _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1, Py_ssize_t n,
-                   Py_ssize_t nq, const double* base, const double* pre,
-                   const Py_ssize_t* ppos, const Py_ssize_t* jrow,
-                   const pos_joint* rows) noexcept nogil:
-    """World poses for configurations ``b0 .. b1`` (see _reg_poses_q)."""
+cdef Py_ssize_t _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
+                         Py_ssize_t n, Py_ssize_t nq, const double* base, const double* pre,
+                         const Py_ssize_t* ppos, const Py_ssize_t* jrow,
+                         const pos_joint* rows) noexcept nogil:
+    """World poses for configurations ``b0 .. b1`` (see _reg_poses_q); -1,
+    or ``b * n + k`` for the first configuration ``b`` whose joint at
+    position ``k`` gives no motion (``_joint_local``)."""
     cdef Py_ssize_t b, k, j, p
     cdef double* ob
     cdef double loc[16]
     cdef const double* lk
     cdef const double* up
-    cdef const pos_joint* r
     pos_zeroupper()
     for b in range(b0, b1):
         ob = o + 16 * n * b
         for k in range(n):
             j = jrow[k]
             if j >= 0:
-                r = &rows[j]
-                _joint_local(loc, r, r.mult * Q[nq * b + r.qi] + r.offset)
+                if not _joint_local(loc, &rows[j], Q + nq * b):
+                    return b * n + k
                 lk = loc
             else:
                 lk = base + 16 * k
@@ -1347,6 +1444,7 @@ cdef void _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1, Py_
             if p >= 0:
                 up = ob + 16 * p
             tf_compose(ob + 16 * k, up, lk)
+    return -1
 
 
 cdef void _compose_pass(double* out, const Py_ssize_t* eff, Py_ssize_t n) noexcept nogil:

@@ -165,8 +165,9 @@ cdef Py_ssize_t pos_model_nq(pos_frames_t* fr) noexcept nogil
 cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept nogil
 
 # ``model.set_q(q)`` from ``nq`` doubles: POS_ERR_ARG for NULL, a Frames
-# that is no Model or a wrong ``nq``, POS_ERR_NONFINITE for NaN or inf (the
-# model unchanged).  Checks without the GIL, takes it briefly to write.
+# that is no Model or a wrong ``nq``, POS_ERR_NONFINITE for NaN or inf, a
+# joint transform that would not be finite or a zero quaternion of a free or
+# ball joint (the model unchanged).  Checks without the GIL, takes it briefly to write.
 cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexcept nogil
 
 

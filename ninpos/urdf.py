@@ -44,8 +44,15 @@ from ninpos.traits import Rigid3
 __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
-_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1}     # JointTable motion types
-_NO_MIMIC_TARGET = ("fixed", "floating", "planar")
+# The joints that move, by their C row type (POS_JOINT_* in
+# ninpos/src/pos_registry.h); "ball" comes from other formats than URDF.
+_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1, "floating": 2, "planar": 3,
+           "ball": 4}
+_NQ = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 7, "planar": 3, "ball": 4}
+_NV = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 6, "planar": 3, "ball": 3}
+_ONE_DOF = ("revolute", "continuous", "prismatic")      # one value, an axis; may mimic
+_NO_MIMIC_TARGET = ("fixed", "floating", "planar", "ball")
+ROOT_JOINT = "root_joint"       # the free joint of load_urdf(floating_base=True)
 
 
 def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -60,7 +67,8 @@ class Joint:
     ----------
     name, type : str
         ``type`` is one of ``fixed``, ``revolute``, ``continuous``,
-        ``prismatic``, ``floating``, ``planar``.
+        ``prismatic``, ``floating``, ``planar`` (and ``ball``, from formats
+        other than URDF).
     parent, child : str
         Link names.
     origin : ndarray (4, 4)
@@ -148,11 +156,18 @@ class Model(Frames):
     sits under the ``parent`` given to ``load_urdf`` (so a link named
     ``world`` is an ordinary link).  A loaded model starts at ``q = 0``.
 
-    Joint values: ``q`` holds the actuated joints (revolute, continuous,
-    prismatic, not mimic) in document order (``joint_names``).  Mimic joints
-    follow (``multiplier * q_ref + offset``).  ``floating`` and ``planar``
-    joints load as free frames at their origin: never changed by ``set_q``,
-    moved by setting ``model[link].tf``.  Values outside the limits are
+    Joint values: ``q`` is the concatenation of the values of the actuated
+    joints (``joint_names``, in document order; with ``floating_base``,
+    ``root_joint`` first): one for a revolute, continuous or prismatic joint,
+    7 for a free joint (URDF ``floating``, and ``root_joint``: ``x y z qx
+    qy qz qw``, Pinocchio's ``JointModelFreeFlyer``), 3 for a ``planar``
+    joint (``x y theta``: a turn about the joint frame's z, then a move in
+    its xy-plane, Pinocchio's ``JointModelPlanar``), 4 for a ball joint
+    (``qx qy qz qw``).  Quaternions are normalised (``q`` holds them
+    normalised); a zero quaternion raises ``ValueError``.  ``nq`` counts the
+    values, ``nv`` the velocity coordinates (free 6, planar 3, ball 3,
+    others 1).  Mimic joints follow (``multiplier * q_ref + offset``); only
+    one-value joints mimic or are mimicked.  Values outside the limits are
     accepted, as Pinocchio does.  A link's ``tf`` set by hand holds until the
     next ``set_q``.  Joint values are real numbers: ``bool``, ``str``,
     ``bytes``, ``complex``, ``datetime64`` and object arrays raise
@@ -162,7 +177,9 @@ class Model(Frames):
     ``model.set(model.root, parent, tf)`` places the root link under another
     frame (as ``/tf`` does with ``odom -> base_link``); unknown parents are
     created as unconnected frames under the model's own parent, never under
-    the root link.
+    the root link.  With ``floating_base``, ``set_q`` writes the root link's
+    transform under that parent (as for every moving link, a ``tf`` set by
+    hand holds until the next ``set_q``).
     """
 
     #: The root link may be given a parent (``model.set(model.root, ...)``).
@@ -171,45 +188,66 @@ class Model(Frames):
     # -- construction (load_urdf) -------------------------------------------------------
 
     def _build(self, name: str, root: str, links: list[str], joints: tuple[Joint, ...],
-               parent: Coordsys | WCS_t) -> None:
+               parent: Coordsys | WCS_t, floating_base: bool = False) -> None:
         root_cs = Coordsys(parent, np.eye(4), name=root)
         self._setup(root, root_cs, Rigid3)
         self._robot_name = name
         self._joints = joints
+        self._floating_base = floating_base
         by_child = {j.child: j for j in joints}
         for link in links[1:]:
             j = by_child[link]
             self.add(link, j.parent, j.origin)
         self._joints_in_c(links)
-        self.set_q(np.zeros(self.nq))
+        self.set_q(self._neutral)
 
     def _joints_in_c(self, links: list[str]) -> None:
         """The joint rows over the registered links, and what derives from
-        the joints: actuated names, limits, the rows each value moves."""
+        the joints: actuated names, the layout of q, limits, the rows each
+        joint moves."""
         self._links = frozenset(links)
-        joints = self._joints
+        joints = list(self._joints)
+        if self._floating_base:
+            joints.insert(0, Joint(ROOT_JOINT, "floating", "", links[0], np.eye(4),
+                                   np.array([1.0, 0.0, 0.0]), -math.inf, math.inf, None))
         self._joint_by_name = {j.name: j for j in joints}
         actuated = [j for j in joints if j.type in _MOVING and j.mimic is None]
         self._joint_names = tuple(j.name for j in actuated)
-        qi = {j.name: i for i, j in enumerate(actuated)}
+        widths = [_NQ[j.type] for j in actuated]
+        starts = np.concatenate([[0], np.cumsum(widths, dtype=np.intp)])
+        nq = int(starts[-1])
+        #: joint name -> (index in joint_names, its slice of q)
+        self._q_of = {j.name: (i, slice(int(starts[i]), int(starts[i + 1])))
+                      for i, j in enumerate(actuated)}
+        self._nv = sum(_NV[j.type] for j in actuated)
         moving = [j for j in joints if j.type in _MOVING]
-        reads = [qi[j.mimic[0] if j.mimic else j.name] for j in moving]
+        reads = [self._q_of[j.mimic[0] if j.mimic else j.name][0] for j in moving]
         self._reg_set_joints(
             [j.child for j in moving],
             [_MOVING[j.type] for j in moving],
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
-            reads,
+            starts[reads] if moving else [],
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
             [j.mimic is None for j in moving],
-            len(actuated))
+            nq)
         self._nrows = len(moving)
-        # The rows each entry of q moves: its joint's and its mimics'.
+        # The rows each actuated joint moves: its own and its mimics'.
         self._rows_of_q = [np.flatnonzero(np.asarray(reads, dtype=np.intp) == i)
                            for i in range(len(actuated))]
-        self._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
-        self._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
+        lower, upper = np.full(nq, -math.inf), np.full(nq, math.inf)
+        neutral = np.zeros(nq)
+        self._quats = []            # start of each quaternion in q
+        for j in actuated:
+            sl = self._q_of[j.name][1]
+            if j.type in _ONE_DOF:
+                lower[sl], upper[sl] = j.lower, j.upper
+            elif j.type in ("floating", "ball"):
+                self._quats.append(sl.stop - 4)
+                neutral[sl.stop - 1] = 1.0          # the identity quaternion
+        self._lower, self._upper = _readonly(lower), _readonly(upper)
+        self._neutral = _readonly(neutral)
 
     # -- description --------------------------------------------------------------------
 
@@ -225,23 +263,41 @@ class Model(Frames):
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """The actuated joints (revolute, continuous, prismatic, not mimic),
-        in document order: the entries of ``q``."""
+        """The actuated joints (revolute, continuous, prismatic, floating,
+        planar, not mimic), in document order (with ``floating_base``,
+        ``root_joint`` first): ``q`` is the concatenation of their values."""
         return self._joint_names
 
     @property
     def nq(self) -> int:
-        """Number of actuated joints."""
-        return len(self._joint_names)
+        """Number of joint values: the length of ``q`` (1 per revolute,
+        continuous or prismatic joint, 7 per free joint, 3 per planar, 4 per
+        ball joint)."""
+        return self._neutral.shape[0]
+
+    @property
+    def nv(self) -> int:
+        """Number of velocity coordinates (1 per revolute, continuous or
+        prismatic joint, 6 per free joint, 3 per planar or ball joint)."""
+        return self._nv
+
+    def q_slice(self, name: str) -> slice:
+        """The entries of ``q`` that joint ``name`` holds (``KeyError`` for a
+        joint with no values of its own)."""
+        if not isinstance(name, str) or name not in self._q_of:
+            raise KeyError(f"joint {name!r} has no values in q")
+        return self._q_of[name][1]
 
     @property
     def lower(self) -> npt.NDArray[np.float64]:
-        """Lower limits of the actuated joints ``(nq,)`` (read-only)."""
+        """Lower limits of the joint values ``(nq,)`` (read-only; ``-inf``
+        for free, planar and ball joints)."""
         return self._lower
 
     @property
     def upper(self) -> npt.NDArray[np.float64]:
-        """Upper limits of the actuated joints ``(nq,)`` (read-only)."""
+        """Upper limits of the joint values ``(nq,)`` (read-only; ``inf``
+        for free, planar and ball joints)."""
         return self._upper
 
     # -- joint values -------------------------------------------------------------------
@@ -270,8 +326,8 @@ class Model(Frames):
         Parameters
         ----------
         q : array_like, shape (nq,)
-            Finite real joint values.  Mimic joints follow; free links are
-            untouched.
+            Finite real joint values (see the class docstring for the layout;
+            quaternions are normalised).  Mimic joints follow.
         stamp : float, optional
             Seconds: the ``joint_states`` stream.  A sample at ``stamp`` is
             recorded on every actuated link and on every mimic link that
@@ -285,14 +341,15 @@ class Model(Frames):
             ``q`` is not real numbers (bool, str, bytes, complex, datetime64,
             objects), or a mapping (use ``set_joints``).
         ValueError
-            A wrong shape, a NaN or infinite value or stamp, or values whose
-            joint transform would not be finite; nothing changes.
+            A wrong shape, a NaN or infinite value or stamp, a zero
+            quaternion, or values whose joint transform would not be finite;
+            nothing changes.
         """
         if stamp is None and self._reg_set_q_fast(q):
             return
         self._reg_set_q(self._as_q(q), stamp, None)
 
-    def _actuated_index(self, name: object) -> int:
+    def _actuated_index(self, name: object) -> tuple[int, slice]:
         j = self._joint_by_name.get(name) if isinstance(name, str) else None
         if j is None:
             raise KeyError(f"unknown joint {name!r}")
@@ -300,13 +357,15 @@ class Model(Frames):
             raise ValueError(f"joint {name!r} mimics {j.mimic[0]!r}: set that joint instead")
         if j.type not in _MOVING:
             raise ValueError(f"joint {name!r} is {j.type}: it has no value to set")
-        return self._joint_names.index(j.name)
+        return self._q_of[j.name]
 
-    def set_joint(self, name: str, value: float, *, stamp: float | None = None) -> None:
-        """Set one actuated joint by name (``KeyError`` if unknown,
-        ``ValueError`` for a mimic, fixed or free joint or a non-finite value,
-        ``TypeError`` for a value that is not a real number); ``stamp`` as
-        for ``set_q``, for this joint's link and its mimics only."""
+    def set_joint(self, name: str, value: Any, *, stamp: float | None = None) -> None:
+        """Set one actuated joint by name: a number, or for a free, planar
+        or ball joint its values (7, 3 or 4: see the class docstring).
+        ``KeyError`` if unknown, ``ValueError`` for a mimic or fixed joint, a
+        non-finite value, a wrong number of values or a zero quaternion,
+        ``TypeError`` for a value that is not real numbers; ``stamp`` as for
+        ``set_q``, for this joint's link and its mimics only."""
         self.set_joints({name: value}, stamp=stamp)
 
     def set_joints(self, mapping: Mapping[str, float], *, stamp: float | None = None) -> None:
@@ -321,19 +380,36 @@ class Model(Frames):
         q = self._reg_q()
         rows = np.zeros(max(self._nrows, 1), dtype=np.uint8)
         for name, value in mapping.items():
-            i = self._actuated_index(name)
-            q[i] = _joint_value(value, name)
+            i, sl = self._actuated_index(name)
+            if sl.stop - sl.start == 1:
+                q[sl.start] = _joint_value(value, name)
+            else:
+                q[sl] = _joint_values(value, name, sl.stop - sl.start)
             rows[self._rows_of_q[i]] = 1
         self._reg_set_q(q, stamp, rows)
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
-        """Uniform joint values within the limits (within [-pi, pi] on a side
-        whose limit is infinite).  ``rng``: a NumPy ``Generator`` or a seed."""
+        """Random joint values: uniform within the limits (within [-pi, pi]
+        on a side whose limit is infinite: a planar joint's angle too);
+        translations of free and planar joints uniform in [-1, 1] (metres)
+        per coordinate; quaternions of free and ball joints uniform on the
+        unit sphere (a normalised 4-vector of normal draws, drawn after the
+        rest).  ``rng``: a NumPy ``Generator`` or a seed."""
         gen = np.random.default_rng(rng)
         lo = np.where(np.isfinite(self._lower), self._lower, -np.pi)
         hi = np.where(np.isfinite(self._upper), self._upper, np.pi)
         hi = np.where(hi < lo, lo + 2 * np.pi, hi)      # e.g. lower > pi, no upper
-        return gen.uniform(lo, hi)
+        for name in self._joint_names:
+            j = self._joint_by_name[name]
+            sl = self._q_of[name][1]
+            if j.type in ("floating", "planar"):
+                lo[sl.start:sl.start + (3 if j.type == "floating" else 2)] = -1.0
+                hi[sl.start:sl.start + (3 if j.type == "floating" else 2)] = 1.0
+        q = gen.uniform(lo, hi)
+        for k in self._quats:
+            u = gen.standard_normal(4)
+            q[k:k + 4] = u / np.linalg.norm(u)
+        return q
 
     # -- poses --------------------------------------------------------------------------
 
@@ -353,7 +429,7 @@ class Model(Frames):
         ``out`` may then be partly written).  For a given ``q`` the model is
         not changed and locks are ignored (a cache of the present says
         nothing about another configuration); links not moved by ``q``
-        (fixed, free, frames added by hand) contribute their present local
+        (fixed, frames added by hand) contribute their present local
         transforms, and the root the product of its ancestors' local
         transforms (locks ignored there too).
         """
@@ -385,7 +461,8 @@ class Model(Frames):
         super().remove(name)
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (_restore_model, (self._state(), self._robot_name, self._joints, self.q))
+        return (_restore_model, (self._state(), self._robot_name, self._joints, self.q,
+                                 self._floating_base))
 
     def __repr__(self) -> str:
         return (f"<Model {self._robot_name!r} {len(self._links)} links, nq={self.nq}, "
@@ -393,11 +470,12 @@ class Model(Frames):
 
 
 def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
-                   q: npt.NDArray[np.float64]) -> Model:
+                   q: npt.NDArray[np.float64], floating_base: bool = False) -> Model:
     m = Model.__new__(Model)
     m._restore(state)
     m._robot_name = name
     m._joints = tuple(joints)
+    m._floating_base = bool(floating_base)
     # The links' nodes (with any hand-set tf and locks) come from the state;
     # the joint rows are rebuilt over them.
     m._joints_in_c([m._root] + [j.child for j in m._joints])
@@ -441,6 +519,17 @@ def _joint_value(value: Any, name: str) -> float:
     if not math.isfinite(v):
         raise ValueError(f"value of joint {name!r} must be finite, got {v}")
     return v
+
+
+def _joint_values(value: Any, name: str, n: int) -> npt.NDArray[np.float64]:
+    """The ``n`` values of a free, planar or ball joint: finite real numbers
+    (``TypeError``, ``ValueError``)."""
+    a = _real_f64(value, f"values of joint {name!r}")
+    if a.shape != (n,):
+        raise ValueError(f"joint {name!r} takes {n} values, got shape {a.shape}")
+    if not _registry.all_finite(a):
+        raise ValueError(f"values of joint {name!r} must be finite")
+    return a
 
 
 # -- parsing ----------------------------------------------------------------------------
@@ -547,7 +636,7 @@ def _parse_joint(e: ET.Element) -> Joint:
     axis = np.array([1.0, 0.0, 0.0])
     el = e.find("axis")
     if el is not None:
-        axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _MOVING,
+        axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _ONE_DOF,
                           what)
     lower, upper = -math.inf, math.inf
     el = e.find("limit")
@@ -628,7 +717,8 @@ def example_robots() -> Path | None:
     return None
 
 
-def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS) -> Model:
+def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
+              floating_base: bool = False) -> Model:
     """Load the kinematics of a URDF robot as a ``Model``.
 
     Parameters
@@ -638,6 +728,10 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         leading whitespace and a byte-order mark are stripped).
     parent : Coordsys or WCS
         Where the root link goes (with the identity); a Rigid3 frame.
+    floating_base : bool
+        Hang the root link from ``parent`` by a free joint named
+        ``root_joint``, first in ``q`` (``x y z qx qy qz qw``), as
+        Pinocchio's ``buildModelFromUrdf(path, JointModelFreeFlyer())``.
 
     Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
     mimic); meshes, inertias and everything else are ignored.
@@ -654,7 +748,8 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         moving joint, ``<limit>`` with ``lower > upper``, a non-numeric or
         non-finite attribute (mimic ``multiplier`` and ``offset``
         included), a mimic of a mimic (chains and cycles), of a fixed,
-        floating or planar joint, or a mimic on a floating or planar joint.
+        floating or planar joint, or a mimic on a floating or planar joint;
+        with ``floating_base``, a joint of the URDF named ``root_joint``.
     TypeError
         ``source`` is neither a path nor a string; ``parent`` is not a
         Rigid3 frame.
@@ -743,8 +838,11 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
     joints = _resolve_mimics(joints, where)
     # Links in document order, parents before children: the registry order.
     doc_order = _parents_first(links, roots[0], parent_joint)
+    if floating_base and ROOT_JOINT in seen:
+        raise ValueError(f"{where}: floating_base adds a joint {ROOT_JOINT!r}, and the URDF "
+                         f"has one of that name")
     model = Model.__new__(Model)
-    model._build(robot_name, roots[0], doc_order, tuple(joints), parent)
+    model._build(robot_name, roots[0], doc_order, tuple(joints), parent, bool(floating_base))
     return model
 
 
@@ -771,7 +869,7 @@ def _resolve_mimics(joints: list[Joint], where: str) -> list[Joint]:
         if j.mimic is None:
             continue
         ref = by_name[j.mimic[0]]
-        if j.type not in _MOVING:
+        if j.type not in _ONE_DOF:
             raise ValueError(f"{where}: joint {j.name!r} is {j.type}: it cannot mimic")
         if ref.mimic is not None:
             raise ValueError(f"{where}: joint {j.name!r} mimics {ref.name!r}, itself a mimic "

@@ -134,7 +134,7 @@ def test_rejected_set_q_changes_nothing(arm):
     np.testing.assert_array_equal(arm.q, [1.0, 0.2, -1.0, 0.4, 0.01])
 
 
-def test_free_links_are_left_alone(arm):
+def test_links_set_by_hand_hold_until_set_q_moves_them(arm):
     marker = arm["marker"]
     np.testing.assert_array_equal(marker.tf[:3, 3], [1.0, 0.0, 0.0])
     moved = np.eye(4)
@@ -397,3 +397,183 @@ def test_demo_shows_the_robot():
     assert res.returncode == 0, res.stderr
     assert "fr.names:    ['base', 'turntable'" in res.stdout
     assert "tool origin in WCS:" in res.stdout and "arm.poses(Q)" in res.stdout
+
+
+# -- free, planar and ball joints ---------------------------------------------------------
+
+FREE = urdf(joint("hinge", inner='<origin xyz="0 0 1"/><axis xyz="0 0 1"/>')
+            + joint("fly", "floating", parent="b", child="c",
+                    inner='<origin xyz="1 0 0" rpy="0 0 0.5"/>')
+            + joint("slide", "planar", parent="c", child="d",
+                    inner='<origin xyz="0 1 0" rpy="0.5 0 0"/>'),
+            links=("a", "b", "c", "d"))
+
+
+def free_reference(model, q):
+    """World poses for ``q`` with SciPy: a free joint is [R(quat) | t], a
+    planar one [Rz(theta) | (x, y, 0)], a ball one [R(quat) | 0], each after
+    its origin; the root joint of a floating base has the identity origin."""
+    world = {}
+    joints = {j.child: j for j in model.joints}
+    for name in model.names:
+        j = joints.get(name)
+        jtype = "floating" if j is None else j.type
+        if j is None and "root_joint" not in model.joint_names:
+            world[name] = np.eye(4)
+            continue
+        v = None if jtype == "fixed" else q[model.q_slice("root_joint" if j is None
+                                                          else j.name)]
+        m = np.eye(4)
+        if jtype == "floating":
+            m[:3, :3] = Rotation.from_quat(v[3:]).as_matrix()
+            m[:3, 3] = v[:3]
+        elif jtype == "ball":
+            m[:3, :3] = Rotation.from_quat(v).as_matrix()
+        elif jtype == "planar":
+            m[:3, :3] = Rotation.from_euler("z", v[2]).as_matrix()
+            m[:2, 3] = v[:2]
+        origin = np.eye(4) if j is None else j.origin
+        up = np.eye(4) if j is None else world[j.parent]
+        if jtype in ("revolute", "continuous", "prismatic"):
+            world[name] = up @ motion(j, v[0])
+        else:
+            world[name] = up @ origin @ m
+    return np.array([world[n] for n in model.names])
+
+
+def test_free_and_planar_joints_layout_and_neutral():
+    m = load_urdf(FREE)
+    assert m.joint_names == ("hinge", "fly", "slide")
+    assert m.nq == 1 + 7 + 3 and m.nv == 1 + 6 + 3
+    assert m.q_slice("fly") == slice(1, 8) and m.q_slice("slide") == slice(8, 11)
+    np.testing.assert_array_equal(m.q, [0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0])
+    assert np.all(np.isinf(m.lower[1:])) and np.all(np.isinf(m.upper[1:]))
+    with pytest.raises(KeyError, match="no values"):
+        m.q_slice("nope")
+    fb = load_urdf(FREE, floating_base=True)
+    assert fb.joint_names == ("root_joint", "hinge", "fly", "slide")
+    assert fb.nq == 7 + 11 and fb.nv == 6 + 10 and fb.q_slice("root_joint") == slice(0, 7)
+    np.testing.assert_array_equal(fb.q[:7], [0, 0, 0, 0, 0, 0, 1])
+    assert [j.name for j in fb.joints] == ["hinge", "fly", "slide"]    # the URDF's
+
+
+@pytest.mark.parametrize("floating_base", [False, True])
+def test_free_and_planar_poses_against_scipy(floating_base):
+    m = load_urdf(FREE, floating_base=floating_base)
+    rng = np.random.default_rng(4)
+    Q = np.stack([m.random_q(rng) for _ in range(7)])
+    for k in m._quats:
+        np.testing.assert_allclose(np.linalg.norm(Q[:, k:k + 4], axis=1), 1.0, atol=1e-15)
+    lo = [sl.start for sl in (m.q_slice("fly"),)]
+    assert np.all(np.abs(Q[:, lo[0]:lo[0] + 3]) <= 1.0)
+    batch = m.poses(Q)
+    for b, q in enumerate(Q):
+        want = free_reference(m, q)
+        m.set_q(q)
+        for got in (batch[b], m.poses(q), m.poses(), [m[n].tf_to_WCS() for n in m.names]):
+            np.testing.assert_allclose(got, want, atol=1e-12, rtol=0)
+
+
+def test_set_joint_of_a_free_joint_takes_its_values_and_normalises():
+    m = load_urdf(FREE)
+    m.set_joint("fly", [1.0, 2.0, 3.0, 0.0, 0.0, 2.0, 2.0])
+    np.testing.assert_allclose(m.q[m.q_slice("fly")],
+                               [1, 2, 3, 0, 0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-15)
+    np.testing.assert_allclose(m.poses(), free_reference(m, m.q), atol=1e-12, rtol=0)
+    m.set_joints({"slide": np.array([0.5, -0.5, 1.0]), "hinge": 0.25})
+    np.testing.assert_array_equal(m.q[m.q_slice("slide")], [0.5, -0.5, 1.0])
+    np.testing.assert_allclose(m.poses(), free_reference(m, m.q), atol=1e-12, rtol=0)
+    before, q = m.poses(), m.q
+    for bad, err, msg in [(0.5, ValueError, "takes 7 values"),
+                          ([1, 2, 3], ValueError, "takes 7 values"),
+                          ([0, 0, 0, 0, 0, 0, np.nan], ValueError, "finite"),
+                          (["a"] * 7, TypeError, "real numbers"),
+                          ([0, 0, 0, 0, 0, 0, 0], ValueError, "quaternion q\\[4:8\\].*zero")]:
+        with pytest.raises(err, match=msg):
+            m.set_joint("fly", bad)
+        np.testing.assert_array_equal(m.poses(), before)
+        np.testing.assert_array_equal(m.q, q)
+
+
+def test_a_zero_quaternion_is_refused_everywhere_and_changes_nothing():
+    m = load_urdf(FREE, floating_base=True)
+    m.set_q(m.random_q(1))
+    before, q = m.poses(), m.q
+    for k in (3, 11):           # the root joint's quaternion, then fly's
+        bad = m.random_q(2)
+        bad[k:k + 4] = 0.0
+        with pytest.raises(ValueError, match=f"quaternion q\\[{k}:{k + 4}\\].*zero"):
+            m.set_q(bad)
+        with pytest.raises(ValueError, match=f"quaternion q\\[{k}:{k + 4}\\].*zero"):
+            m.set_q(bad, stamp=1.0)
+        with pytest.raises(ValueError, match=f"configuration 1: the quaternion q\\[{k}:"):
+            m.poses(np.stack([q, bad]))
+        np.testing.assert_array_equal(m.poses(), before)
+        np.testing.assert_array_equal(m.q, q)
+        assert all(m[x].history()[0].size == 0 for x in m.names)
+    tiny = q.copy()             # tiny and huge quaternions normalise without under/overflow
+    tiny[3:7] = [0, 0, 1e-300, 1e-300]
+    huge = q.copy()
+    huge[3:7] = [1e300, 0, 0, 1e300]
+    for v in (tiny, huge):
+        m.set_q(v)
+        np.testing.assert_allclose(np.linalg.norm(m.q[3:7]), 1.0, atol=1e-15)
+        np.testing.assert_allclose(m.poses(), free_reference(m, m.q), atol=1e-12, rtol=0)
+
+
+def test_ball_joint_rows():
+    """Ball joints (4 values qx qy qz qw) in the C rows, for formats other
+    than URDF: built here from Joint objects."""
+    origin = np.eye(4)
+    origin[:3, 3] = [0.0, 0.0, 1.0]
+    joints = (Joint("ball", "ball", "a", "b", origin, np.array([1.0, 0, 0]), -np.inf,
+                    np.inf, None),
+              Joint("hinge", "revolute", "b", "c", origin, np.array([0, 1.0, 0]), -1, 1, None))
+    m = Model.__new__(Model)
+    m._build("balls", "a", ["a", "b", "c"], joints, WCS)
+    assert m.nq == 5 and m.nv == 4
+    np.testing.assert_array_equal(m.q, [0, 0, 0, 1, 0])
+    rng = np.random.default_rng(9)
+    Q = np.stack([m.random_q(rng) for _ in range(5)])
+    np.testing.assert_allclose(np.linalg.norm(Q[:, :4], axis=1), 1.0, atol=1e-15)
+    batch = m.poses(Q)
+    for b, q in enumerate(Q):
+        want = np.eye(4), origin.copy(), None
+        r = np.eye(4)
+        r[:3, :3] = Rotation.from_quat(q[:4]).as_matrix()
+        hinge = np.eye(4)
+        hinge[:3, :3] = Rotation.from_rotvec([0, q[4], 0]).as_matrix()
+        want = np.array([np.eye(4), origin @ r, origin @ r @ origin @ hinge])
+        m.set_q(q)
+        np.testing.assert_allclose(batch[b], want, atol=1e-12, rtol=0)
+        np.testing.assert_allclose(m.poses(), want, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("doc, message", [
+    (urdf(joint("s", "planar") + joint("j2", parent="b", child="c",
+                                       inner='<mimic joint="s"/>'), links=("a", "b", "c")),
+     "mimics 's', a planar joint"),
+    (urdf(joint("j1") + joint("s", "planar", parent="b", child="c",
+                              inner='<mimic joint="j1"/>'), links=("a", "b", "c")),
+     "'s' is planar: it cannot mimic"),
+])
+def test_mimics_of_and_on_planar_joints_are_refused(doc, message):
+    with pytest.raises(ValueError, match=message):
+        load_urdf(doc)
+
+
+def test_floating_base_refuses_a_joint_named_root_joint():
+    with pytest.raises(ValueError, match="'root_joint'"):
+        load_urdf(urdf(joint("root_joint")), floating_base=True)
+    assert load_urdf(urdf(joint("root_joint"))).joint_names == ("root_joint",)
+
+
+def test_a_floating_base_model_pickles():
+    m = load_urdf(FREE, floating_base=True)
+    m.set_q(m.random_q(3))
+    m2 = pickle.loads(pickle.dumps(m))
+    assert m2.joint_names == m.joint_names and m2.nq == m.nq and m2.nv == m.nv
+    np.testing.assert_array_equal(m2.q, m.q)
+    np.testing.assert_array_equal(m2.poses(), m.poses())
+    q = m.random_q(4)
+    np.testing.assert_array_equal(m2.poses(q), m.poses(q))

@@ -37,12 +37,14 @@ def _path(robot):
 
 
 def joint_values(model, q):
-    """Value of every moving joint (mimics included) for ``q``, by name."""
-    vals = dict(zip(model.joint_names, q, strict=True))
-    out = {}
+    """Values of every moving joint (mimics included) for ``q``, by name: a
+    number for one-value joints, an array for free and planar joints."""
+    vals = {name: q[model.q_slice(name)] for name in model.joint_names}
+    out = {name: v for name, v in vals.items() if v.size > 1}
     for j in model.joints:
         if j.type in MOVING:
-            out[j.name] = j.mimic[1] * vals[j.mimic[0]] + j.mimic[2] if j.mimic else vals[j.name]
+            ref = vals[j.mimic[0] if j.mimic else j.name][0]
+            out[j.name] = j.mimic[1] * ref + j.mimic[2] if j.mimic else ref
     return out
 
 
@@ -66,14 +68,7 @@ def test_against_pinocchio(robot):
     Q = np.stack([model.random_q(rng) for _ in range(6)])
     batch = model.poses(Q)
     for b, q in enumerate(Q):
-        qp = pin.neutral(pm)
-        for name, v in joint_values(model, q).items():
-            jm = pm.joints[pm.getJointId(name)]
-            if jm.nq == 2:                      # continuous: (cos, sin)
-                qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
-            else:
-                qp[jm.idx_q] = v
-        pin.forwardKinematics(pm, pd, qp)
+        pin.forwardKinematics(pm, pd, pinocchio_q(model, pm, q))
         pin.updateFramePlacements(pm, pd)
         model.set_q(q)
         present, of_q = model.poses(), model.poses(q)
@@ -131,7 +126,11 @@ def pinocchio_q(model, pm, q):
     qp = pin_module().neutral(pm)
     for name, v in joint_values(model, q).items():
         jm = pm.joints[pm.getJointId(name)]
-        if jm.nq == 2:                      # continuous: (cos, sin)
+        if jm.shortname() == "JointModelPlanar":        # x y theta -> x y cos sin
+            qp[jm.idx_q:jm.idx_q + 4] = [v[0], v[1], np.cos(v[2]), np.sin(v[2])]
+        elif np.ndim(v):                                # free: x y z qx qy qz qw, the same
+            qp[jm.idx_q:jm.idx_q + jm.nq] = v
+        elif jm.nq == 2:                                # continuous: (cos, sin)
             qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
         else:
             qp[jm.idx_q] = v
@@ -183,6 +182,103 @@ def test_ignored_mimics_of_example_robots_warn(rel, joint):
     with pytest.warns(UserWarning, match=f"joint '{joint}'.*ignored"):
         model = load_urdf(ROBOTS_DIR / rel)
     assert all(j.mimic is None for j in model.joints if j.name == joint)
+
+
+FLOATING = {
+    "ur5": ROBOTS["ur5"],
+    "talos": ROBOTS["talos"],
+    "solo": "solo_description/robots/solo.urdf",
+    "anymal": "anymal_b_simple_description/robots/anymal.urdf",
+}
+
+
+def assert_poses_match(model, pm, Q):
+    """Every link's pose from ``poses(Q)``, ``set_q`` + ``poses()`` and the
+    handles, against Pinocchio's, within TOL."""
+    pin = pin_module()
+    pd = pm.createData()
+    ids = [pm.getFrameId(name, pin.BODY) for name in model.names]
+    assert all(i < len(pm.frames) for i in ids)
+    batch = model.poses(Q)
+    for b, q in enumerate(Q):
+        pin.framesForwardKinematics(pm, pd, pinocchio_q(model, pm, q))
+        want = np.array([pd.oMf[i].homogeneous for i in ids])
+        np.testing.assert_allclose(batch[b], want, atol=TOL, rtol=0)
+        np.testing.assert_allclose(model.poses(q), want, atol=TOL, rtol=0)
+        model.set_q(q)
+        np.testing.assert_allclose(model.poses(), want, atol=TOL, rtol=0)
+        for k, name in enumerate(model.names):
+            np.testing.assert_allclose(model[name].tf_to_WCS(), want[k], atol=TOL, rtol=0)
+
+
+@needs_robots
+@pytest.mark.parametrize("robot", list(FLOATING))
+def test_floating_base_against_pinocchio_free_flyer(robot):
+    """``floating_base=True`` is Pinocchio's JointModelFreeFlyer root joint:
+    the same name, first in q, the same ``x y z qx qy qz qw`` values."""
+    pin = pin_module()
+    path = str(ROBOTS_DIR / FLOATING[robot])
+    model = load_urdf(path, floating_base=True)
+    pm = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+    assert model.joint_names[0] == "root_joint" == pm.names[1]
+    assert model.q_slice("root_joint") == slice(0, 7) and pm.joints[1].idx_q == 0
+    # Pinocchio (mimic=False) gives each mimic joint a velocity of its own.
+    assert model.nv + sum(j.mimic is not None for j in model.joints) == pm.nv
+    np.testing.assert_array_equal(model.q[:7], [0, 0, 0, 0, 0, 0, 1])
+    rng = np.random.default_rng(sum(map(ord, robot)))
+    Q = np.stack([model.random_q(rng) for _ in range(5)])
+    np.testing.assert_allclose(np.linalg.norm(Q[:, 3:7], axis=1), 1.0, atol=1e-15)
+    assert_poses_match(model, pm, Q)
+    # A quaternion that is not unit is normalised (Pinocchio takes unit ones).
+    q = Q[0].copy()
+    q[3:7] *= 3.5
+    model.set_q(q)
+    np.testing.assert_allclose(model.q, Q[0], atol=1e-15, rtol=0)
+    np.testing.assert_allclose(model.poses(), model.poses(Q[0]), atol=1e-15, rtol=0)
+
+
+PLANAR_AND_FLOATING = """<robot name="pf">
+  <link name="base"/><link name="cart"/><link name="arm"/><link name="drone"/>
+  <link name="tip"/>
+  <joint name="slide" type="planar">
+    <parent link="base"/><child link="cart"/>
+    <origin xyz="0.1 -0.2 0.3" rpy="0.3 -0.2 0.7"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="turn" type="revolute">
+    <parent link="cart"/><child link="arm"/>
+    <origin xyz="0 0 0.5" rpy="0 0.4 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/>
+  </joint>
+  <joint name="fly" type="floating">
+    <parent link="arm"/><child link="drone"/>
+    <origin xyz="0.2 0 0.1" rpy="0.1 0.2 0.3"/>
+  </joint>
+  <joint name="tip_joint" type="fixed">
+    <parent link="drone"/><child link="tip"/><origin xyz="0 0 0.05"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("floating_base", [False, True])
+def test_planar_and_floating_joints_against_pinocchio(tmp_path, floating_base):
+    """URDF ``planar`` (x y theta; Pinocchio x y cos sin) and ``floating``
+    (x y z qx qy qz qw) joints, inside a chain, against Pinocchio."""
+    pin = pin_module()
+    path = tmp_path / "pf.urdf"
+    path.write_text(PLANAR_AND_FLOATING)
+    model = load_urdf(path, floating_base=floating_base)
+    pm = (pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer()) if floating_base
+          else pin.buildModelFromUrdf(str(path)))
+    assert pm.joints[pm.getJointId("slide")].shortname() == "JointModelPlanar"
+    assert pm.joints[pm.getJointId("fly")].shortname() == "JointModelFreeFlyer"
+    off = 7 if floating_base else 0
+    assert model.joint_names == ("root_joint",) * floating_base + ("slide", "turn", "fly")
+    assert model.nq == off + 3 + 1 + 7 and model.nv == off - floating_base + 3 + 1 + 6
+    assert model.nv == pm.nv
+    rng = np.random.default_rng(5)
+    Q = np.stack([model.random_q(rng) for _ in range(6)])
+    assert_poses_match(model, pm, Q)
 
 
 def test_example_robots_finds_the_folder_or_says_none(tmp_path, monkeypatch):

@@ -2,7 +2,7 @@
 <!-- A small arm for the ninpos demo and tests: a turntable, shoulder and
      elbow (revolute), a wrist (continuous), a two-finger gripper (prismatic,
      the second finger mimics the first), a fixed tool frame, and a marker
-     on a floating joint (a free frame). -->
+     on a fixed joint (moved by hand: set_q never writes it). -->
 <robot name="arm">
   <link name="base"/>
   <link name="turntable"/>
@@ -61,7 +61,7 @@
     <child link="tool"/>
     <origin xyz="0 0 0.12" rpy="0 0 0"/>
   </joint>
-  <joint name="marker_joint" type="floating">
+  <joint name="marker_joint" type="fixed">
     <parent link="base"/>
     <child link="marker"/>
     <origin xyz="1 0 0" rpy="0 0 0"/>

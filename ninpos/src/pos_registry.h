@@ -50,22 +50,33 @@ typedef struct pos_plan {
                                   outside the registry, walked in full) */
 } pos_plan;
 
-/* pos_joint.type: how a joint value becomes a motion. */
+/* pos_joint.type: how joint values become a motion (in the joint frame). */
 enum {
     POS_JOINT_REVOLUTE = 0,    /* revolute and continuous: about the axis */
-    POS_JOINT_PRISMATIC = 1    /* along the axis */
+    POS_JOINT_PRISMATIC = 1,   /* along the axis */
+    POS_JOINT_FREE = 2,        /* 7 values x y z qx qy qz qw: [R(q) | t]
+                                  (Pinocchio's JointModelFreeFlyer) */
+    POS_JOINT_PLANAR = 3,      /* 3 values x y theta: [Rz(theta) | (x, y, 0)]
+                                  (Pinocchio's JointModelPlanar) */
+    POS_JOINT_BALL = 4         /* 4 values qx qy qz qw: [R(q) | 0] */
 };
 
 typedef struct pos_joint {
     double origin[16];         /* joint frame in the parent link */
-    double axis[3];            /* unit axis in the joint frame */
+    double axis[3];            /* unit axis in the joint frame (revolute,
+                                  prismatic) */
     double mult;               /* value = mult * q[qi] + offset: 1 and 0 for */
-    double offset;             /*   an actuated joint, a mimic's otherwise */
-    Py_ssize_t qi;             /* the entry of q it reads */
+    double offset;             /*   an actuated joint, a mimic's otherwise
+                                  (revolute, prismatic only) */
+    Py_ssize_t qi;             /* the first entry of q it reads */
+    Py_ssize_t nqv;            /* how many entries it reads from qi: 1, or 7
+                                  (free), 3 (planar), 4 (ball); quaternions
+                                  are normalised when read */
     Py_ssize_t slot;           /* registry slot of the child link it moves */
-    int type;                  /* POS_JOINT_REVOLUTE or POS_JOINT_PRISMATIC */
-    int actuated;              /* 1: q[qi] is this joint's own value (not a
-                                  mimic's): the present q follows its link */
+    int type;                  /* POS_JOINT_* */
+    int actuated;              /* 1: q[qi .. qi + nqv] are this joint's own
+                                  values (not a mimic's): the present q
+                                  follows its link */
 } pos_joint;
 
 /* Nodes live wherever Python allocated them: the pass over a registry asks
