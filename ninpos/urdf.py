@@ -671,9 +671,13 @@ def _xml_text(source: str) -> str | None:
     return text if text.startswith("<") else None
 
 
-def _read_source(source: Any) -> tuple[str | bytes, str]:
+def _read_source(source: Any,
+                 xacro_args: Mapping[str, str] | None = None) -> tuple[str | bytes, str]:
     """(document for the parser, where) from a path or an XML string; the
-    DTD check runs on the text before it is returned."""
+    DTD check runs on the text before it is returned.  A ``.xacro`` path, or
+    any source with ``xacro_args``, is expanded by the ``xacro`` package
+    first: the source is checked before xacro reads it, and its expansion
+    after."""
     text = _xml_text(source) if isinstance(source, str) else None
     if isinstance(source, os.PathLike) or (isinstance(source, str) and text is None):
         path = os.fspath(source)
@@ -685,11 +689,47 @@ def _read_source(source: Any) -> tuple[str | bytes, str]:
         if not decoded.lstrip().removeprefix(_BOM).strip():
             raise ValueError(f"{path}: empty URDF: the file is empty or only whitespace")
         _refuse_dtd(decoded, path)
+        if path.endswith(".xacro") or xacro_args is not None:
+            return _xacro(path, None, xacro_args), path
         return data, path           # expat reads the encoding declaration
     if text is not None:
         _refuse_dtd(text, "URDF string")
+        if xacro_args is not None:
+            return _xacro("URDF string", text, xacro_args), "URDF string"
         return text, "URDF string"
     raise TypeError(f"source must be a path or a URDF XML string, got {type(source).__name__}")
+
+
+def _xacro(where: str, text: str | None, args: Mapping[str, str] | None) -> str:
+    """The URDF that the ``xacro`` package expands from the file ``where``
+    (or from ``text``) with the arguments ``args``, checked for a DTD as any
+    URDF is."""
+    if args is not None:
+        if not isinstance(args, Mapping):
+            raise TypeError(f"xacro_args must be a mapping of str to str, got "
+                            f"{type(args).__name__}")
+        for k, v in args.items():
+            if not isinstance(k, str) or not isinstance(v, str):
+                raise TypeError(f"xacro_args must map str to str, got {k!r}: {v!r}")
+    try:
+        import xacro
+    except ImportError:
+        raise ImportError(f'{where}: expanding xacro needs the xacro package: '
+                          f'pip install "ninpos[xacro]"') from None
+    mappings = dict(args or {})
+    try:
+        if text is None:
+            doc = xacro.process_file(where, mappings=mappings)
+        else:
+            doc = xacro.parse(text)
+            xacro.process_doc(doc, mappings=mappings)
+    except xacro.XacroException as exc:
+        raise ValueError(f"{where}: xacro: {exc}") from None
+    except Exception as exc:            # noqa: BLE001 - expat's and xacro's own errors
+        raise ValueError(f"{where}: xacro could not expand it: {exc}") from None
+    out = doc.toxml()
+    _refuse_dtd(out, f"{where} (expanded by xacro)")
+    return out
 
 
 def example_robots() -> Path | None:
@@ -718,7 +758,8 @@ def example_robots() -> Path | None:
 
 
 def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
-              floating_base: bool = False) -> Model:
+              floating_base: bool = False,
+              xacro_args: Mapping[str, str] | None = None) -> Model:
     """Load the kinematics of a URDF robot as a ``Model``.
 
     Parameters
@@ -732,6 +773,14 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
         Hang the root link from ``parent`` by a free joint named
         ``root_joint``, first in ``q`` (``x y z qx qy qz qw``), as
         Pinocchio's ``buildModelFromUrdf(path, JointModelFreeFlyer())``.
+    xacro_args : mapping of str to str, optional
+        Arguments of a xacro file (``<xacro:arg name=...>``).  A path ending
+        in ``.xacro``, or any source when ``xacro_args`` is given, is
+        expanded by the optional ``xacro`` package (``pip install
+        "ninpos[xacro]"``) before it is read; the file and its expansion
+        pass the same checks as any URDF.  xacro evaluates the ``${...}``
+        expressions of the file and reads the files it includes: expand
+        only files you trust.
 
     Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
     mimic); meshes, inertias and everything else are ignored.
@@ -750,9 +799,12 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
         included), a mimic of a mimic (chains and cycles), of a fixed,
         floating or planar joint, or a mimic on a floating or planar joint;
         with ``floating_base``, a joint of the URDF named ``root_joint``.
+        A xacro file that xacro cannot expand.
     TypeError
         ``source`` is neither a path nor a string; ``parent`` is not a
-        Rigid3 frame.
+        Rigid3 frame; ``xacro_args`` is not a mapping of str to str.
+    ImportError
+        Expanding xacro without the ``xacro`` package installed.
     FileNotFoundError
         A path that does not exist.
 
@@ -785,7 +837,7 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
         raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")
     if isinstance(parent, Coordsys) and parent.traits is not Rigid3:
         raise TypeError(f"a URDF model needs a Rigid3 parent, got {parent.traits.name}")
-    text, where = _read_source(source)
+    text, where = _read_source(source, xacro_args)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
