@@ -21,6 +21,7 @@ rather than taken for a path.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -58,6 +59,10 @@ ROOT_JOINT = "root_joint"       # the free joint of load_urdf(floating_base=True
 def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     a.setflags(write=False)
     return a
+
+
+_EYE4 = _readonly(np.eye(4))                          # defaults, copied by Joint
+_X_AXIS = _readonly(np.array([1.0, 0.0, 0.0]))
 
 
 class Joint:
@@ -213,11 +218,10 @@ class Model(Frames):
         self._joint_by_name = {j.name: j for j in joints}
         actuated = [j for j in joints if j.type in _MOVING and j.mimic is None]
         self._joint_names = tuple(j.name for j in actuated)
-        widths = [_NQ[j.type] for j in actuated]
-        starts = np.concatenate([[0], np.cumsum(widths, dtype=np.intp)])
-        nq = int(starts[-1])
+        starts = [0, *itertools.accumulate(_NQ[j.type] for j in actuated)]
+        nq = starts[-1]
         #: joint name -> (index in joint_names, its slice of q)
-        self._q_of = {j.name: (i, slice(int(starts[i]), int(starts[i + 1])))
+        self._q_of = {j.name: (i, slice(starts[i], starts[i + 1]))
                       for i, j in enumerate(actuated)}
         self._nv = sum(_NV[j.type] for j in actuated)
         moving = [j for j in joints if j.type in _MOVING]
@@ -227,15 +231,17 @@ class Model(Frames):
             [_MOVING[j.type] for j in moving],
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
-            starts[reads] if moving else [],
+            [starts[i] for i in reads],
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
             [j.mimic is None for j in moving],
             nq)
         self._nrows = len(moving)
         # The rows each actuated joint moves: its own and its mimics'.
-        self._rows_of_q = [np.flatnonzero(np.asarray(reads, dtype=np.intp) == i)
-                           for i in range(len(actuated))]
+        rows_of: list[list[int]] = [[] for _ in actuated]
+        for row, i in enumerate(reads):
+            rows_of[i].append(row)
+        self._rows_of_q = rows_of
         lower, upper = np.full(nq, -math.inf), np.full(nq, math.inf)
         neutral = np.zeros(nq)
         self._quats = []            # start of each quaternion in q
@@ -578,10 +584,10 @@ def _floats(elem: ET.Element, attr: str, n: int, default: tuple[float, ...],
     if raw is None:
         return default
     try:
-        vals = tuple(float(x) for x in raw.split())
+        vals = tuple(map(float, raw.split()))
     except ValueError:
         raise ValueError(f"{what}: <{elem.tag} {attr}={raw!r}> is not numeric") from None
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+    if len(vals) != n or not all(map(math.isfinite, vals)):
         raise ValueError(f"{what}: <{elem.tag} {attr}={raw!r}> must be {n} finite number"
                          f"{'s' if n > 1 else ''}")
     return vals
@@ -603,14 +609,14 @@ def _unit_axis(xyz: tuple[float, ...], moving: bool, what: str) -> npt.NDArray[n
     is in [1, sqrt(3)].  A zero axis is refused for a joint that moves (it
     has no direction) and kept as given for one that does not.
     """
-    axis = np.array(xyz, dtype=np.float64)
-    big = float(np.max(np.abs(axis)))
+    big = max(map(abs, xyz))
     if big == 0.0:
         if moving:
             raise ValueError(f"{what}: <axis xyz> is zero: a moving joint needs a direction")
-        return axis
-    axis = axis / big
-    return axis / float(np.linalg.norm(axis))
+        return np.array(xyz, dtype=np.float64)
+    x, y, z = (v / big for v in xyz)
+    norm = math.sqrt(x * x + y * y + z * z)
+    return np.array((x / norm, y / norm, z / norm))
 
 
 def _parse_joint(e: ET.Element) -> Joint:
@@ -626,14 +632,14 @@ def _parse_joint(e: ET.Element) -> Joint:
         if not link:
             raise ValueError(f"{what}: missing <{tag} link=...>")
         ends.append(link)
-    origin = np.eye(4)
+    origin = _EYE4
     el = e.find("origin")
     if el is not None:
         xyz = _floats(el, "xyz", 3, (0.0, 0.0, 0.0), what)
         rpy = _floats(el, "rpy", 3, (0.0, 0.0, 0.0), what)
         # URDF rpy: fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll) = extrinsic "xyz".
         origin = transforms.from_euler("xyz", rpy, xyz)
-    axis = np.array([1.0, 0.0, 0.0])
+    axis = _X_AXIS
     el = e.find("axis")
     if el is not None:
         axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _ONE_DOF,
@@ -845,12 +851,11 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
     if root.tag != "robot":
         raise ValueError(f"{where}: the root element is <{root.tag}>, not <robot>")
     robot_name = root.get("name", "")
-    links: list[str] = []
-    for e in root.findall("link"):
-        name = _name(e, "<link>")
-        if name in links:
-            raise ValueError(f"{where}: duplicate link name {name!r}")
-        links.append(name)
+    links = [_name(e, "<link>") for e in root.iterfind("link")]
+    link_set = set(links)
+    if len(link_set) != len(links):
+        dup = next(name for i, name in enumerate(links) if name in links[:i])
+        raise ValueError(f"{where}: duplicate link name {dup!r}")
     joints: list[Joint] = []
     seen: set[str] = set()
     for e in root.findall("joint"):
@@ -859,7 +864,6 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
             raise ValueError(f"{where}: duplicate joint name {j.name!r}")
         seen.add(j.name)
         joints.append(j)
-    link_set = set(links)
     parent_joint: dict[str, Joint] = {}
     for j in joints:
         for end in (j.parent, j.child):
