@@ -11,7 +11,7 @@ Measured in one run, side by side, on the URDFs of ``example-robot-data``
   configuration;
 * ``Frames.poses()`` on a 1e5-frame random tree, per frame;
 * building a 1e5-frame ``Frames`` with ``add``;
-* ``load_urdf`` of Talos beside Pinocchio's ``buildModelFromUrdf`` and
+* ``load_urdf`` of the UR5 and Talos beside Pinocchio's ``buildModelFromUrdf`` and
   pytransform3d's ``UrdfTransformManager.load_urdf``;
 * the other Python libraries a user would pick instead, where they are
   installed (kinpy; roboticstoolbox-python's ``fkine_all``, on the URDF
@@ -230,7 +230,8 @@ def frames_rows(quick):
     ]
 
 
-def load_rows(path, skipped):
+def load_rows(robot, path, skipped):
+    """``load_urdf`` of one robot beside the other loaders."""
     rows = []
     cases = {"ninpos": lambda: ninpos.load_urdf(path)}
     pin = _import("pinocchio", skipped, "Pinocchio (pip install pin)")
@@ -249,7 +250,7 @@ def load_rows(path, skipped):
     times = measure(cases, repeat=3)
     t = times.pop("ninpos")
     for label, tp in times.items():
-        rows.append((f"load_urdf of Talos vs {label}", f"{t * 1e3:.1f} ms", f"{tp * 1e3:.1f} ms",
+        rows.append((f"load_urdf of {robot} vs {label}", f"{t * 1e3:.1f} ms", f"{tp * 1e3:.1f} ms",
                      f"{tp / t:.1f}x"))
     return rows
 
@@ -267,7 +268,8 @@ def main(argv=None):
     else:
         for name, rel in ROBOTS.items():
             rows += robot_rows(name, d / rel, args.quick, skipped)
-        rows += load_rows(d / ROBOTS["Talos"], skipped)
+        for name in ("UR5", "Talos"):
+            rows += load_rows(name, d / ROBOTS[name], skipped)
     rows += frames_rows(args.quick)
     print(f"ninpos {ninpos.__version__}, Python {sys.version.split()[0]}, NumPy {np.__version__}, "
           f"{os.cpu_count()} CPUs, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
