@@ -180,6 +180,39 @@ SCENARIOS = {
         race(writer, read, read)
         consistent(arm)
     ''',
+    # A floating-base model: set_q of free joints (and refused zero
+    # quaternions) against poses() and q: one of the configurations, whole.
+    "free_joints_set_q_vs_poses": '''
+        arm = load_urdf(ninpos.__file__.replace("__init__.py", "data/arm.urdf"),
+                        floating_base=True)
+        qa, qb = arm.random_q(1), arm.random_q(2)
+        bad = qa.copy()
+        bad[3:7] = 0.0
+        answers, qs = [], []
+        for q in (qa, qb):
+            arm.set_q(q)
+            answers.append(arm.poses())
+            qs.append(arm.q)
+        def writer(stop):
+            i = 0
+            while not stop.is_set():
+                arm.set_q(qb if i % 2 else qa)
+                try:
+                    arm.set_q(bad)
+                except ValueError:
+                    pass
+                else:
+                    raise SystemExit("a zero quaternion was taken")
+                i += 1
+        def read(stop):
+            while not stop.is_set():
+                one_of(arm.poses(), answers, "poses()")
+                one_of(arm.q, qs, "q")
+                if not np.array_equal(arm.poses(np.stack([qa, qb])), np.stack(answers)):
+                    raise SystemExit("poses(Q) changed")
+        race(writer, read, read)
+        consistent(arm)
+    ''',
     # add/remove against poses(names=...): never a KeyError for a frame the
     # caller did not name.
     "add_remove_vs_selected_poses": '''

@@ -577,3 +577,14 @@ def test_a_floating_base_model_pickles():
     np.testing.assert_array_equal(m2.poses(), m.poses())
     q = m.random_q(4)
     np.testing.assert_array_equal(m2.poses(q), m.poses(q))
+
+
+def test_stamped_set_q_of_free_joints_is_a_joint_states_stream():
+    m = load_urdf(FREE, floating_base=True)
+    q1, q2 = m.random_q(11), m.random_q(12)
+    m.set_q(q2, stamp=2.0)
+    m.set_q(q1, stamp=1.0)                  # older: the present stays at q2
+    np.testing.assert_allclose(m.q, q2, atol=1e-15, rtol=0)
+    np.testing.assert_allclose(m.poses(), free_reference(m, q2), atol=1e-12, rtol=0)
+    for t, q in ((1.0, q1), (2.0, q2)):
+        np.testing.assert_allclose(m.poses(stamp=t), free_reference(m, q), atol=1e-12, rtol=0)
