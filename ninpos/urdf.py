@@ -718,7 +718,7 @@ def _xacro(where: str, text: str | None, args: Mapping[str, str] | None) -> str:
             if not isinstance(k, str) or not isinstance(v, str):
                 raise TypeError(f"xacro_args must map str to str, got {k!r}: {v!r}")
     try:
-        import xacro
+        import xacro  # type: ignore[import-untyped, unused-ignore]
     except ImportError:
         raise ImportError(f'{where}: expanding xacro needs the xacro package: '
                           f'pip install "ninpos[xacro]"') from None
