@@ -20,9 +20,12 @@ of re-parentings anywhere, and the parents are read again.  A pass (poses
 for the present, at a stamp, or for joint values) copies what it needs under
 the lock and computes without the GIL, reading only that copy.
 
-A model's joints are ``pos_joint`` rows: ``set_q`` writes each moving link's
-local transform ``origin @ motion(value)`` from C, and ``poses(Q)`` computes
-world poses for many configurations without touching the nodes.
+A model's joints are ``pos_joint`` rows (revolute, prismatic, free, planar,
+ball: each reads its values of ``q`` from ``qi``): ``set_q`` writes each
+moving link's local transform ``origin @ motion(values)`` from C, and
+``poses(Q)`` computes world poses for many configurations without touching
+the nodes; ``_joint_local`` is the one rule from a row and ``q`` to that
+transform, for both.
 """
 
 cimport cython
