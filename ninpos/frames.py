@@ -5,8 +5,8 @@ work on them as on any other.  The registry itself (names, parents, children,
 the parents-first order) is a C structure, ``ninpos._registry.Registry``,
 the base class of ``Frames``: look-ups are O(1), every call is one step for
 the other threads (docs/threading.md), and ``poses()`` gives the world pose
-of every frame in one pass over the tree, in C without the GIL
-(docs/design.md, "Named frames and robot models").  A frame moved with
+of every frame in one pass over the tree, in C (docs/design.md, "Named
+frames and robot models").  A frame moved with
 ``Coordsys.set_parent`` is seen in its new place.
 """
 
@@ -22,15 +22,14 @@ from ninpos import _registry
 from ninpos._coordsys import NO_HOP_LIMIT, Coordsys, WCS_t, pos_offset_default_hop_limit
 from ninpos._node import _restore_node  # type: ignore[import-not-found]
 from ninpos._ros import tf_stamped
-from ninpos._status import _check_stamp  # type: ignore[import-not-found]
+from ninpos._status import _check_cache_time, _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
 from ninpos.traits import Rigid3, Traits
 
 __all__ = ["Frames"]
 
-#: ``cache_time`` of a new frame, as tf2 (the C default, pos_history.h).
-DEFAULT_CACHE_TIME = 10.0
+DEFAULT_CACHE_TIME: float = _registry.DEFAULT_CACHE_TIME   # as tf2: 10 s
 
 
 def _check_name(name: object, what: str = "name") -> str:
@@ -40,17 +39,6 @@ def _check_name(name: object, what: str = "name") -> str:
     if not isinstance(name, str):
         raise TypeError(f"frame {what} must be a str, got {type(name).__name__}")
     return str(name)
-
-
-def _check_cache_time(value: object) -> float:
-    """The one rule for a ``cache_time``: a real number >= 0 (inf allowed)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"cache_time must be a real number of seconds, got "
-                        f"{type(value).__name__}")
-    v = float(value)
-    if not v >= 0.0:
-        raise ValueError(f"cache_time must be >= 0 (inf allowed), got {value!r}")
-    return v
 
 
 def _hop_limit(hop_limit: int | None) -> int:
@@ -248,6 +236,11 @@ class Frames(_registry.Registry):
 
     #: A ``Frames``'s root is a WCS handle: it has no parent to set.
     _may_move_root = False
+
+    @property
+    def _unconnected_parent(self) -> str | None:
+        """The registered parent of a new unconnected frame: the root."""
+        return self._root
 
     def set_msg(self, msg: Any, *, static: bool = False) -> Coordsys:
         """``set`` from a ROS ``geometry_msgs/TransformStamped``: an object or
@@ -451,8 +444,8 @@ class Frames(_registry.Registry):
         order), an array ``(n,) + traits.tf_shape``.
 
         One pass over the tree, in one step for the other threads: each
-        frame is composed once from its parent's pose, in C without the GIL
-        (what the pass reads is copied under the registry's lock first).  A
+        frame is composed once from its parent's pose, in C, under the
+        registry's lock (each node read once, where it lies).  A
         locked frame's pose is its cache, as in a walk, so each pose equals
         ``fr[name].tf_to_WCS()``.
 

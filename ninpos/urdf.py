@@ -190,6 +190,12 @@ class Model(Frames):
     #: The root link may be given a parent (``model.set(model.root, ...)``).
     _may_move_root = True
 
+    @property
+    def _unconnected_parent(self) -> str | None:
+        """A new unconnected frame hangs from the model's own parent, which
+        is not registered: None."""
+        return None
+
     # -- construction (load_urdf) -------------------------------------------------------
 
     def _build(self, name: str, root: str, links: list[str], joints: tuple[Joint, ...],
@@ -237,6 +243,7 @@ class Model(Frames):
             [j.mimic is None for j in moving],
             nq)
         self._nrows = len(moving)
+        self._row_links = [j.child for j in moving]
         # The rows each actuated joint moves: its own and its mimics'.
         rows_of: list[list[int]] = [[] for _ in actuated]
         for row, i in enumerate(reads):
@@ -393,6 +400,14 @@ class Model(Frames):
                 q[sl] = _joint_values(value, name, sl.stop - sl.start)
             rows[self._rows_of_q[i]] = 1
         self._reg_set_q(q, stamp, rows)
+
+    def _links_moved_by(self, names: Iterable[str]) -> list[str]:
+        """The links that the actuated joints ``names`` move (their own and
+        their mimics'), each once."""
+        rows: set[int] = set()
+        for name in names:
+            rows.update(self._rows_of_q[self._actuated_index(name)[0]])
+        return [self._row_links[r] for r in sorted(rows)]
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
         """Random joint values: uniform within the limits (within [-pi, pi]
