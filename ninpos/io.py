@@ -266,7 +266,8 @@ def read_joint_states(path: str | os.PathLike[str], model: Any, *,
     a sample on each named joint's link and on the mimic links that follow
     it; the other joints keep their own histories (a partial message is
     answered as robot_state_publisher and tf2 would).  Names the model does
-    not have, and names of mimic or fixed joints, are skipped and counted.
+    not have, and names of mimic or fixed joints and of joints with
+    several values in ``q`` (free, planar, ball), are skipped and counted.
     The ``cache_time`` of every link of a moving joint is set to ``inf``
     first, so that the whole bag is kept.  Then ``model.lookup(...,
     stamp=t)`` and ``model.poses(stamp=t)`` answer what tf2 would have

@@ -123,6 +123,17 @@ def test_partial_messages_and_skipped_names(tmp_path, ros1):
     assert arm.can_lookup(arm.root, pan, stamp=T0 + 1.5)
 
 
+def test_a_free_joint_named_in_a_message_is_skipped(tmp_path, ros1):
+    """A JointState position is one number a joint: the free joint of a
+    floating base (7 values in q) is not read from it."""
+    arm = load_urdf(ARM, floating_base=True)
+    msgs = [(T0, 0, ["root_joint", "pan"], [0.5, 0.25])]
+    got = read_joint_states(write(bag(tmp_path, ros1), msgs, ros1=ros1), arm)
+    assert got.skipped_names == ("root_joint",) and got.samples == 1
+    np.testing.assert_array_equal(arm.q[:7], [0, 0, 0, 0, 0, 0, 1])
+    assert arm.q[arm.q_slice("pan")][0] == 0.25
+
+
 def test_short_position_is_refused_and_nothing_recorded(tmp_path, ros1):
     arm = load_urdf(ARM)
     msgs = [(T0, 0, ["pan"], [0.1]), (T0 + 1, 0, ["pan", "shoulder"], [0.2])]
