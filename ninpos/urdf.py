@@ -21,12 +21,14 @@ rather than taken for a path.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
 import site
 import sys
 import sysconfig
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -43,13 +45,24 @@ from ninpos.traits import Rigid3
 __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
-_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1}     # JointTable motion types
-_NO_MIMIC_TARGET = ("fixed", "floating", "planar")
+# The joints that move, by their C row type (POS_JOINT_* in
+# ninpos/src/pos_registry.h); "ball" comes from other formats than URDF.
+_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1, "floating": 2, "planar": 3,
+           "ball": 4}
+_NQ = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 7, "planar": 3, "ball": 4}
+_NV = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 6, "planar": 3, "ball": 3}
+_ONE_DOF = ("revolute", "continuous", "prismatic")      # one value, an axis; may mimic
+_NO_MIMIC_TARGET = ("fixed", "floating", "planar", "ball")
+ROOT_JOINT = "root_joint"       # the free joint of load_urdf(floating_base=True)
 
 
 def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     a.setflags(write=False)
     return a
+
+
+_EYE4 = _readonly(np.eye(4))                          # defaults, copied by Joint
+_X_AXIS = _readonly(np.array([1.0, 0.0, 0.0]))
 
 
 class Joint:
@@ -59,7 +72,8 @@ class Joint:
     ----------
     name, type : str
         ``type`` is one of ``fixed``, ``revolute``, ``continuous``,
-        ``prismatic``, ``floating``, ``planar``.
+        ``prismatic``, ``floating``, ``planar`` (and ``ball``, from formats
+        other than URDF).
     parent, child : str
         Link names.
     origin : ndarray (4, 4)
@@ -147,11 +161,18 @@ class Model(Frames):
     sits under the ``parent`` given to ``load_urdf`` (so a link named
     ``world`` is an ordinary link).  A loaded model starts at ``q = 0``.
 
-    Joint values: ``q`` holds the actuated joints (revolute, continuous,
-    prismatic, not mimic) in document order (``joint_names``).  Mimic joints
-    follow (``multiplier * q_ref + offset``).  ``floating`` and ``planar``
-    joints load as free frames at their origin: never changed by ``set_q``,
-    moved by setting ``model[link].tf``.  Values outside the limits are
+    Joint values: ``q`` is the concatenation of the values of the actuated
+    joints (``joint_names``, in document order; with ``floating_base``,
+    ``root_joint`` first): one for a revolute, continuous or prismatic joint,
+    7 for a free joint (URDF ``floating``, and ``root_joint``: ``x y z qx
+    qy qz qw``, Pinocchio's ``JointModelFreeFlyer``), 3 for a ``planar``
+    joint (``x y theta``: a turn about the joint frame's z, then a move in
+    its xy-plane, Pinocchio's ``JointModelPlanar``), 4 for a ball joint
+    (``qx qy qz qw``).  Quaternions are normalised (``q`` holds them
+    normalised); a zero quaternion raises ``ValueError``.  ``nq`` counts the
+    values, ``nv`` the velocity coordinates (free 6, planar 3, ball 3,
+    others 1).  Mimic joints follow (``multiplier * q_ref + offset``); only
+    one-value joints mimic or are mimicked.  Values outside the limits are
     accepted, as Pinocchio does.  A link's ``tf`` set by hand holds until the
     next ``set_q``.  Joint values are real numbers: ``bool``, ``str``,
     ``bytes``, ``complex``, ``datetime64`` and object arrays raise
@@ -161,7 +182,9 @@ class Model(Frames):
     ``model.set(model.root, parent, tf)`` places the root link under another
     frame (as ``/tf`` does with ``odom -> base_link``); unknown parents are
     created as unconnected frames under the model's own parent, never under
-    the root link.
+    the root link.  With ``floating_base``, ``set_q`` writes the root link's
+    transform under that parent (as for every moving link, a ``tf`` set by
+    hand holds until the next ``set_q``).
     """
 
     #: The root link may be given a parent (``model.set(model.root, ...)``).
@@ -176,46 +199,68 @@ class Model(Frames):
     # -- construction (load_urdf) -------------------------------------------------------
 
     def _build(self, name: str, root: str, links: list[str], joints: tuple[Joint, ...],
-               parent: Coordsys | WCS_t) -> None:
+               parent: Coordsys | WCS_t, floating_base: bool = False) -> None:
         root_cs = Coordsys(parent, np.eye(4), name=root)
         self._setup(root, root_cs, Rigid3)
         self._robot_name = name
         self._joints = joints
+        self._floating_base = floating_base
         by_child = {j.child: j for j in joints}
         for link in links[1:]:
             j = by_child[link]
             self.add(link, j.parent, j.origin)
         self._joints_in_c(links)
-        self.set_q(np.zeros(self.nq))
+        self.set_q(self._neutral)
 
     def _joints_in_c(self, links: list[str]) -> None:
         """The joint rows over the registered links, and what derives from
-        the joints: actuated names, limits, the rows each value moves."""
+        the joints: actuated names, the layout of q, limits, the rows each
+        joint moves."""
         self._links = frozenset(links)
-        joints = self._joints
+        joints = list(self._joints)
+        if self._floating_base:
+            joints.insert(0, Joint(ROOT_JOINT, "floating", "", links[0], np.eye(4),
+                                   np.array([1.0, 0.0, 0.0]), -math.inf, math.inf, None))
         self._joint_by_name = {j.name: j for j in joints}
         actuated = [j for j in joints if j.type in _MOVING and j.mimic is None]
         self._joint_names = tuple(j.name for j in actuated)
-        qi = {j.name: i for i, j in enumerate(actuated)}
+        starts = [0, *itertools.accumulate(_NQ[j.type] for j in actuated)]
+        nq = starts[-1]
+        #: joint name -> (index in joint_names, its slice of q)
+        self._q_of = {j.name: (i, slice(starts[i], starts[i + 1]))
+                      for i, j in enumerate(actuated)}
+        self._nv = sum(_NV[j.type] for j in actuated)
         moving = [j for j in joints if j.type in _MOVING]
-        reads = [qi[j.mimic[0] if j.mimic else j.name] for j in moving]
+        reads = [self._q_of[j.mimic[0] if j.mimic else j.name][0] for j in moving]
         self._reg_set_joints(
             [j.child for j in moving],
             [_MOVING[j.type] for j in moving],
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
-            reads,
+            [starts[i] for i in reads],
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
             [j.mimic is None for j in moving],
-            len(actuated))
+            nq)
         self._nrows = len(moving)
         self._row_links = [j.child for j in moving]
-        # The rows each entry of q moves: its joint's and its mimics'.
-        self._rows_of_q = [np.flatnonzero(np.asarray(reads, dtype=np.intp) == i)
-                           for i in range(len(actuated))]
-        self._lower = _readonly(np.array([j.lower for j in actuated], dtype=np.float64))
-        self._upper = _readonly(np.array([j.upper for j in actuated], dtype=np.float64))
+        # The rows each actuated joint moves: its own and its mimics'.
+        rows_of: list[list[int]] = [[] for _ in actuated]
+        for row, i in enumerate(reads):
+            rows_of[i].append(row)
+        self._rows_of_q = rows_of
+        lower, upper = np.full(nq, -math.inf), np.full(nq, math.inf)
+        neutral = np.zeros(nq)
+        self._quats = []            # start of each quaternion in q
+        for j in actuated:
+            sl = self._q_of[j.name][1]
+            if j.type in _ONE_DOF:
+                lower[sl], upper[sl] = j.lower, j.upper
+            elif j.type in ("floating", "ball"):
+                self._quats.append(sl.stop - 4)
+                neutral[sl.stop - 1] = 1.0          # the identity quaternion
+        self._lower, self._upper = _readonly(lower), _readonly(upper)
+        self._neutral = _readonly(neutral)
 
     # -- description --------------------------------------------------------------------
 
@@ -231,23 +276,41 @@ class Model(Frames):
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """The actuated joints (revolute, continuous, prismatic, not mimic),
-        in document order: the entries of ``q``."""
+        """The actuated joints (revolute, continuous, prismatic, floating,
+        planar, not mimic), in document order (with ``floating_base``,
+        ``root_joint`` first): ``q`` is the concatenation of their values."""
         return self._joint_names
 
     @property
     def nq(self) -> int:
-        """Number of actuated joints."""
-        return len(self._joint_names)
+        """Number of joint values: the length of ``q`` (1 per revolute,
+        continuous or prismatic joint, 7 per free joint, 3 per planar, 4 per
+        ball joint)."""
+        return self._neutral.shape[0]
+
+    @property
+    def nv(self) -> int:
+        """Number of velocity coordinates (1 per revolute, continuous or
+        prismatic joint, 6 per free joint, 3 per planar or ball joint)."""
+        return self._nv
+
+    def q_slice(self, name: str) -> slice:
+        """The entries of ``q`` that joint ``name`` holds (``KeyError`` for a
+        joint with no values of its own)."""
+        if not isinstance(name, str) or name not in self._q_of:
+            raise KeyError(f"joint {name!r} has no values in q")
+        return self._q_of[name][1]
 
     @property
     def lower(self) -> npt.NDArray[np.float64]:
-        """Lower limits of the actuated joints ``(nq,)`` (read-only)."""
+        """Lower limits of the joint values ``(nq,)`` (read-only; ``-inf``
+        for free, planar and ball joints)."""
         return self._lower
 
     @property
     def upper(self) -> npt.NDArray[np.float64]:
-        """Upper limits of the actuated joints ``(nq,)`` (read-only)."""
+        """Upper limits of the joint values ``(nq,)`` (read-only; ``inf``
+        for free, planar and ball joints)."""
         return self._upper
 
     # -- joint values -------------------------------------------------------------------
@@ -276,8 +339,8 @@ class Model(Frames):
         Parameters
         ----------
         q : array_like, shape (nq,)
-            Finite real joint values.  Mimic joints follow; free links are
-            untouched.
+            Finite real joint values (see the class docstring for the layout;
+            quaternions are normalised).  Mimic joints follow.
         stamp : float, optional
             Seconds: the ``joint_states`` stream.  A sample at ``stamp`` is
             recorded on every actuated link and on every mimic link that
@@ -291,14 +354,15 @@ class Model(Frames):
             ``q`` is not real numbers (bool, str, bytes, complex, datetime64,
             objects), or a mapping (use ``set_joints``).
         ValueError
-            A wrong shape, a NaN or infinite value or stamp, or values whose
-            joint transform would not be finite; nothing changes.
+            A wrong shape, a NaN or infinite value or stamp, a zero
+            quaternion, or values whose joint transform would not be finite;
+            nothing changes.
         """
         if stamp is None and self._reg_set_q_fast(q):
             return
         self._reg_set_q(self._as_q(q), stamp, None)
 
-    def _actuated_index(self, name: object) -> int:
+    def _actuated_index(self, name: object) -> tuple[int, slice]:
         j = self._joint_by_name.get(name) if isinstance(name, str) else None
         if j is None:
             raise KeyError(f"unknown joint {name!r}")
@@ -306,13 +370,15 @@ class Model(Frames):
             raise ValueError(f"joint {name!r} mimics {j.mimic[0]!r}: set that joint instead")
         if j.type not in _MOVING:
             raise ValueError(f"joint {name!r} is {j.type}: it has no value to set")
-        return self._joint_names.index(j.name)
+        return self._q_of[j.name]
 
-    def set_joint(self, name: str, value: float, *, stamp: float | None = None) -> None:
-        """Set one actuated joint by name (``KeyError`` if unknown,
-        ``ValueError`` for a mimic, fixed or free joint or a non-finite value,
-        ``TypeError`` for a value that is not a real number); ``stamp`` as
-        for ``set_q``, for this joint's link and its mimics only."""
+    def set_joint(self, name: str, value: Any, *, stamp: float | None = None) -> None:
+        """Set one actuated joint by name: a number, or for a free, planar
+        or ball joint its values (7, 3 or 4: see the class docstring).
+        ``KeyError`` if unknown, ``ValueError`` for a mimic or fixed joint, a
+        non-finite value, a wrong number of values or a zero quaternion,
+        ``TypeError`` for a value that is not real numbers; ``stamp`` as for
+        ``set_q``, for this joint's link and its mimics only."""
         self.set_joints({name: value}, stamp=stamp)
 
     def set_joints(self, mapping: Mapping[str, float], *, stamp: float | None = None) -> None:
@@ -327,8 +393,11 @@ class Model(Frames):
         q = self._reg_q()
         rows = np.zeros(max(self._nrows, 1), dtype=np.uint8)
         for name, value in mapping.items():
-            i = self._actuated_index(name)
-            q[i] = _joint_value(value, name)
+            i, sl = self._actuated_index(name)
+            if sl.stop - sl.start == 1:
+                q[sl.start] = _joint_value(value, name)
+            else:
+                q[sl] = _joint_values(value, name, sl.stop - sl.start)
             rows[self._rows_of_q[i]] = 1
         self._reg_set_q(q, stamp, rows)
 
@@ -337,17 +406,31 @@ class Model(Frames):
         their mimics'), each once."""
         rows: set[int] = set()
         for name in names:
-            rows.update(self._rows_of_q[self._actuated_index(name)].tolist())
+            rows.update(self._rows_of_q[self._actuated_index(name)[0]])
         return [self._row_links[r] for r in sorted(rows)]
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
-        """Uniform joint values within the limits (within [-pi, pi] on a side
-        whose limit is infinite).  ``rng``: a NumPy ``Generator`` or a seed."""
+        """Random joint values: uniform within the limits (within [-pi, pi]
+        on a side whose limit is infinite: a planar joint's angle too);
+        translations of free and planar joints uniform in [-1, 1] (metres)
+        per coordinate; quaternions of free and ball joints uniform on the
+        unit sphere (a normalised 4-vector of normal draws, drawn after the
+        rest).  ``rng``: a NumPy ``Generator`` or a seed."""
         gen = np.random.default_rng(rng)
         lo = np.where(np.isfinite(self._lower), self._lower, -np.pi)
         hi = np.where(np.isfinite(self._upper), self._upper, np.pi)
         hi = np.where(hi < lo, lo + 2 * np.pi, hi)      # e.g. lower > pi, no upper
-        return gen.uniform(lo, hi)
+        for name in self._joint_names:
+            j = self._joint_by_name[name]
+            sl = self._q_of[name][1]
+            if j.type in ("floating", "planar"):
+                lo[sl.start:sl.start + (3 if j.type == "floating" else 2)] = -1.0
+                hi[sl.start:sl.start + (3 if j.type == "floating" else 2)] = 1.0
+        q = gen.uniform(lo, hi)
+        for k in self._quats:
+            u = gen.standard_normal(4)
+            q[k:k + 4] = u / np.linalg.norm(u)
+        return q
 
     # -- poses --------------------------------------------------------------------------
 
@@ -367,7 +450,7 @@ class Model(Frames):
         ``out`` may then be partly written).  For a given ``q`` the model is
         not changed and locks are ignored (a cache of the present says
         nothing about another configuration); links not moved by ``q``
-        (fixed, free, frames added by hand) contribute their present local
+        (fixed, frames added by hand) contribute their present local
         transforms, and the root the product of its ancestors' local
         transforms (locks ignored there too).
         """
@@ -399,7 +482,8 @@ class Model(Frames):
         super().remove(name)
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (_restore_model, (self._state(), self._robot_name, self._joints, self.q))
+        return (_restore_model, (self._state(), self._robot_name, self._joints, self.q,
+                                 self._floating_base))
 
     def __repr__(self) -> str:
         return (f"<Model {self._robot_name!r} {len(self._links)} links, nq={self.nq}, "
@@ -407,11 +491,12 @@ class Model(Frames):
 
 
 def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
-                   q: npt.NDArray[np.float64]) -> Model:
+                   q: npt.NDArray[np.float64], floating_base: bool = False) -> Model:
     m = Model.__new__(Model)
     m._restore(state)
     m._robot_name = name
     m._joints = tuple(joints)
+    m._floating_base = bool(floating_base)
     # The links' nodes (with any hand-set tf and locks) come from the state;
     # the joint rows are rebuilt over them.
     m._joints_in_c([m._root] + [j.child for j in m._joints])
@@ -455,6 +540,17 @@ def _joint_value(value: Any, name: str) -> float:
     if not math.isfinite(v):
         raise ValueError(f"value of joint {name!r} must be finite, got {v}")
     return v
+
+
+def _joint_values(value: Any, name: str, n: int) -> npt.NDArray[np.float64]:
+    """The ``n`` values of a free, planar or ball joint: finite real numbers
+    (``TypeError``, ``ValueError``)."""
+    a = _real_f64(value, f"values of joint {name!r}")
+    if a.shape != (n,):
+        raise ValueError(f"joint {name!r} takes {n} values, got shape {a.shape}")
+    if not _registry.all_finite(a):
+        raise ValueError(f"values of joint {name!r} must be finite")
+    return a
 
 
 # -- parsing ----------------------------------------------------------------------------
@@ -503,10 +599,10 @@ def _floats(elem: ET.Element, attr: str, n: int, default: tuple[float, ...],
     if raw is None:
         return default
     try:
-        vals = tuple(float(x) for x in raw.split())
+        vals = tuple(map(float, raw.split()))
     except ValueError:
         raise ValueError(f"{what}: <{elem.tag} {attr}={raw!r}> is not numeric") from None
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+    if len(vals) != n or not all(map(math.isfinite, vals)):
         raise ValueError(f"{what}: <{elem.tag} {attr}={raw!r}> must be {n} finite number"
                          f"{'s' if n > 1 else ''}")
     return vals
@@ -528,14 +624,14 @@ def _unit_axis(xyz: tuple[float, ...], moving: bool, what: str) -> npt.NDArray[n
     is in [1, sqrt(3)].  A zero axis is refused for a joint that moves (it
     has no direction) and kept as given for one that does not.
     """
-    axis = np.array(xyz, dtype=np.float64)
-    big = float(np.max(np.abs(axis)))
+    big = max(map(abs, xyz))
     if big == 0.0:
         if moving:
             raise ValueError(f"{what}: <axis xyz> is zero: a moving joint needs a direction")
-        return axis
-    axis = axis / big
-    return axis / float(np.linalg.norm(axis))
+        return np.array(xyz, dtype=np.float64)
+    x, y, z = (v / big for v in xyz)
+    norm = math.sqrt(x * x + y * y + z * z)
+    return np.array((x / norm, y / norm, z / norm))
 
 
 def _parse_joint(e: ET.Element) -> Joint:
@@ -551,17 +647,17 @@ def _parse_joint(e: ET.Element) -> Joint:
         if not link:
             raise ValueError(f"{what}: missing <{tag} link=...>")
         ends.append(link)
-    origin = np.eye(4)
+    origin = _EYE4
     el = e.find("origin")
     if el is not None:
         xyz = _floats(el, "xyz", 3, (0.0, 0.0, 0.0), what)
         rpy = _floats(el, "rpy", 3, (0.0, 0.0, 0.0), what)
         # URDF rpy: fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll) = extrinsic "xyz".
         origin = transforms.from_euler("xyz", rpy, xyz)
-    axis = np.array([1.0, 0.0, 0.0])
+    axis = _X_AXIS
     el = e.find("axis")
     if el is not None:
-        axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _MOVING,
+        axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _ONE_DOF,
                           what)
     lower, upper = -math.inf, math.inf
     el = e.find("limit")
@@ -596,9 +692,13 @@ def _xml_text(source: str) -> str | None:
     return text if text.startswith("<") else None
 
 
-def _read_source(source: Any) -> tuple[str | bytes, str]:
+def _read_source(source: Any,
+                 xacro_args: Mapping[str, str] | None = None) -> tuple[str | bytes, str]:
     """(document for the parser, where) from a path or an XML string; the
-    DTD check runs on the text before it is returned."""
+    DTD check runs on the text before it is returned.  A ``.xacro`` path, or
+    any source with ``xacro_args``, is expanded by the ``xacro`` package
+    first: the source is checked before xacro reads it, and its expansion
+    after."""
     text = _xml_text(source) if isinstance(source, str) else None
     if isinstance(source, os.PathLike) or (isinstance(source, str) and text is None):
         path = os.fspath(source)
@@ -610,11 +710,47 @@ def _read_source(source: Any) -> tuple[str | bytes, str]:
         if not decoded.lstrip().removeprefix(_BOM).strip():
             raise ValueError(f"{path}: empty URDF: the file is empty or only whitespace")
         _refuse_dtd(decoded, path)
+        if path.endswith(".xacro") or xacro_args is not None:
+            return _xacro(path, None, xacro_args), path
         return data, path           # expat reads the encoding declaration
     if text is not None:
         _refuse_dtd(text, "URDF string")
+        if xacro_args is not None:
+            return _xacro("URDF string", text, xacro_args), "URDF string"
         return text, "URDF string"
     raise TypeError(f"source must be a path or a URDF XML string, got {type(source).__name__}")
+
+
+def _xacro(where: str, text: str | None, args: Mapping[str, str] | None) -> str:
+    """The URDF that the ``xacro`` package expands from the file ``where``
+    (or from ``text``) with the arguments ``args``, checked for a DTD as any
+    URDF is."""
+    if args is not None:
+        if not isinstance(args, Mapping):
+            raise TypeError(f"xacro_args must be a mapping of str to str, got "
+                            f"{type(args).__name__}")
+        for k, v in args.items():
+            if not isinstance(k, str) or not isinstance(v, str):
+                raise TypeError(f"xacro_args must map str to str, got {k!r}: {v!r}")
+    try:
+        import xacro  # type: ignore[import-untyped, unused-ignore]
+    except ImportError:
+        raise ImportError(f'{where}: expanding xacro needs the xacro package: '
+                          f'pip install "ninpos[xacro]"') from None
+    mappings = dict(args or {})
+    try:
+        if text is None:
+            doc = xacro.process_file(where, mappings=mappings)
+        else:
+            doc = xacro.parse(text)
+            xacro.process_doc(doc, mappings=mappings)
+    except xacro.XacroException as exc:
+        raise ValueError(f"{where}: xacro: {exc}") from None
+    except Exception as exc:            # noqa: BLE001 - expat's and xacro's own errors
+        raise ValueError(f"{where}: xacro could not expand it: {exc}") from None
+    out = doc.toxml()
+    _refuse_dtd(out, f"{where} (expanded by xacro)")
+    return out
 
 
 def example_robots() -> Path | None:
@@ -642,7 +778,9 @@ def example_robots() -> Path | None:
     return None
 
 
-def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS) -> Model:
+def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
+              floating_base: bool = False,
+              xacro_args: Mapping[str, str] | None = None) -> Model:
     """Load the kinematics of a URDF robot as a ``Model``.
 
     Parameters
@@ -652,6 +790,18 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         leading whitespace and a byte-order mark are stripped).
     parent : Coordsys or WCS
         Where the root link goes (with the identity); a Rigid3 frame.
+    floating_base : bool
+        Hang the root link from ``parent`` by a free joint named
+        ``root_joint``, first in ``q`` (``x y z qx qy qz qw``), as
+        Pinocchio's ``buildModelFromUrdf(path, JointModelFreeFlyer())``.
+    xacro_args : mapping of str to str, optional
+        Arguments of a xacro file (``<xacro:arg name=...>``).  A path ending
+        in ``.xacro``, or any source when ``xacro_args`` is given, is
+        expanded by the optional ``xacro`` package (``pip install
+        "ninpos[xacro]"``) before it is read; the file and its expansion
+        pass the same checks as any URDF.  xacro evaluates the ``${...}``
+        expressions of the file and reads the files it includes: expand
+        only files you trust.
 
     Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
     mimic); meshes, inertias and everything else are ignored.
@@ -667,13 +817,24 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         parent joints, a cycle, no root or several roots, a zero axis on a
         moving joint, ``<limit>`` with ``lower > upper``, a non-numeric or
         non-finite attribute (mimic ``multiplier`` and ``offset``
-        included), a mimic of an unknown joint, of a mimic, of a fixed,
-        floating or planar joint, or a mimic on a joint that does not move.
+        included), a mimic of a mimic (chains and cycles), of a fixed,
+        floating or planar joint, or a mimic on a floating or planar joint;
+        with ``floating_base``, a joint of the URDF named ``root_joint``.
+        A xacro file that xacro cannot expand.
     TypeError
         ``source`` is neither a path nor a string; ``parent`` is not a
-        Rigid3 frame.
+        Rigid3 frame; ``xacro_args`` is not a mapping of str to str.
+    ImportError
+        Expanding xacro without the ``xacro`` package installed.
     FileNotFoundError
         A path that does not exist.
+
+    Warns
+    -----
+    UserWarning
+        A ``<mimic>`` that urdfdom (and so Pinocchio) ignores is ignored,
+        with a warning naming the joint: one on a fixed joint, and one naming
+        a joint that does not exist (the joint then has a value of its own).
 
     Notes
     -----
@@ -697,7 +858,7 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
         raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")
     if isinstance(parent, Coordsys) and parent.traits is not Rigid3:
         raise TypeError(f"a URDF model needs a Rigid3 parent, got {parent.traits.name}")
-    text, where = _read_source(source)
+    text, where = _read_source(source, xacro_args)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -705,12 +866,11 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
     if root.tag != "robot":
         raise ValueError(f"{where}: the root element is <{root.tag}>, not <robot>")
     robot_name = root.get("name", "")
-    links: list[str] = []
-    for e in root.findall("link"):
-        name = _name(e, "<link>")
-        if name in links:
-            raise ValueError(f"{where}: duplicate link name {name!r}")
-        links.append(name)
+    links = [_name(e, "<link>") for e in root.iterfind("link")]
+    link_set = set(links)
+    if len(link_set) != len(links):
+        dup = next(name for i, name in enumerate(links) if name in links[:i])
+        raise ValueError(f"{where}: duplicate link name {dup!r}")
     joints: list[Joint] = []
     seen: set[str] = set()
     for e in root.findall("joint"):
@@ -719,7 +879,6 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
             raise ValueError(f"{where}: duplicate joint name {j.name!r}")
         seen.add(j.name)
         joints.append(j)
-    link_set = set(links)
     parent_joint: dict[str, Joint] = {}
     for j in joints:
         for end in (j.parent, j.child):
@@ -747,25 +906,48 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS)
     if len(order) != len(links):
         cyc = [name for name in links if name not in set(order)]
         raise ValueError(f"{where}: a cycle of joints through links {', '.join(map(repr, cyc))}")
+    joints = _resolve_mimics(joints, where)
+    # Links in document order, parents before children: the registry order.
+    doc_order = _parents_first(links, roots[0], parent_joint)
+    if floating_base and ROOT_JOINT in seen:
+        raise ValueError(f"{where}: floating_base adds a joint {ROOT_JOINT!r}, and the URDF "
+                         f"has one of that name")
+    model = Model.__new__(Model)
+    model._build(robot_name, roots[0], doc_order, tuple(joints), parent, bool(floating_base))
+    return model
+
+
+def _resolve_mimics(joints: list[Joint], where: str) -> list[Joint]:
+    """The joints with the ``<mimic>`` elements urdfdom (and so Pinocchio)
+    ignores dropped, each with a ``UserWarning`` naming the joint: a mimic on
+    a fixed joint (it has no value to follow with), and a mimic naming a
+    joint that does not exist.  What stays is checked: a mimic of a mimic
+    (chains and cycles), of a fixed, floating or planar joint, or on a
+    floating or planar joint, is refused (``ValueError``)."""
     by_name = {j.name: j for j in joints}
+    out: list[Joint] = []
     for j in joints:
+        if j.mimic is not None and (j.type == "fixed" or j.mimic[0] not in by_name):
+            why = ("it is fixed" if j.type == "fixed"
+                   else f"joint {j.mimic[0]!r} does not exist")
+            warnings.warn(f"{where}: joint {j.name!r}: <mimic joint={j.mimic[0]!r}> "
+                          f"ignored: {why}", UserWarning, stacklevel=3)
+            j = Joint(j.name, j.type, j.parent, j.child, j.origin, j.axis, j.lower,
+                      j.upper, None)
+        out.append(j)
+    by_name = {j.name: j for j in out}
+    for j in out:
         if j.mimic is None:
             continue
-        ref = by_name.get(j.mimic[0])
-        if ref is None:
-            raise ValueError(f"{where}: joint {j.name!r} mimics unknown joint {j.mimic[0]!r}")
-        if j.type not in _MOVING:
+        ref = by_name[j.mimic[0]]
+        if j.type not in _ONE_DOF:
             raise ValueError(f"{where}: joint {j.name!r} is {j.type}: it cannot mimic")
         if ref.mimic is not None:
             raise ValueError(f"{where}: joint {j.name!r} mimics {ref.name!r}, itself a mimic "
                              f"(chains and cycles of mimics are refused)")
         if ref.type in _NO_MIMIC_TARGET:
             raise ValueError(f"{where}: joint {j.name!r} mimics {ref.name!r}, a {ref.type} joint")
-    # Links in document order, parents before children: the registry order.
-    doc_order = _parents_first(links, roots[0], parent_joint)
-    model = Model.__new__(Model)
-    model._build(robot_name, roots[0], doc_order, tuple(joints), parent)
-    return model
+    return out
 
 
 def _parents_first(links: list[str], root: str, parent_joint: dict[str, Joint]) -> list[str]:
