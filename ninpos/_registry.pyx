@@ -83,6 +83,12 @@ cdef enum:
 # What a fill returns: done, the registry changed size since the caller
 # allocated, or a node was re-parented behind the registry's back since it
 # last looked (read the parents again); POS_ERR_* codes besides.
+# Frames of a Jacobian (model.jacobian's ``frame``; ninpos.capi's codes).
+cdef enum:
+    _JAC_WORLD = 0      # Pinocchio's WORLD: the spatial velocity, world axes
+    _JAC_LOCAL = 1      # LOCAL: the frame's velocity in its own axes
+    _JAC_ALIGNED = 2    # LOCAL_WORLD_ALIGNED: the frame's velocity, world axes
+
 cdef enum:
     _DONE = 0
     _RESIZED = -1
@@ -1309,6 +1315,131 @@ cdef class Registry:
                 PyMem_Free(rows)
                 PyMem_Free(need)
 
+    # -- motion: Jacobians ------------------------------------------------------------------
+
+    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, double* F, pos_joint* rows) except -1:
+        """Under the lock: what the Jacobian of position ``k`` reads, copied.
+        The path from the root of the pass down to ``k`` is folded into its
+        moving joints: ``rows[i]`` the i-th joint row on the path (root
+        first) and ``F[i]`` (16 doubles each) the product of the fixed local
+        transforms before it (``F[0]`` starting from the world, as poses(Q):
+        locks ignored), ``F[nk]`` those after the last.  Returns ``nk``, the
+        joints on the path; ``F`` holds ``m + 1`` and ``rows`` ``m``
+        entries, ``m`` the positions on the path (``_jac_depth``)."""
+        cdef Py_ssize_t nk = 0, i, m = 0, kk = k, j
+        cdef const pos_node* a
+        cdef pos_node* nd
+        cdef Py_ssize_t* path = <Py_ssize_t*>PyMem_Malloc(max(self.nlive, 1) * sizeof(Py_ssize_t))
+        if path == NULL:
+            raise MemoryError()
+        try:
+            while kk >= 0:
+                path[m] = kk
+                m += 1
+                kk = self.plan[kk].ppos
+            tf_identity(F)
+            nd = self.plan[path[m - 1]].node
+            if nd != NULL:                  # the root of the pass: its ancestors
+                a = nd.parent
+                while a != NULL:
+                    tf_compose(F, a.local, F)
+                    a = a.parent
+            for i in range(m - 1, -1, -1):
+                kk = path[i]
+                nd = self.plan[kk].node
+                j = self.slots[self.plan[kk].slot].jrow
+                if j >= 0:
+                    # Joint types beyond one value about or along an axis
+                    # need their own columns: refused until they have them.
+                    if self.joints[j].type != POS_JOINT_REVOLUTE and \
+                            self.joints[j].type != POS_JOINT_PRISMATIC:
+                        raise ValueError(
+                            f"jacobian: joint type {self.joints[j].type} (of link "
+                            f"{self.slot_names[self.joints[j].slot]!r}) not supported yet")
+                    rows[nk] = self.joints[j]
+                    nk += 1
+                    tf_identity(F + 16 * nk)
+                elif nd != NULL:
+                    tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
+            return nk
+        finally:
+            PyMem_Free(path)
+
+    cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept:
+        """Positions from ``k`` up to the root of its pass (under the lock)."""
+        cdef Py_ssize_t m = 0
+        while k >= 0:
+            m += 1
+            k = self.plan[k].ppos
+        return m
+
+    cdef int jacobian_c(self, object name, Py_ssize_t k, const double* Q, Py_ssize_t B,
+                        int frame, double* out) except -1:
+        """The Jacobians ``(B, 6, nq)`` of the frame ``name`` (or, for a None
+        ``name``, of position ``k`` in iteration order) for the ``B`` rows of
+        ``Q`` (``B * nq`` finite doubles; NULL: the present ``q``, ``B`` 1)
+        into ``out``, in ``frame`` (_JAC_WORLD, _JAC_LOCAL, _JAC_ALIGNED).
+        The path is copied under the lock; the columns are computed without
+        the GIL, answering Ctrl-C between chunks of configurations."""
+        # Columns: nv == nq while every joint has one value.
+        cdef Py_ssize_t nq = self.nq, nv = self.nq
+        cdef Py_ssize_t m, nk = 0, b, b1
+        cdef double* F = NULL
+        cdef double* work = NULL
+        cdef pos_joint* rows = NULL
+        cdef double* q0 = NULL
+        if frame != _JAC_WORLD and frame != _JAC_LOCAL and frame != _JAC_ALIGNED:
+            raise ValueError(f"jacobian: bad frame code {frame}")
+        try:
+            self._lock()
+            try:
+                self._sync()
+                self._ensure_plan()
+                if name is not None:
+                    k = self.pos_of[self._slot(name, "frame")]
+                elif not 0 <= k < self.nlive:
+                    raise IndexError(f"jacobian: frame index {k} out of range "
+                                     f"[0, {self.nlive})")
+                # C buffers (no Python object): their size is known only here.
+                m = self._jac_depth(k)
+                F = <double*>PyMem_Malloc((m + 1) * 16 * sizeof(double))
+                work = <double*>PyMem_Malloc(max(m, 1) * 6 * sizeof(double))
+                rows = <pos_joint*>PyMem_Malloc(max(m, 1) * sizeof(pos_joint))
+                q0 = <double*>PyMem_Malloc(max(nq, 1) * sizeof(double))
+                if F == NULL or work == NULL or rows == NULL or q0 == NULL:
+                    raise MemoryError()
+                if Q == NULL and nq:
+                    memcpy(q0, self.q, nq * sizeof(double))
+                nk = self._jac_copy(k, F, rows)
+            finally:
+                self._unlock()
+            if Q == NULL:
+                Q = q0
+                B = 1
+            b = 0
+            while b < B:
+                b1 = min(B, b + _CHUNK)
+                with nogil:
+                    _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
+                b = b1
+                if b < B:
+                    PyErr_CheckSignals()    # Ctrl-C between chunks
+        finally:
+            PyMem_Free(F)
+            PyMem_Free(work)
+            PyMem_Free(rows)
+            PyMem_Free(q0)
+        return 0
+
+    def _reg_jacobian(self, name, cnp.ndarray Q, int frame, cnp.ndarray out):
+        """``model.jacobian``: the Jacobians of ``name`` into ``out`` (float64
+        C-contiguous ``(B, 6, nq)``), for the rows of ``Q`` (float64
+        C-contiguous ``(B, nq)``, finite; None: the present q, ``B`` 1), all
+        checked by the caller."""
+        cdef Py_ssize_t B = 1 if Q is None else Q.shape[0]
+        self.jacobian_c(name, -1, NULL if Q is None else _f64(Q), B, frame, _f64(out))
+        return out
+
     # -- the C API (ninpos.capi) ---------------------------------------------------------------
 
     cdef int poses_c(self, double* out, Py_ssize_t n) except -1:
@@ -1435,3 +1566,93 @@ def node_of(Coordsys cs):
 def wrap(Node node):
     """A plain ``Coordsys`` handle on ``node``."""
     return coordsys_from_node(node, node.c.kind)
+
+
+# -- motion: Jacobians -------------------------------------------------------------------
+
+cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
+                     Py_ssize_t nq, Py_ssize_t nv, Py_ssize_t nk, const double* F,
+                     const pos_joint* rows, int frame, double* ap) noexcept nogil:
+    """Jacobians for configurations ``b0 .. b1`` (see Registry.jacobian_c).
+
+    The frame's world pose is ``F[0] J_0 F[1] J_1 ... J_{nk-1} F[nk]``, with
+    ``J_i`` joint i's local transform ``origin @ motion(value)``.  The world
+    pose of joint i's link gives its axis ``a = R_i axis`` and a point on it
+    ``p_i`` (rotation about or translation along the axis moves neither), so
+    its column is ``[a x (p_ref - p_i); a]`` (revolute) or ``[a; 0]``
+    (prismatic): the velocity of the point at ``p_ref`` moving with the
+    frame and the angular velocity, per unit of joint value.  ``p_ref`` is
+    the world origin for _JAC_WORLD (Pinocchio's WORLD: the spatial
+    velocity) and the frame's origin otherwise; _JAC_LOCAL then rotates
+    both rows into the frame.  A mimic adds ``mult`` times its column to
+    its driver's.  ``ap``: room for 6 doubles per joint (its a and p)."""
+    cdef double cur[16]
+    cdef double loc[16]
+    cdef double pr[3]
+    cdef double lin[3]
+    cdef double ang[3]
+    cdef double c[6]
+    cdef double* J
+    cdef const pos_joint* r
+    cdef const double* x
+    cdef Py_ssize_t b, i, e
+    cdef double* w
+    pos_zeroupper()
+    for b in range(b0, b1):
+        J = out + 6 * nv * b
+        memset(J, 0, 6 * nv * sizeof(double))
+        tf_copy(cur, F)
+        for i in range(nk):
+            r = &rows[i]
+            _joint_local(loc, r, r.mult * Q[nq * b + r.qi] + r.offset)
+            tf_compose(cur, cur, loc)
+            w = ap + 6 * i
+            x = &r.axis[0]
+            w[0] = cur[0] * x[0] + cur[1] * x[1] + cur[2] * x[2]
+            w[1] = cur[4] * x[0] + cur[5] * x[1] + cur[6] * x[2]
+            w[2] = cur[8] * x[0] + cur[9] * x[1] + cur[10] * x[2]
+            w[3] = cur[3]
+            w[4] = cur[7]
+            w[5] = cur[11]
+            tf_compose(cur, cur, F + 16 * (i + 1))
+        if frame == _JAC_WORLD:
+            pr[0] = 0.0
+            pr[1] = 0.0
+            pr[2] = 0.0
+        else:
+            pr[0] = cur[3]
+            pr[1] = cur[7]
+            pr[2] = cur[11]
+        for i in range(nk):
+            r = &rows[i]
+            w = ap + 6 * i
+            if r.type == POS_JOINT_REVOLUTE:
+                _cross_from(lin, w, pr)
+                ang[0] = w[0]
+                ang[1] = w[1]
+                ang[2] = w[2]
+            else:
+                lin[0] = w[0]
+                lin[1] = w[1]
+                lin[2] = w[2]
+                ang[0] = 0.0
+                ang[1] = 0.0
+                ang[2] = 0.0
+            if frame == _JAC_LOCAL:         # R^T: the frame's axes are cur's columns
+                for e in range(3):
+                    c[e] = cur[e] * lin[0] + cur[4 + e] * lin[1] + cur[8 + e] * lin[2]
+                    c[3 + e] = cur[e] * ang[0] + cur[4 + e] * ang[1] + cur[8 + e] * ang[2]
+            else:
+                for e in range(3):
+                    c[e] = lin[e]
+                    c[3 + e] = ang[e]
+            for e in range(6):
+                J[nv * e + r.qi] += r.mult * c[e]
+
+
+cdef inline void _cross_from(double* out, const double* a_p, const double* pr) noexcept nogil:
+    """``out = a x (pr - p)`` for ``a_p`` = (a, p)."""
+    cdef double d0 = pr[0] - a_p[3], d1 = pr[1] - a_p[4], d2 = pr[2] - a_p[5]
+    out[0] = a_p[1] * d2 - a_p[2] * d1
+    out[1] = a_p[2] * d0 - a_p[0] * d2
+    out[2] = a_p[0] * d1 - a_p[1] * d0

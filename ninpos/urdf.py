@@ -45,6 +45,8 @@ __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
 _MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1}     # JointTable motion types
 _NO_MIMIC_TARGET = ("fixed", "floating", "planar")
+#: ``Model.jacobian``'s frames: the codes of ninpos._registry (and ninpos.capi).
+_JACOBIAN_FRAMES = {"world": 0, "local": 1, "aligned": 2}
 
 
 def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -374,6 +376,75 @@ class Model(Frames):
         _check_out(out, res.shape)
         out[...] = res
         return out
+
+    # -- motion -------------------------------------------------------------------------
+
+    def jacobian(self, name: str, q: Any = None, *, frame: str = "world",
+                 out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+        """The geometric Jacobian of the frame ``name``: ``(6, nq)``, linear
+        rows first, then angular (Pinocchio's ``computeFrameJacobian``).
+
+        Column ``i`` is the velocity of the frame per unit of ``q[i]``: for a
+        revolute (or continuous) joint of world axis ``a`` through ``p``,
+        ``[a x (p_ref - p); a]``, for a prismatic one ``[a; 0]``; a mimic
+        joint adds ``multiplier`` times its own column to its driver's.
+        Frames not below any moving joint have a zero Jacobian.
+
+        Parameters
+        ----------
+        name : str
+            A link, or any frame of the model (one added with ``add`` under
+            a link too).
+        q : array_like, optional
+            ``(nq,)`` joint values, or ``(B, nq)`` for ``B`` configurations
+            in one call (in C without the GIL, answering Ctrl-C between
+            chunks of configurations: ``out`` may then be partly written).
+            None: the present ``q``.  Either way the Jacobian is computed
+            as ``poses(q)`` computes poses: locks ignored, the links moved
+            by ``q`` from their joints (a link ``tf`` set by hand is not
+            used), the other frames with their present local transforms.
+        frame : {"world", "local", "aligned"}
+            The velocity ``"world"`` (Pinocchio's ``WORLD``: the spatial
+            velocity, i.e. ``p_ref`` is the world origin, world axes),
+            ``"local"`` (``LOCAL``: ``p_ref`` the frame's origin, rows in the
+            frame's axes) or ``"aligned"`` (``LOCAL_WORLD_ALIGNED``: the
+            frame's origin, world axes).  The world is the model's world
+            (the root link's parent walked to the world).
+        out : ndarray, optional
+            C-contiguous writeable float64 array of the result's shape.
+
+        Returns
+        -------
+        ndarray
+            ``(6, nq)``, or ``(B, 6, nq)`` for ``(B, nq)`` values (``out``
+            when given).
+
+        Raises
+        ------
+        KeyError
+            An unknown frame.
+        TypeError
+            ``q`` is not real numbers, or ``out`` is not an ndarray.
+        ValueError
+            A bad ``frame``, a ``q`` of the wrong shape or not finite, an
+            unsuitable ``out``, or a joint type on the path that has no
+            Jacobian yet.
+        """
+        # The columns: model.nv once joints have several values; nq now.
+        code = _JACOBIAN_FRAMES.get(frame) if isinstance(frame, str) else None
+        if code is None:
+            raise ValueError(f"jacobian: frame must be one of {', '.join(_JACOBIAN_FRAMES)}, "
+                             f"got {frame!r}")
+        a = None if q is None else self._as_q(q, (1, 2))
+        batch = a is not None and a.ndim == 2
+        shape = (a.shape[0], 6, self.nq) if batch else (6, self.nq)
+        if out is None:
+            res = np.empty(shape)
+        else:
+            _check_out(out, shape)
+            res = out
+        self._reg_jacobian(name, None if a is None else a.reshape(-1, self.nq), code, res)
+        return res
 
     # -- registry rules specific to a model ---------------------------------------------
 
