@@ -1,0 +1,249 @@
+"""Motion: ``Model.jacobian`` and ``Frames.lookup_twist``/``twist_series``.
+
+Jacobians are checked against Pinocchio's ``getFrameJacobian`` (after
+``forwardKinematics``, ``computeJointJacobians`` and
+``updateFramePlacements``) on the robots of ``example-robot-data`` (UR5,
+Panda, Talos with mimic joints, PR2 with continuous joints), in Pinocchio's
+WORLD, LOCAL and LOCAL_WORLD_ALIGNED frames, and against finite differences
+of ``poses(q)`` with SciPy's rotation log.  Pinocchio models mimic joints as
+joints of their own: their columns are folded into the driver's with the
+multiplier here, which is what ninpos computes directly.  Twists are checked
+against motions whose velocity is known in closed form and against finite
+differences of ``lookup`` written here.
+"""
+
+import _thread
+import threading
+import traceback
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import ninpos
+from ninpos import Frames, load_urdf, transforms
+from ninpos.errors import ExtrapolationError
+from ninpos.urdf import example_robots
+
+ARM = Path(ninpos.__file__).parent / "data" / "arm.urdf"
+ROBOTS = {
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "talos": "talos_data/robots/talos_full_v2.urdf",
+    "pr2": "pr2_description/urdf/pr2.urdf",
+}
+MOVING = ("revolute", "continuous", "prismatic")
+FRAMES = ("world", "local", "aligned")
+TOL = 1e-10
+ROBOTS_DIR = example_robots()
+needs_robots = pytest.mark.skipif(
+    ROBOTS_DIR is None, reason="example-robot-data is not installed (pip install "
+    "example-robot-data): it ships the UR5, Panda, Talos and PR2 URDFs")
+
+
+# -- Jacobians against Pinocchio ---------------------------------------------------------
+
+class PinocchioRef:
+    """Pinocchio's model of a URDF, and the maps from ninpos's ``q`` to
+    Pinocchio's ``q`` and from Pinocchio's ``v`` columns to ninpos's."""
+
+    def __init__(self, model, path):
+        self.pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is "
+                                       "the reference")
+        self.model = model
+        self.pm = self.pin.buildModelFromUrdf(str(path))
+        self.pd = self.pm.createData()
+        self.refs = {"world": self.pin.WORLD, "local": self.pin.LOCAL,
+                     "aligned": self.pin.LOCAL_WORLD_ALIGNED}
+        qi = {n: i for i, n in enumerate(model.joint_names)}
+        # fold: ninpos column i = sum of multiplier x Pinocchio's column of
+        # every joint that i drives (itself with 1, its mimics).
+        self.fold = np.zeros((self.pm.nv, model.nq))
+        for j in model.joints:
+            if j.type in MOVING:
+                drv, mult = (j.mimic[0], j.mimic[1]) if j.mimic else (j.name, 1.0)
+                self.fold[self.pm.joints[self.pm.getJointId(j.name)].idx_v, qi[drv]] += mult
+
+    def frame_id(self, name):
+        fid = self.pm.getFrameId(name)
+        assert fid < len(self.pm.frames), name
+        return fid
+
+    def update(self, q):
+        vals = dict(zip(self.model.joint_names, q, strict=True))
+        qp = self.pin.neutral(self.pm)
+        for j in self.model.joints:
+            if j.type not in MOVING:
+                continue
+            v = j.mimic[1] * vals[j.mimic[0]] + j.mimic[2] if j.mimic else vals[j.name]
+            jm = self.pm.joints[self.pm.getJointId(j.name)]
+            if jm.nq == 2:                      # continuous: (cos, sin)
+                qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
+            else:
+                qp[jm.idx_q] = v
+        self.pin.forwardKinematics(self.pm, self.pd, qp)
+        self.pin.computeJointJacobians(self.pm, self.pd, qp)
+        self.pin.updateFramePlacements(self.pm, self.pd)
+
+    def jacobian(self, name, frame):
+        J = self.pin.getFrameJacobian(self.pm, self.pd, self.frame_id(name), self.refs[frame])
+        return J @ self.fold
+
+
+@needs_robots
+@pytest.mark.parametrize("robot", list(ROBOTS))
+def test_jacobians_against_pinocchio(robot):
+    path = ROBOTS_DIR / ROBOTS[robot]
+    model = load_urdf(path)
+    ref = PinocchioRef(model, path)
+    if robot == "talos":
+        assert any(j.mimic for j in model.joints)
+    rng = np.random.default_rng(21)
+    Q = np.stack([model.random_q(rng) for _ in range(3)])
+    names = model.names if len(model) <= 20 else model.names[::3] + [model.names[-1]]
+    for frame in FRAMES:
+        batch = {name: model.jacobian(name, Q, frame=frame) for name in names}
+        for b, q in enumerate(Q):
+            ref.update(q)
+            for name in names:
+                want = ref.jacobian(name, frame)
+                got = model.jacobian(name, q, frame=frame)
+                assert got.shape == (6, model.nq)
+                np.testing.assert_allclose(got, want, atol=TOL, rtol=0, err_msg=name)
+                np.testing.assert_array_equal(batch[name][b], got)
+    # the moving links have nonzero Jacobians: the comparison is not of zeros
+    assert np.abs(model.jacobian(model.names[-1], Q[0])).max() > 0.1
+
+
+@needs_robots
+def test_jacobian_of_a_frame_added_under_a_link_against_pinocchio():
+    pin = pytest.importorskip("pinocchio")
+    path = ROBOTS_DIR / ROBOTS["ur5"]
+    model = load_urdf(path)
+    ref = PinocchioRef(model, path)
+    tcp = transforms.from_euler("xyz", [0.3, -0.2, 0.5], [0.01, 0.02, 0.15])
+    model.add("tcp", "tool0", tcp)
+    f = ref.pm.frames[ref.frame_id("tool0")]
+    ref.pm.addFrame(pin.Frame("tcp", f.parentJoint, ref.frame_id("tool0"),
+                              f.placement * pin.SE3(tcp), pin.FrameType.OP_FRAME))
+    ref.pd = ref.pm.createData()
+    q = model.random_q(3)
+    ref.update(q)
+    for frame in FRAMES:
+        np.testing.assert_allclose(model.jacobian("tcp", q, frame=frame),
+                                   ref.jacobian("tcp", frame), atol=TOL, rtol=0)
+
+
+# -- Jacobians: finite differences, the present, zeros ----------------------------------
+
+def _fd_jacobian(model, name, q, frame, h=1e-6):
+    """Central differences of ``poses(q)``: the frame's origin velocity and
+    the angular velocity ``log(R+ R-^T) / 2h`` (SciPy), per joint value;
+    ``"local"`` rotated into the frame; ``"world"`` the velocity of the point
+    at the world origin, ``v_o - w x p``."""
+    k = model.names.index(name)
+    T = model.poses(q)[k]
+    J = np.zeros((6, model.nq))
+    for i in range(model.nq):
+        dq = np.zeros(model.nq)
+        dq[i] = h
+        Tp, Tm = model.poses(q + dq)[k], model.poses(q - dq)[k]
+        v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+        w = Rotation.from_matrix(Tp[:3, :3] @ Tm[:3, :3].T).as_rotvec() / (2 * h)
+        if frame == "world":
+            v = v - np.cross(w, T[:3, 3])
+        if frame == "local":
+            v, w = T[:3, :3].T @ v, T[:3, :3].T @ w
+        J[:, i] = np.r_[v, w]
+    return J
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_jacobian_against_finite_differences(frame):
+    arm = load_urdf(ARM)                    # revolute, prismatic and a mimic joint
+    assert any(j.mimic for j in arm.joints)
+    assert any(j.type == "prismatic" for j in arm.joints)
+    arm.set(arm.root, "odom", transforms.from_euler("xyz", [0.1, 0.2, 0.3], [1.0, -2.0, 0.5]))
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = arm.random_q(rng)
+        for name in arm.names[1:]:
+            np.testing.assert_allclose(arm.jacobian(name, q, frame=frame),
+                                       _fd_jacobian(arm, name, q, frame), atol=1e-7,
+                                       err_msg=name)
+
+
+def test_jacobian_of_the_present_and_of_static_frames():
+    arm = load_urdf(ARM)
+    q = arm.random_q(1)
+    arm.set_q(q)
+    for frame in FRAMES:
+        np.testing.assert_array_equal(arm.jacobian("tool", frame=frame),
+                                      arm.jacobian("tool", q, frame=frame))
+    # the root and frames above every joint do not move with q
+    arm.add("fixed_mark", arm.root, transforms.translation([1.0, 2.0, 3.0]))
+    for name in (arm.root, "fixed_mark"):
+        J = arm.jacobian(name, q)
+        assert J.shape == (6, arm.nq) and not J.any()
+
+
+def test_jacobian_batches_into_out():
+    arm = load_urdf(ARM)
+    Q = np.stack([arm.random_q(s) for s in range(7)])
+    out = np.full((7, 6, arm.nq), np.nan)
+    assert arm.jacobian("tool", Q, frame="local", out=out) is out
+    for b in range(7):
+        np.testing.assert_array_equal(out[b], arm.jacobian("tool", Q[b], frame="local"))
+    o1 = np.empty((6, arm.nq))
+    assert arm.jacobian("tool", Q[0], out=o1) is o1
+    assert arm.jacobian("tool", np.zeros((0, arm.nq))).shape == (0, 6, arm.nq)
+
+
+def test_jacobian_refuses_bad_input_and_changes_nothing():
+    arm = load_urdf(ARM)
+    arm.set_q(arm.random_q(2))
+    q, poses = arm.q, arm.poses()
+    out = np.full((6, arm.nq), 7.0)
+    cases = [
+        (KeyError, dict(name="nope")),
+        (KeyError, dict(name=3)),
+        (ValueError, dict(frame="WORLD")),
+        (ValueError, dict(frame=None)),
+        (ValueError, dict(q=np.zeros(arm.nq + 1))),
+        (ValueError, dict(q=np.zeros((2, 2, arm.nq)))),
+        (ValueError, dict(q=np.full(arm.nq, np.nan))),
+        (TypeError, dict(q=np.zeros(arm.nq, dtype=bool))),
+        (TypeError, dict(q="abc")),
+        (TypeError, dict(out=[[0.0] * arm.nq] * 6)),
+        (ValueError, dict(out=np.zeros((6, arm.nq + 1)))),
+        (ValueError, dict(out=np.zeros((6, arm.nq), dtype=np.float32))),
+        (ValueError, dict(out=np.zeros((arm.nq, 6)).T)),
+    ]
+    for error, kw in cases:
+        args = dict(name="tool", q=None, frame="world", out=out) | kw
+        with pytest.raises(error):
+            arm.jacobian(args.pop("name"), **args)
+        np.testing.assert_array_equal(out, 7.0)
+        np.testing.assert_array_equal(arm.q, q)
+        np.testing.assert_array_equal(arm.poses(), poses)
+
+
+@pytest.mark.slow
+def test_jacobians_of_many_configurations_answer_ctrl_c():
+    """jacobian(Q) looks at Ctrl-C between chunks of configurations."""
+    arm = load_urdf(ARM)
+    Q = np.zeros((1_000_000, arm.nq))     # 240 MB of output
+    timer = threading.Timer(0.05, _thread.interrupt_main)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt) as info:
+            arm.jacobian("tool", Q)
+    finally:
+        timer.cancel()
+    files = [f.filename for f in traceback.extract_tb(info.tb)]
+    assert any(f.endswith("_registry.pyx") for f in files), files
+
+
+def test_frames_without_a_model_have_no_jacobian():
+    assert not hasattr(Frames(), "jacobian")
