@@ -63,7 +63,7 @@ else:
         link_args = ["-Wl,--strip-all"]
 
 MODULES = ["_status", "traits", "_node", "_coordsys", "_cloud", "_transform", "_bridge", "capi",
-           "_transforms", "_registry", "_ros"]
+           "_transforms", "_registry", "_ros", "_motion"]
 
 extensions = [
     Extension(

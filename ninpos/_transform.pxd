@@ -28,3 +28,7 @@ cdef class CoordTf(Mapping):
 
 
 cdef CoordTf coordtf_new(Coordsys src, Coordsys dst, const double* m)
+
+# ``stamps`` as a new C-contiguous 1-D float64 array of finite values (the
+# rule of tf_series, shared by the series built on it).
+cdef object _stamps_array(object stamps)

@@ -53,6 +53,16 @@ def _check_cache_time(value: object) -> float:
     return v
 
 
+def _check_dt(dt: object) -> float:
+    """A twist window: a real number of seconds > 0 and finite."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+        raise TypeError(f"dt must be a real number of seconds, got {type(dt).__name__}")
+    v = float(dt)
+    if not 0.0 < v < float("inf"):
+        raise ValueError(f"dt must be > 0 and finite, got {dt!r}")
+    return v
+
+
 def _hop_limit(hop_limit: int | None) -> int:
     """``None`` (no limit) as ``NO_HOP_LIMIT``; other values as given (the
     walks check them)."""
@@ -417,6 +427,80 @@ class Frames(_registry.Registry):
         dst = self[target]
         self._check_connected(target, source)
         return tf_series(src, dst, stamps, out=out)  # type: ignore[no-any-return]
+
+    def twist_series(self, target: str, source: str, stamps: npt.ArrayLike, *,
+                     dt: float = 0.01) -> npt.NDArray[np.float64]:
+        """The velocity of ``source`` in ``target`` at each of ``stamps``,
+        from its stamped samples, in one call.
+
+        With ``p1, R1`` and ``p2, R2`` the position and rotation of
+        ``source`` in ``target`` (``lookup_series``) at ``t1 = t - dt/2`` and
+        ``t2 = t + dt/2``: ``v = (p2 - p1) / dt`` and ``w = log(R2 R1^T) /
+        dt`` (a rotation vector), both in ``target``'s axes.  A window that
+        leaves the data (where every history on the path has samples) at
+        either end is shifted inside it, keeping its length ``dt``.  A path
+        of frames without samples gives zeros.  Computed in C: two
+        ``tf_series`` passes and the rotation log (accurate near 0 and pi).
+
+        Parameters
+        ----------
+        target, source : str
+        stamps : array_like, shape (T,)
+            Finite float seconds, any order, within the data of the path.
+        dt : float, optional
+            Seconds between the two ends of each window (default 0.01).
+
+        Returns
+        -------
+        ndarray
+            ``(T, 6)``: ``v`` (3 values) then ``w`` (3 values) per stamp.
+
+        Raises
+        ------
+        KeyError
+            An unknown name.
+        ConnectivityError
+            The path crosses the edge from an unconnected frame to the root.
+        ExtrapolationError
+            A stamp outside the data of the path, or data spanning less
+            than ``dt``.
+        TypeError
+            Frames that are not Rigid3; a ``dt`` or stamps that are not
+            real numbers.
+        ValueError
+            ``dt <= 0``, NaN or infinite; bad stamps.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from ninpos import Frames, transforms
+        >>> fr = Frames()
+        >>> ts = np.linspace(0.0, 1.0, 11)
+        >>> _ = fr.set_series("cart", "world", ts, transforms.translation(
+        ...     np.c_[2.0 * ts, np.zeros(11), np.zeros(11)]))
+        >>> fr.twist_series("world", "cart", [0.5, 1.0]).round(6)
+        array([[2., 0., 0., 0., 0., 0.],
+               [2., 0., 0., 0., 0., 0.]])
+        """
+        from ninpos._motion import twist_series
+
+        src = self[source]
+        dst = self[target]
+        step = _check_dt(dt)
+        self._check_connected(target, source)
+        return twist_series(src, dst, stamps, step)  # type: ignore[no-any-return]
+
+    def lookup_twist(self, target: str, source: str, *, stamp: float,
+                     dt: float = 0.01) -> tuple[npt.NDArray[np.float64],
+                                                npt.NDArray[np.float64]]:
+        """The velocity ``(v, w)`` of ``source`` in ``target`` at ``stamp``:
+        ``twist_series(target, source, [stamp], dt=dt)`` split into the
+        linear velocity ``v`` and the angular velocity ``w`` (``(3,)`` each,
+        in ``target``'s axes); the same rules and errors (a ``stamp`` that
+        is not a finite number: ``TypeError`` or ``ValueError``)."""
+        t = _check_stamp(stamp)
+        tw = self.twist_series(target, source, [t], dt=dt)[0]
+        return tw[:3].copy(), tw[3:].copy()
 
     def can_lookup(self, target: str, source: str, *,
                    stamp: float | Literal["latest"] | None = None,

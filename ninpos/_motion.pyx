@@ -1,0 +1,150 @@
+# cython: language_level=3
+"""Motion from the stamped samples of a path: the twists of ``Frames``.
+
+``twist_series(a, b, stamps, dt)`` is the finite difference of two
+``tf_series`` passes, at ``t1 = t - dt/2`` and ``t2 = t + dt/2``: with
+``p1, R1`` and ``p2, R2`` the transforms from ``a`` to ``b`` at those times,
+``v = (p2 - p1) / dt`` and ``w = log(R2 R1^T) / dt``, both in ``b``'s axes.
+The rotation log is ``pos_tf_to_quat`` (Shepperd's method) then
+``pos_quat_to_rotvec`` (a Taylor series near 0, ``atan2`` to pi), accurate
+over the whole range.  The window stays inside the data of the path (the
+stamps where every history on it has samples), shifted at either end.
+"""
+
+cimport numpy as cnp
+from cpython.mem cimport PyMem_RawFree
+
+from ninpos._coordsys cimport Coordsys, as_end, coordsys_check_kinds, hop_extrapolation
+from ninpos._kernels cimport POS_OK, POS_RIGID3
+from ninpos._node cimport node_path, pos_hop, pos_node
+from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, raise_status
+from ninpos._transform cimport _stamps_array
+
+import numpy as np
+
+from ninpos._transform import tf_series
+from ninpos.errors import ExtrapolationError
+
+cnp.import_array()
+
+cdef extern from "ninpos/src/pos_rotations.h":
+    void pos_tf_to_quat(double* q, const double* m16) noexcept nogil
+    void pos_quat_to_rotvec(double* v, const double* q) noexcept nogil
+
+
+cdef inline double* _f64(cnp.ndarray a) noexcept:
+    return <double*>cnp.PyArray_DATA(a)
+
+
+def twist_series(a, b, stamps, double dt, str what="twist_series"):
+    """The twists ``(T, 6)`` (``v`` then ``w``) of ``a`` in ``b`` at each of
+    ``stamps``, over windows of ``dt`` seconds (``dt > 0``, checked by the
+    caller); see the module docstring.
+
+    Raises ``ExtrapolationError`` when a stamp is outside the data of the
+    path or the data spans less than ``dt``, ``TypeError`` for frames that
+    are not Rigid3, ``ValueError`` for bad stamps."""
+    cdef Coordsys src = as_end(a, b, "a")
+    cdef Coordsys dst = as_end(b, a, "b")
+    coordsys_check_kinds(src, dst)
+    if src._kind != POS_RIGID3:
+        raise TypeError(f"{what}: twists are of Rigid3 frames, got {src.traits.name}")
+    cdef cnp.ndarray ts = _stamps_array(stamps)
+    cdef Py_ssize_t T = ts.shape[0], k
+    cdef double lo = -np.inf, hi = np.inf
+    cdef bint have = _data_range(src, dst, ts, dt, &lo, &hi, what)
+    cdef cnp.ndarray t1 = np.empty(T)
+    cdef cnp.ndarray t2 = np.empty(T)
+    cdef double* pt = _f64(ts)
+    cdef double* p1 = _f64(t1)
+    cdef double* p2 = _f64(t2)
+    with nogil:
+        for k in range(T):
+            p1[k] = pt[k] - 0.5 * dt
+            if have:        # shifted inside [lo, hi], keeping dt
+                if p1[k] < lo:
+                    p1[k] = lo
+                if p1[k] > hi - dt:
+                    p1[k] = hi - dt
+            p2[k] = p1[k] + dt
+            if have and p2[k] > hi:
+                p2[k] = hi
+    cdef cnp.ndarray m1 = tf_series(src, dst, t1)
+    cdef cnp.ndarray m2 = tf_series(src, dst, t2)
+    cdef cnp.ndarray out = np.empty((T, 6))
+    cdef double* po = _f64(out)
+    cdef const double* a1 = _f64(m1)
+    cdef const double* a2 = _f64(m2)
+    with nogil:
+        _twists(po, a1, a2, p1, p2, T)
+    return out
+
+
+cdef bint _data_range(Coordsys src, Coordsys dst, cnp.ndarray ts, double dt, double* lo,
+                      double* hi, str what) except -1:
+    """``[lo, hi]``: where every history on the path has samples; False
+    when none has any (a static path).  ``ExtrapolationError`` when a stamp
+    is outside it or it is shorter than ``dt``."""
+    cdef pos_node* pa = &src.node.c if src.node is not None else NULL
+    cdef pos_node* pb = &dst.node.c if dst.node is not None else NULL
+    cdef pos_hop buf[32]
+    cdef pos_hop* hops = buf
+    cdef Py_ssize_t na = 0, nb = 0, i, ilo = -1, ihi = -1
+    cdef int rc = node_path(pa, pb, POS_OFFSET_DEFAULT_HOP_LIMIT, buf, 32, &hops, &na, &nb)
+    if rc != POS_OK:
+        raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, what)
+    try:
+        for i in range(na + nb):
+            if hops[i].n == 0:
+                continue
+            if ilo < 0 or hops[i].oldest > lo[0]:
+                lo[0] = hops[i].oldest
+                ilo = i
+            if ihi < 0 or hops[i].newest < hi[0]:
+                hi[0] = hops[i].newest
+                ihi = i
+        if ilo < 0:
+            return False
+        if not hi[0] - lo[0] >= dt:
+            raise ExtrapolationError(
+                f"{what}: the data of the path spans {max(hi[0] - lo[0], 0.0)!r} s (from "
+                f"{lo[0]!r} to {hi[0]!r}), less than dt={dt!r}", oldest=lo[0], newest=hi[0])
+        if ts.shape[0]:
+            if ts.min() < lo[0]:
+                hop_extrapolation(src, dst, na, ilo, hops, ts.min(), what)
+            if ts.max() > hi[0]:
+                hop_extrapolation(src, dst, na, ihi, hops, ts.max(), what)
+        return True
+    finally:
+        if hops != buf:
+            PyMem_RawFree(hops)
+
+
+cdef void _twists(double* out, const double* m1, const double* m2, const double* t1,
+                  const double* t2, Py_ssize_t T) noexcept nogil:
+    """``out[k]`` = ((p2 - p1) / d, log(R2 R1^T) / d), ``d = t2 - t1``, for
+    the 4x4 transforms ``m1[k]``, ``m2[k]``."""
+    cdef double r[16]
+    cdef double q[4]
+    cdef double w[3]
+    cdef const double* a
+    cdef const double* b
+    cdef double* o
+    cdef double inv
+    cdef Py_ssize_t k
+    cdef int i, j
+    for k in range(T):
+        a = m1 + 16 * k
+        b = m2 + 16 * k
+        o = out + 6 * k
+        inv = 1.0 / (t2[k] - t1[k])
+        for i in range(3):
+            o[i] = (b[4 * i + 3] - a[4 * i + 3]) * inv
+            for j in range(3):      # (R2 R1^T)[i, j] = row i of R2 . row j of R1
+                r[4 * i + j] = (b[4 * i] * a[4 * j] + b[4 * i + 1] * a[4 * j + 1]
+                                + b[4 * i + 2] * a[4 * j + 2])
+        pos_tf_to_quat(q, r)
+        pos_quat_to_rotvec(w, q)
+        o[3] = w[0] * inv
+        o[4] = w[1] * inv
+        o[5] = w[2] * inv
