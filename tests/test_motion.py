@@ -247,3 +247,122 @@ def test_jacobians_of_many_configurations_answer_ctrl_c():
 
 def test_frames_without_a_model_have_no_jacobian():
     assert not hasattr(Frames(), "jacobian")
+
+
+# -- twists ------------------------------------------------------------------------------
+
+def _screw_motion(ts, v, w, p0=(0.0, 0.0, 0.0), R0=None):
+    """Poses ``[Rot(w t) R0 | p0 + v t]``: constant linear velocity ``v`` of
+    the origin and constant angular velocity ``w``, both in the parent."""
+    R0 = np.eye(3) if R0 is None else R0
+    out = np.tile(np.eye(4), (len(ts), 1, 1))
+    out[:, :3, :3] = Rotation.from_rotvec(np.outer(ts, w)).as_matrix() @ R0
+    out[:, :3, 3] = np.asarray(p0) + np.outer(ts, v)
+    return out
+
+
+def _fd_twist(fr, target, source, t1, t2):
+    """The twist from two ``lookup`` calls, with SciPy's rotation log."""
+    a = fr.lookup(target, source, stamp=t1).tf
+    b = fr.lookup(target, source, stamp=t2).tf
+    v = (b[:3, 3] - a[:3, 3]) / (t2 - t1)
+    w = Rotation.from_matrix(b[:3, :3] @ a[:3, :3].T).as_rotvec() / (t2 - t1)
+    return np.r_[v, w]
+
+
+@pytest.mark.parametrize("rate", [0.7, 310.0])       # 310 rad/s: 3.1 rad over dt
+def test_twists_of_constant_velocity_motion(rate):
+    ts = np.arange(0.0, 2.0 + 1e-9, 1e-3)
+    v = np.array([0.3, -1.2, 2.0])
+    axis = np.array([1.0, 2.0, -2.0]) / 3.0
+    R0 = Rotation.from_rotvec([0.2, -0.4, 0.9]).as_matrix()
+    fr = Frames(cache_time=float("inf"))
+    fr.set_series("body", "world", ts, _screw_motion(ts, v, rate * axis, [1.0, 2.0, 3.0], R0))
+    stamps = np.random.default_rng(4).uniform(0.0, 2.0, 50)
+    got = fr.twist_series("world", "body", stamps, dt=0.01)
+    assert got.shape == (50, 6)
+    np.testing.assert_allclose(got[:, :3], np.tile(v, (50, 1)), atol=1e-6, rtol=0)
+    np.testing.assert_allclose(got[:, 3:], np.tile(rate * axis, (50, 1)), atol=1e-6 * rate,
+                               rtol=0)
+    lv, lw = fr.lookup_twist("world", "body", stamp=1.234, dt=0.01)
+    np.testing.assert_array_equal(np.r_[lv, lw], fr.twist_series("world", "body", [1.234])[0])
+
+
+def test_twists_against_finite_differences_of_lookup():
+    """A curved motion on two branches of a tree: the twist of ``b`` in ``a``
+    equals the difference of two lookups at the window's ends."""
+    ts = np.linspace(0.0, 3.0, 301)
+    fr = Frames(cache_time=float("inf"))
+    fr.add("base", "world", transforms.translation([1.0, 0.0, 0.0]))
+    tfa = np.tile(np.eye(4), (301, 1, 1))
+    tfa[:, :3, :3] = Rotation.from_rotvec(np.c_[np.sin(ts), 0.5 * ts, ts ** 2]).as_matrix()
+    tfa[:, :3, 3] = np.c_[np.cos(2 * ts), ts, 0.1 * ts ** 3]
+    fr.set_series("a", "base", ts, tfa)
+    ts_b = np.linspace(0.5, 2.5, 101)
+    fr.set_series("b", "world", ts_b, _screw_motion(ts_b, [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]))
+    stamps = np.array([0.6, 1.0, 1.37, 2.0, 2.4])
+    dt = 0.02
+    got = fr.twist_series("a", "b", stamps, dt=dt)
+    for k, t in enumerate(stamps):
+        np.testing.assert_allclose(got[k], _fd_twist(fr, "a", "b", t - dt / 2, t + dt / 2),
+                                   atol=1e-9, rtol=0)
+    # the data of the path is where both histories have samples: [0.5, 2.5]
+    np.testing.assert_allclose(fr.twist_series("a", "b", [0.5, 2.5], dt=dt),
+                               [_fd_twist(fr, "a", "b", 0.5, 0.5 + dt),
+                                _fd_twist(fr, "a", "b", 2.5 - dt, 2.5)], atol=1e-9, rtol=0)
+
+
+def test_twist_windows_shift_inside_the_data_at_the_ends():
+    ts = np.linspace(0.0, 1.0, 101)
+    fr = Frames()
+    tfs = np.tile(np.eye(4), (101, 1, 1))
+    tfs[:, 0, 3] = ts ** 2                 # accelerating: the window's place shows
+    fr.set_series("x", "world", ts, tfs)
+    dt = 0.1
+    got = fr.twist_series("world", "x", [0.0, 0.01, 0.05, 0.5, 0.97, 1.0], dt=dt)
+    # v = ((t2)^2 - (t1)^2) / dt = t1 + t2 for windows [t1, t2]
+    want = [0.0 + 0.1, 0.0 + 0.1, 0.0 + 0.1, 0.45 + 0.55, 0.9 + 1.0, 0.9 + 1.0]
+    np.testing.assert_allclose(got[:, 0], want, atol=1e-9)
+    assert not got[:, 1:].any()
+
+
+def test_twists_of_static_paths_are_zero():
+    fr = Frames()
+    fr.add("a", "world", transforms.from_euler("xyz", [0.1, 0.2, 0.3], [1.0, 2.0, 3.0]))
+    fr.add("b", "a", transforms.translation([0.0, 1.0, 0.0]))
+    got = fr.twist_series("world", "b", [-100.0, 0.0, 5.0])
+    np.testing.assert_array_equal(got, np.zeros((3, 6)))
+    assert fr.twist_series("world", "b", []).shape == (0, 6)
+
+
+def test_twists_refuse_what_has_no_answer_and_change_nothing():
+    ts = np.linspace(0.0, 0.05, 6)
+    fr = Frames()
+    fr.set_series("x", "world", ts, _screw_motion(ts, [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]))
+    before = fr.lookup_series("world", "x", ts)
+    with pytest.raises(ExtrapolationError, match="less than dt"):
+        fr.twist_series("world", "x", [0.02], dt=0.1)         # data spans 0.05 s
+    with pytest.raises(ExtrapolationError):
+        fr.lookup_twist("world", "x", stamp=0.02, dt=0.051)
+    with pytest.raises(ExtrapolationError) as info:
+        fr.twist_series("world", "x", [0.02, 0.3], dt=0.01)   # a stamp outside the data
+    assert info.value.frame == "x"
+    for bad in (0.0, -0.01, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="dt"):
+            fr.twist_series("world", "x", [0.02], dt=bad)
+    for bad in ("0.01", None, True):
+        with pytest.raises(TypeError, match="dt"):
+            fr.lookup_twist("world", "x", stamp=0.02, dt=bad)
+    with pytest.raises(ValueError):
+        fr.twist_series("world", "x", [np.nan])
+    with pytest.raises(ValueError):
+        fr.lookup_twist("world", "x", stamp=float("nan"))
+    with pytest.raises(TypeError):
+        fr.twist_series("world", "x", np.array(["a"]))
+    with pytest.raises(KeyError):
+        fr.twist_series("world", "nope", [0.02])
+    np.testing.assert_array_equal(fr.lookup_series("world", "x", ts), before)
+    planar = Frames(traits=ninpos.Rigid2)
+    planar.add("p", "world")
+    with pytest.raises(TypeError, match="Rigid3"):
+        planar.twist_series("world", "p", [0.0])
