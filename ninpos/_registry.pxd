@@ -40,6 +40,14 @@ cdef extern from "ninpos/src/pos_registry.h":
     void pos_zeroupper() noexcept nogil
 
 
+# Frames of a Jacobian (Registry.jacobian_c; Model.jacobian's ``frame``
+# "world", "local", "aligned"; ninpos.capi's POS_JACOBIAN_* codes).
+cdef enum:
+    JAC_WORLD = 0      # Pinocchio's WORLD: the spatial velocity, world axes
+    JAC_LOCAL = 1      # LOCAL: the frame's velocity in its own axes
+    JAC_ALIGNED = 2    # LOCAL_WORLD_ALIGNED: the frame's velocity, world axes
+
+
 cdef class Registry:
     # -- the structure (one pos_slot per slot, registration order) --
     cdef pos_slot* slots

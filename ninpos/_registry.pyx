@@ -83,12 +83,6 @@ cdef enum:
 # What a fill returns: done, the registry changed size since the caller
 # allocated, or a node was re-parented behind the registry's back since it
 # last looked (read the parents again); POS_ERR_* codes besides.
-# Frames of a Jacobian (model.jacobian's ``frame``; ninpos.capi's codes).
-cdef enum:
-    _JAC_WORLD = 0      # Pinocchio's WORLD: the spatial velocity, world axes
-    _JAC_LOCAL = 1      # LOCAL: the frame's velocity in its own axes
-    _JAC_ALIGNED = 2    # LOCAL_WORLD_ALIGNED: the frame's velocity, world axes
-
 cdef enum:
     _DONE = 0
     _RESIZED = -1
@@ -1378,7 +1372,7 @@ cdef class Registry:
         """The Jacobians ``(B, 6, nq)`` of the frame ``name`` (or, for a None
         ``name``, of position ``k`` in iteration order) for the ``B`` rows of
         ``Q`` (``B * nq`` finite doubles; NULL: the present ``q``, ``B`` 1)
-        into ``out``, in ``frame`` (_JAC_WORLD, _JAC_LOCAL, _JAC_ALIGNED).
+        into ``out``, in ``frame`` (JAC_WORLD, JAC_LOCAL, JAC_ALIGNED).
         The path is copied under the lock; the columns are computed without
         the GIL, answering Ctrl-C between chunks of configurations."""
         # Columns: nv == nq while every joint has one value.
@@ -1388,7 +1382,7 @@ cdef class Registry:
         cdef double* work = NULL
         cdef pos_joint* rows = NULL
         cdef double* q0 = NULL
-        if frame != _JAC_WORLD and frame != _JAC_LOCAL and frame != _JAC_ALIGNED:
+        if frame != JAC_WORLD and frame != JAC_LOCAL and frame != JAC_ALIGNED:
             raise ValueError(f"jacobian: bad frame code {frame}")
         try:
             self._lock()
@@ -1582,8 +1576,8 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
     its column is ``[a x (p_ref - p_i); a]`` (revolute) or ``[a; 0]``
     (prismatic): the velocity of the point at ``p_ref`` moving with the
     frame and the angular velocity, per unit of joint value.  ``p_ref`` is
-    the world origin for _JAC_WORLD (Pinocchio's WORLD: the spatial
-    velocity) and the frame's origin otherwise; _JAC_LOCAL then rotates
+    the world origin for JAC_WORLD (Pinocchio's WORLD: the spatial
+    velocity) and the frame's origin otherwise; JAC_LOCAL then rotates
     both rows into the frame.  A mimic adds ``mult`` times its column to
     its driver's.  ``ap``: room for 6 doubles per joint (its a and p)."""
     cdef double cur[16]
@@ -1615,7 +1609,7 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
             w[4] = cur[7]
             w[5] = cur[11]
             tf_compose(cur, cur, F + 16 * (i + 1))
-        if frame == _JAC_WORLD:
+        if frame == JAC_WORLD:
             pr[0] = 0.0
             pr[1] = 0.0
             pr[2] = 0.0
@@ -1638,7 +1632,7 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                 ang[0] = 0.0
                 ang[1] = 0.0
                 ang[2] = 0.0
-            if frame == _JAC_LOCAL:         # R^T: the frame's axes are cur's columns
+            if frame == JAC_LOCAL:         # R^T: the frame's axes are cur's columns
                 for e in range(3):
                     c[e] = cur[e] * lin[0] + cur[4 + e] * lin[1] + cur[8 + e] * lin[2]
                     c[3 + e] = cur[e] * ang[0] + cur[4 + e] * ang[1] + cur[8 + e] * ang[2]

@@ -52,9 +52,16 @@ cdef enum:
     POS_OFFSET3 "NINPOS_POS_OFFSET3" = 2
     POS_RIGID2 "NINPOS_POS_RIGID2" = 3
 
-# Version of this interface: bumped when entries are added.
+# Frames of a Jacobian (pos_model_jacobian), Pinocchio's reference frames.
 cdef enum:
-    POS_CAPI_VERSION "NINPOS_POS_CAPI_VERSION" = 1
+    POS_JACOBIAN_WORLD "NINPOS_POS_JACOBIAN_WORLD" = 0      # WORLD: spatial velocity
+    POS_JACOBIAN_LOCAL "NINPOS_POS_JACOBIAN_LOCAL" = 1      # LOCAL: the frame's own axes
+    POS_JACOBIAN_ALIGNED "NINPOS_POS_JACOBIAN_ALIGNED" = 2  # LOCAL_WORLD_ALIGNED
+
+# Version of this interface: bumped when entries are added (1: the first
+# release; 2: pos_model_jacobian and the POS_JACOBIAN_* frames).
+cdef enum:
+    POS_CAPI_VERSION "NINPOS_POS_CAPI_VERSION" = 2
 
 
 # -- handles (need the GIL) -------------------------------------------------------------
@@ -168,6 +175,18 @@ cdef int pos_frames_poses(pos_frames_t* fr, double* out, Py_ssize_t n) noexcept 
 # that is no Model or a wrong ``nq``, POS_ERR_NONFINITE for NaN or inf (the
 # model unchanged).  Checks without the GIL, takes it briefly to write.
 cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexcept nogil
+
+# The geometric Jacobian of frame ``k`` (its position in ``iter(model)``: the
+# row of pos_frames_poses) for ``nq`` joint values ``q`` (NULL: the present
+# q; ``nq`` is the model's either way), into ``out`` (6 * nq doubles, row-major (6, nq), linear rows first), in
+# ``frame`` (POS_JACOBIAN_WORLD, _LOCAL or _ALIGNED): ``model.jacobian(
+# model.names[k], q, frame=...)``.  POS_ERR_ARG for NULL ``fr`` or ``out``, a
+# Frames that is no Model, a wrong ``nq``, ``k`` outside [0, n), a bad
+# ``frame`` or a joint type on the path without a Jacobian yet;
+# POS_ERR_NONFINITE for NaN or inf in ``q``.  ``out`` is untouched after an
+# error.  Takes the GIL to copy the frame's path, computes without it.
+cdef int pos_model_jacobian(pos_frames_t* fr, Py_ssize_t k, const double* q, Py_ssize_t nq,
+                            int frame, double* out) noexcept nogil
 
 
 # -- stamped walks (time: histories of samples) -----------------------------------------

@@ -68,7 +68,7 @@ from libc.math cimport isfinite
 from libc.string cimport memcpy
 from ninpos._cloud cimport cloud_map_contig3
 from ninpos._coordsys cimport Coordsys, coordsys_from_node
-from ninpos._registry cimport Registry
+from ninpos._registry cimport JAC_ALIGNED, JAC_LOCAL, JAC_WORLD, Registry
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, raise_status
 from ninpos.traits cimport Traits, traits_of_kind
 
@@ -96,6 +96,9 @@ if (K.POS_OK, K.POS_ERR_HOP_LIMIT, K.POS_ERR_SINGULAR, K.POS_ERR_NONFINITE,
         POS_ERR_EXTRAPOLATION,
         POS_RIGID3, POS_AFFINE3, POS_OFFSET3, POS_RIGID2):
     raise ImportError("ninpos.capi: status codes or kinds differ from ninpos._kernels")
+if (JAC_WORLD, JAC_LOCAL, JAC_ALIGNED) != (
+        POS_JACOBIAN_WORLD, POS_JACOBIAN_LOCAL, POS_JACOBIAN_ALIGNED):
+    raise ImportError("ninpos.capi: Jacobian frames differ from ninpos._registry")
 
 
 cdef inline N.pos_node* _real(const pos_node_t* n) noexcept nogil:
@@ -327,6 +330,30 @@ cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexc
             return POS_ERR_NOMEM
         except Exception:       # a joint transform would not be finite
             return POS_ERR_NONFINITE
+    return POS_OK
+
+
+cdef int pos_model_jacobian(pos_frames_t* fr, Py_ssize_t k, const double* q, Py_ssize_t nq,
+                            int frame, double* out) noexcept nogil:
+    cdef Py_ssize_t i
+    if fr == NULL or out == NULL or nq < 0:
+        return POS_ERR_ARG
+    if frame != POS_JACOBIAN_WORLD and frame != POS_JACOBIAN_LOCAL and \
+            frame != POS_JACOBIAN_ALIGNED:
+        return POS_ERR_ARG
+    if q != NULL:
+        for i in range(nq):
+            if not isfinite(q[i]):
+                return POS_ERR_NONFINITE
+    with gil:
+        if _frames(fr).q == NULL or _frames(fr).nq != nq:
+            return POS_ERR_ARG
+        try:
+            _frames(fr).jacobian_c(None, k, q, 1, frame, out)
+        except MemoryError:
+            return POS_ERR_NOMEM
+        except Exception:       # k out of range, a joint type without a Jacobian
+            return POS_ERR_ARG
     return POS_OK
 
 

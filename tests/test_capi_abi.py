@@ -8,11 +8,15 @@
 * ``declarations``: each ``cdef`` function declaration of the shipped
   ``capi.pxd`` with its exception spec (which the capsule name does not carry,
   yet consumers compile against);
-* ``constants``: the status codes and kinds (C enum values).
+* ``constants``: the status codes and kinds (C enum values);
+* ``versions``: the ``POS_CAPI_VERSION`` in which each function came.
 
-After adding an entry on purpose, refresh the file with
+Entries are added with a new version: a function that the golden file does
+not hold yet fails the guard unless ``POS_CAPI_VERSION`` is higher than the
+golden file's, and the version itself may only grow.  After adding an entry
+on purpose (and bumping the version in capi.pxd), refresh the file with
 ``python tests/test_capi_abi.py --update`` and review the diff: it must only
-add lines.
+add lines (and raise the version).
 """
 
 import ctypes
@@ -60,21 +64,53 @@ def current():
     return {"capsules": capsules(), "declarations": declarations(), "constants": constants()}
 
 
+VERSION = "POS_CAPI_VERSION"
+
+
 def _diff(golden, now):
+    """What ``now`` removed or changed of ``golden``, and entries added
+    without a higher version."""
     problems = []
     for section, entries in golden.items():
+        if section == "versions":
+            continue
         have = now.get(section, {})
         for name, value in entries.items():
             if name not in have:
                 problems.append(f"{section}: {name} was removed")
+            elif name == VERSION and section == "constants":
+                if have[name] < value:
+                    problems.append(f"constants: {VERSION} went down from {value} to "
+                                    f"{have[name]}")
             elif have[name] != value:
                 problems.append(f"{section}: {name} changed from {value!r} to {have[name]!r}")
+    added = sorted(set(now["capsules"]) - set(golden["capsules"]))
+    old, new = golden["constants"][VERSION], now["constants"].get(VERSION, 0)
+    if added and new <= old:
+        problems.append(f"capsules: {', '.join(added)} added without a new {VERSION} "
+                        f"(still {new}): bump it in capi.pxd")
     return problems
+
+
+def _versions(golden, now):
+    """``versions`` for ``now``: the golden file's, and the present version
+    for the functions it does not hold."""
+    since = dict(golden.get("versions", {}))
+    for name in now["capsules"]:
+        since.setdefault(name, now["constants"][VERSION])
+    return dict(sorted(since.items()))
 
 
 def test_abi_has_no_removed_or_changed_entry():
     golden = json.loads(GOLDEN.read_text())
     assert not _diff(golden, current())
+
+
+def test_golden_versions_cover_every_function_up_to_the_version():
+    golden = json.loads(GOLDEN.read_text())
+    assert set(golden["versions"]) == set(golden["capsules"])
+    assert max(golden["versions"].values()) == golden["constants"][VERSION]
+    assert golden["versions"] == _versions(golden, golden)
 
 
 def test_every_capsule_is_declared_in_the_pxd():
@@ -93,6 +129,7 @@ def test_guard_fails_on_removed_or_changed_and_passes_on_added():
     now = current()
     added = json.loads(json.dumps(now))
     added["capsules"]["pos_new_thing"] = "int (void)"
+    added["constants"][VERSION] += 1
     assert not _diff(golden, added)
     removed = json.loads(json.dumps(now))
     del removed["capsules"]["pos_walk"]
@@ -104,10 +141,32 @@ def test_guard_fails_on_removed_or_changed_and_passes_on_added():
     changed = json.loads(json.dumps(now))
     changed["constants"]["POS_OK"] = 1
     assert _diff(golden, changed) == ["constants: POS_OK changed from 0 to 1"]
+    lower = json.loads(json.dumps(now))
+    lower["constants"][VERSION] = golden["constants"][VERSION] - 1
+    assert len(_diff(golden, lower)) == 1
+
+
+def test_guard_demands_a_new_version_for_added_entries():
+    golden = json.loads(GOLDEN.read_text())
+    now = current()
+    added = json.loads(json.dumps(now))
+    added["capsules"]["pos_new_thing"] = "int (void)"
+    assert _diff(golden, added) == [
+        f"capsules: pos_new_thing added without a new {VERSION} "
+        f"(still {golden['constants'][VERSION]}): bump it in capi.pxd"]
+    added["constants"][VERSION] = golden["constants"][VERSION] + 1
+    assert not _diff(golden, added)
+    assert _versions(golden, added)["pos_new_thing"] == golden["constants"][VERSION] + 1
+    assert _versions(golden, added)["pos_walk"] == golden["versions"]["pos_walk"]
 
 
 if __name__ == "__main__":
     if sys.argv[1:] != ["--update"]:
         raise SystemExit("usage: python tests/test_capi_abi.py --update")
-    GOLDEN.write_text(json.dumps(current(), indent=2) + "\n")
+    old, now = json.loads(GOLDEN.read_text()), current()
+    problems = _diff(old, now)
+    if problems:
+        raise SystemExit("refusing to update:\n" + "\n".join(problems))
+    now["versions"] = _versions(old, now)
+    GOLDEN.write_text(json.dumps(now, indent=2) + "\n")
     print(f"wrote {GOLDEN}")

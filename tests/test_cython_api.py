@@ -48,7 +48,7 @@ def test_status_codes_match_documented_values(consumer):
                          POS_ERR_ARG=33, POS_RIGID3=0, POS_AFFINE3=1, POS_OFFSET3=2,
                          POS_RIGID2=3)
     assert consumer.default_hop_limit() == ninpos.pos_offset_default_hop_limit
-    assert consumer.CAPI_VERSION >= 1
+    assert consumer.CAPI_VERSION >= 2          # 2: pos_model_jacobian
 
 
 def test_node_of_wcs_is_null_and_bad_object_raises(consumer):
@@ -317,6 +317,34 @@ def test_frames_and_model_through_capi(consumer):
     assert status[0, 0] == codes["POS_ERR_ARG"]
     status, _ = consumer.model_control_loop(fr, np.zeros((1, 2)))
     assert status[0, 0] == codes["POS_ERR_ARG"]
+
+
+def test_model_jacobian_through_capi(consumer):
+    """pos_model_jacobian: frames by position in iteration order, the three
+    frames, the present q, and statuses for what it refuses (out untouched)."""
+    model = ninpos.load_urdf(Path(ninpos.__file__).parent / "data" / "arm.urdf")
+    assert consumer.jacobian_frames() == (0, 1, 2)
+    rng = np.random.default_rng(8)
+    Q = np.stack([model.random_q(rng) for _ in range(4)])
+    k = model.names.index("tool")
+    for code, frame in enumerate(("world", "local", "aligned")):
+        status, out = consumer.model_jacobians(model, k, Q, code)
+        assert not status.any()
+        np.testing.assert_array_equal(out, model.jacobian("tool", Q, frame=frame))
+    model.set_q(Q[1])
+    status, out = consumer.model_jacobians(model, k, None, 2)
+    assert not status.any()
+    np.testing.assert_array_equal(out[0], model.jacobian("tool", frame="aligned"))
+    ARG, NONFINITE = 33, 3
+    for args, code in [((len(model), Q, 0), ARG), ((-1, Q, 0), ARG), ((k, Q, 3), ARG),
+                       ((k, Q[:, :-1], 0), ARG),
+                       ((k, np.full((1, model.nq), np.nan), 0), NONFINITE)]:
+        status, out = consumer.model_jacobians(model, *args)
+        assert (status == code).all(), args
+        np.testing.assert_array_equal(out, -7.0)
+    fr = ninpos.Frames()
+    status, _ = consumer.model_jacobians(fr, 0, np.zeros((1, 1)), 0)
+    assert (status == ARG).all()
 
 
 # -- stamped walks (docs/design.md, "Named frames and robot models") ---------------------

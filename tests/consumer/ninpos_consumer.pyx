@@ -329,6 +329,34 @@ def model_control_loop(model, q_rows):
     return status, out
 
 
+def model_jacobians(model, Py_ssize_t k, q_rows, int frame):
+    """The Jacobian of frame ``k`` for each row of ``q_rows`` (None: one,
+    of the present q), without the GIL; returns (statuses, (B, 6, nq)).
+    The model has nq > 0 joint values."""
+    cdef capi.pos_frames_t* h = capi.pos_frames_handle(model)
+    cdef Py_ssize_t nq, b, B
+    with nogil:
+        nq = capi.pos_model_nq(h)
+    cdef double[:, ::1] Q = np.ascontiguousarray(
+        np.zeros((1, max(nq, 0))) if q_rows is None else q_rows, dtype=np.float64)
+    B = Q.shape[0]
+    out = np.full((B, 6, max(nq, 0)), -7.0)
+    status = np.zeros(B, dtype=np.intc)
+    cdef double[:, :, ::1] o = out
+    cdef int[::1] st = status
+    cdef bint present = q_rows is None
+    cdef Py_ssize_t nqq = Q.shape[1]
+    with nogil:
+        for b in range(B):
+            st[b] = capi.pos_model_jacobian(h, k, NULL if present else &Q[b, 0], nqq, frame,
+                                            &o[b, 0, 0])
+    return status, out
+
+
+def jacobian_frames():
+    return (capi.POS_JACOBIAN_WORLD, capi.POS_JACOBIAN_LOCAL, capi.POS_JACOBIAN_ALIGNED)
+
+
 def model_nq(fr):
     cdef capi.pos_frames_t* h = capi.pos_frames_handle(fr)
     cdef Py_ssize_t nq
