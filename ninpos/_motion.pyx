@@ -32,6 +32,10 @@ cdef extern from "ninpos/src/pos_rotations.h":
     void pos_quat_to_rotvec(double* v, const double* q) noexcept nogil
 
 
+cdef enum:
+    _CHUNK = 8192       # ascending stamps of twist_series per pair of passes
+
+
 cdef inline double* _f64(cnp.ndarray a) noexcept:
     return <double*>cnp.PyArray_DATA(a)
 
@@ -69,14 +73,30 @@ def twist_series(a, b, stamps, double dt, str what="twist_series"):
             p2[k] = p1[k] + dt
             if have and p2[k] > hi:
                 p2[k] = hi
-    cdef cnp.ndarray m1 = tf_series(src, dst, t1)
-    cdef cnp.ndarray m2 = tf_series(src, dst, t2)
+    # Ascending stamps go in chunks whose transforms stay in the cache (two
+    # passes over one big array each cost their page faults and misses);
+    # other orders in one chunk, since each chunk copies the samples of its
+    # whole time range.
+    cdef Py_ssize_t C = T, c0, c1
+    for k in range(T - 1):
+        if pt[k + 1] < pt[k]:
+            break
+    else:
+        C = min(T, _CHUNK)
     cdef cnp.ndarray out = np.empty((T, 6))
+    cdef cnp.ndarray m1 = np.empty((max(C, 1), 4, 4))
+    cdef cnp.ndarray m2 = np.empty((max(C, 1), 4, 4))
     cdef double* po = _f64(out)
     cdef const double* a1 = _f64(m1)
     cdef const double* a2 = _f64(m2)
-    with nogil:
-        _twists(po, a1, a2, p1, p2, T)
+    c0 = 0
+    while c0 < T:
+        c1 = min(T, c0 + C)
+        tf_series(src, dst, t1[c0:c1], out=m1[:c1 - c0])
+        tf_series(src, dst, t2[c0:c1], out=m2[:c1 - c0])
+        with nogil:
+            _twists(po + 6 * c0, a1, a2, p1 + c0, p2 + c0, c1 - c0)
+        c0 = c1
     return out
 
 

@@ -112,7 +112,8 @@ cdef class Registry:
     cdef int _apply(self, const double* q, const unsigned char* rows,
                     const double* stamp) except -1
     cdef int poses_c(self, double* out, Py_ssize_t n) except -1
-    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, double* F, pos_joint* rows) except -1
+    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, Py_ssize_t m, Py_ssize_t* path, double* F,
+                              pos_joint* rows) except -1
     cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept
     cdef int jacobian_c(self, object name, Py_ssize_t k, const double* Q, Py_ssize_t B,
                         int frame, double* out) except -1

@@ -79,6 +79,7 @@ cdef enum:
     _NOGIL_MIN = 256    # frames above which a pass releases the GIL
     _SMALL_JOINTS = 64  # joint rows whose transforms set_q keeps on the stack
     _CHUNK = 4096       # configurations of poses(Q) between two looks at Ctrl-C
+    _JAC_SMALL = 32     # positions on a Jacobian's path kept on the stack
 
 # What a fill returns: done, the registry changed size since the caller
 # allocated, or a node was re-parented behind the registry's back since it
@@ -88,6 +89,10 @@ cdef enum:
     _RESIZED = -1
     _STALE = -2
     _NO_DATA = -3
+
+
+#: ``Model.jacobian``'s ``frame``: its code (JAC_* of _registry.pxd).
+JACOBIAN_FRAMES = {"world": JAC_WORLD, "local": JAC_LOCAL, "aligned": JAC_ALIGNED}
 
 
 cdef inline double* _f64(cnp.ndarray a) noexcept:
@@ -1311,53 +1316,48 @@ cdef class Registry:
 
     # -- motion: Jacobians ------------------------------------------------------------------
 
-    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, double* F, pos_joint* rows) except -1:
+    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, Py_ssize_t m, Py_ssize_t* path, double* F,
+                              pos_joint* rows) except -1:
         """Under the lock: what the Jacobian of position ``k`` reads, copied.
-        The path from the root of the pass down to ``k`` is folded into its
-        moving joints: ``rows[i]`` the i-th joint row on the path (root
-        first) and ``F[i]`` (16 doubles each) the product of the fixed local
-        transforms before it (``F[0]`` starting from the world, as poses(Q):
-        locks ignored), ``F[nk]`` those after the last.  Returns ``nk``, the
+        The path from the root of the pass down to ``k`` (``m`` positions,
+        ``_jac_depth``; ``path`` room for them) is folded into its moving
+        joints: ``rows[i]`` the i-th joint row on the path (root first) and
+        ``F[i]`` (16 doubles each) the product of the fixed local transforms
+        before it (``F[0]`` starting from the world, as poses(Q): locks
+        ignored), ``F[nk]`` those after the last.  Returns ``nk``, the
         joints on the path; ``F`` holds ``m + 1`` and ``rows`` ``m``
-        entries, ``m`` the positions on the path (``_jac_depth``)."""
-        cdef Py_ssize_t nk = 0, i, m = 0, kk = k, j
+        entries."""
+        cdef Py_ssize_t nk = 0, i, kk = k, j
         cdef const pos_node* a
         cdef pos_node* nd
-        cdef Py_ssize_t* path = <Py_ssize_t*>PyMem_Malloc(max(self.nlive, 1) * sizeof(Py_ssize_t))
-        if path == NULL:
-            raise MemoryError()
-        try:
-            while kk >= 0:
-                path[m] = kk
-                m += 1
-                kk = self.plan[kk].ppos
-            tf_identity(F)
-            nd = self.plan[path[m - 1]].node
-            if nd != NULL:                  # the root of the pass: its ancestors
-                a = nd.parent
-                while a != NULL:
-                    tf_compose(F, a.local, F)
-                    a = a.parent
-            for i in range(m - 1, -1, -1):
-                kk = path[i]
-                nd = self.plan[kk].node
-                j = self.slots[self.plan[kk].slot].jrow
-                if j >= 0:
-                    # Joint types beyond one value about or along an axis
-                    # need their own columns: refused until they have them.
-                    if self.joints[j].type != POS_JOINT_REVOLUTE and \
-                            self.joints[j].type != POS_JOINT_PRISMATIC:
-                        raise ValueError(
-                            f"jacobian: joint type {self.joints[j].type} (of link "
-                            f"{self.slot_names[self.joints[j].slot]!r}) not supported yet")
-                    rows[nk] = self.joints[j]
-                    nk += 1
-                    tf_identity(F + 16 * nk)
-                elif nd != NULL:
-                    tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
-            return nk
-        finally:
-            PyMem_Free(path)
+        for i in range(m - 1, -1, -1):
+            path[i] = kk
+            kk = self.plan[kk].ppos
+        tf_identity(F)
+        nd = self.plan[path[0]].node
+        if nd != NULL:                  # the root of the pass: its ancestors
+            a = nd.parent
+            while a != NULL:
+                tf_compose(F, a.local, F)
+                a = a.parent
+        for i in range(m):
+            kk = path[i]
+            nd = self.plan[kk].node
+            j = self.slots[self.plan[kk].slot].jrow
+            if j >= 0:
+                # Joint types beyond one value about or along an axis need
+                # their own columns: refused until they have them.
+                if self.joints[j].type != POS_JOINT_REVOLUTE and \
+                        self.joints[j].type != POS_JOINT_PRISMATIC:
+                    raise ValueError(
+                        f"jacobian: joint type {self.joints[j].type} (of link "
+                        f"{self.slot_names[self.joints[j].slot]!r}) not supported yet")
+                rows[nk] = self.joints[j]
+                nk += 1
+                tf_identity(F + 16 * nk)
+            elif nd != NULL:
+                tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
+        return nk
 
     cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept:
         """Positions from ``k`` up to the root of its pass (under the lock)."""
@@ -1372,16 +1372,25 @@ cdef class Registry:
         """The Jacobians ``(B, 6, nq)`` of the frame ``name`` (or, for a None
         ``name``, of position ``k`` in iteration order) for the ``B`` rows of
         ``Q`` (``B * nq`` finite doubles; NULL: the present ``q``, ``B`` 1)
-        into ``out``, in ``frame`` (JAC_WORLD, JAC_LOCAL, JAC_ALIGNED).
-        The path is copied under the lock; the columns are computed without
-        the GIL, answering Ctrl-C between chunks of configurations."""
+        into ``out``, in ``frame`` (JAC_WORLD, JAC_LOCAL, JAC_ALIGNED).  The
+        path is copied under the lock; the columns are computed after it,
+        without the GIL for many configurations, answering Ctrl-C between
+        chunks of them."""
         # Columns: nv == nq while every joint has one value.
         cdef Py_ssize_t nq = self.nq, nv = self.nq
         cdef Py_ssize_t m, nk = 0, b, b1
-        cdef double* F = NULL
-        cdef double* work = NULL
-        cdef pos_joint* rows = NULL
-        cdef double* q0 = NULL
+        # A path of up to _JAC_SMALL positions and q of up to _SMALL_JOINTS
+        # values live on the stack (a control loop's call allocates nothing).
+        cdef double F_s[16 * (_JAC_SMALL + 1)]
+        cdef double work_s[6 * _JAC_SMALL]
+        cdef pos_joint rows_s[_JAC_SMALL]
+        cdef Py_ssize_t path_s[_JAC_SMALL]
+        cdef double q_s[_SMALL_JOINTS]
+        cdef double* F = F_s
+        cdef double* work = work_s
+        cdef pos_joint* rows = rows_s
+        cdef Py_ssize_t* path = path_s
+        cdef double* q0 = q_s
         if frame != JAC_WORLD and frame != JAC_LOCAL and frame != JAC_ALIGNED:
             raise ValueError(f"jacobian: bad frame code {frame}")
         try:
@@ -1396,15 +1405,18 @@ cdef class Registry:
                                      f"[0, {self.nlive})")
                 # C buffers (no Python object): their size is known only here.
                 m = self._jac_depth(k)
-                F = <double*>PyMem_Malloc((m + 1) * 16 * sizeof(double))
-                work = <double*>PyMem_Malloc(max(m, 1) * 6 * sizeof(double))
-                rows = <pos_joint*>PyMem_Malloc(max(m, 1) * sizeof(pos_joint))
-                q0 = <double*>PyMem_Malloc(max(nq, 1) * sizeof(double))
-                if F == NULL or work == NULL or rows == NULL or q0 == NULL:
+                if m > _JAC_SMALL:
+                    F = <double*>PyMem_Malloc((m + 1) * 16 * sizeof(double))
+                    work = <double*>PyMem_Malloc(m * 6 * sizeof(double))
+                    rows = <pos_joint*>PyMem_Malloc(m * sizeof(pos_joint))
+                    path = <Py_ssize_t*>PyMem_Malloc(m * sizeof(Py_ssize_t))
+                if nq > _SMALL_JOINTS:
+                    q0 = <double*>PyMem_Malloc(nq * sizeof(double))
+                if F == NULL or work == NULL or rows == NULL or path == NULL or q0 == NULL:
                     raise MemoryError()
                 if Q == NULL and nq:
                     memcpy(q0, self.q, nq * sizeof(double))
-                nk = self._jac_copy(k, F, rows)
+                nk = self._jac_copy(k, m, path, F, rows)
             finally:
                 self._unlock()
             if Q == NULL:
@@ -1413,16 +1425,25 @@ cdef class Registry:
             b = 0
             while b < B:
                 b1 = min(B, b + _CHUNK)
-                with nogil:
+                if (b1 - b) * nk > _NOGIL_MIN:
+                    with nogil:
+                        _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
+                else:           # releasing the GIL costs more than so few joints
                     _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
                 b = b1
                 if b < B:
                     PyErr_CheckSignals()    # Ctrl-C between chunks
         finally:
-            PyMem_Free(F)
-            PyMem_Free(work)
-            PyMem_Free(rows)
-            PyMem_Free(q0)
+            if F != F_s:
+                PyMem_Free(F)
+            if work != work_s:
+                PyMem_Free(work)
+            if rows != rows_s:
+                PyMem_Free(rows)
+            if path != path_s:
+                PyMem_Free(path)
+            if q0 != q_s:
+                PyMem_Free(q0)
         return 0
 
     def _reg_jacobian(self, name, cnp.ndarray Q, int frame, cnp.ndarray out):
@@ -1432,6 +1453,35 @@ cdef class Registry:
         checked by the caller."""
         cdef Py_ssize_t B = 1 if Q is None else Q.shape[0]
         self.jacobian_c(name, -1, NULL if Q is None else _f64(Q), B, frame, _f64(out))
+        return out
+
+    def _reg_jacobian_fast(self, name, object q, object frame):
+        """Fast path of ``model.jacobian(name, q, frame=frame)``: for ``q``
+        None or a C-contiguous float64 ndarray of ``nq`` finite values and a
+        known ``frame``, a new ``(6, nq)`` Jacobian; None (nothing done) for
+        anything else, which the caller checks."""
+        cdef object code = JACOBIAN_FRAMES.get(frame) if type(frame) is str else None
+        if code is None:
+            return None
+        cdef cnp.ndarray a = None
+        cdef Py_ssize_t i
+        cdef double* src = NULL
+        if q is not None:
+            if type(q) is not cnp.ndarray:
+                return None
+            a = <cnp.ndarray>q
+            if (cnp.PyArray_TYPE(a) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(a) != 1
+                    or cnp.PyArray_DIMS(a)[0] != self.nq or not cnp.PyArray_ISCARRAY_RO(a)):
+                return None
+            src = _f64(a)
+            for i in range(self.nq):
+                if not isfinite(src[i]):
+                    return None
+        cdef cnp.npy_intp dims[2]
+        dims[0] = 6
+        dims[1] = self.nq
+        cdef cnp.ndarray out = cnp.PyArray_EMPTY(2, dims, cnp.NPY_FLOAT64, 0)
+        self.jacobian_c(name, -1, src, 1, <int>code, _f64(out))
         return out
 
     # -- the C API (ninpos.capi) ---------------------------------------------------------------

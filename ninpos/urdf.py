@@ -45,8 +45,8 @@ __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
 _MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1}     # JointTable motion types
 _NO_MIMIC_TARGET = ("fixed", "floating", "planar")
-#: ``Model.jacobian``'s frames: the codes of ninpos._registry (and ninpos.capi).
-_JACOBIAN_FRAMES = {"world": 0, "local": 1, "aligned": 2}
+#: ``Model.jacobian``'s frames and their codes (those of ninpos.capi too).
+_JACOBIAN_FRAMES = _registry.JACOBIAN_FRAMES
 
 
 def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -430,6 +430,10 @@ class Model(Frames):
             unsuitable ``out``, or a joint type on the path that has no
             Jacobian yet.
         """
+        if out is None:                         # the control-rate call, short
+            res = self._reg_jacobian_fast(name, q, frame)
+            if res is not None:
+                return res  # type: ignore[no-any-return]
         # The columns: model.nv once joints have several values; nq now.
         code = _JACOBIAN_FRAMES.get(frame) if isinstance(frame, str) else None
         if code is None:
