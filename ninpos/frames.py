@@ -488,7 +488,7 @@ class Frames(_registry.Registry):
         dst = self[target]
         step = _check_dt(dt)
         self._check_connected(target, source)
-        return twist_series(src, dst, stamps, step)  # type: ignore[no-any-return]
+        return twist_series(src, dst, stamps, step)
 
     def lookup_twist(self, target: str, source: str, *, stamp: float,
                      dt: float = 0.01) -> tuple[npt.NDArray[np.float64],

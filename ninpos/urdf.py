@@ -433,15 +433,16 @@ class Model(Frames):
         if out is None:                         # the control-rate call, short
             res = self._reg_jacobian_fast(name, q, frame)
             if res is not None:
-                return res  # type: ignore[no-any-return]
+                return res
         # The columns: model.nv once joints have several values; nq now.
         code = _JACOBIAN_FRAMES.get(frame) if isinstance(frame, str) else None
         if code is None:
             raise ValueError(f"jacobian: frame must be one of {', '.join(_JACOBIAN_FRAMES)}, "
                              f"got {frame!r}")
         a = None if q is None else self._as_q(q, (1, 2))
-        batch = a is not None and a.ndim == 2
-        shape = (a.shape[0], 6, self.nq) if batch else (6, self.nq)
+        shape: tuple[int, ...] = (6, self.nq)
+        if a is not None and a.ndim == 2:
+            shape = (a.shape[0], 6, self.nq)
         if out is None:
             res = np.empty(shape)
         else:
