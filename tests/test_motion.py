@@ -366,3 +366,52 @@ def test_twists_refuse_what_has_no_answer_and_change_nothing():
     planar.add("p", "world")
     with pytest.raises(TypeError, match="Rigid3"):
         planar.twist_series("world", "p", [0.0])
+
+
+def test_jacobians_under_threads_see_one_state():
+    """Workers started together on a Barrier compute Jacobians while another
+    thread adds and removes frames, sets q and moves the frame ``tcp``
+    between two placements: each result is one of the serial answers."""
+    arm = load_urdf(ARM)
+    Q = np.stack([arm.random_q(s) for s in range(64)])
+    places = [transforms.translation([0.0, 0.0, 0.05]),
+              transforms.from_euler("xyz", [0.3, 0.0, -0.2], [0.1, 0.0, 0.0])]
+    arm.add("tcp", "tool", places[0])
+    want_tool = arm.jacobian("tool", Q)
+    want_tcp = []
+    for tf in places:
+        arm["tcp"].tf = tf
+        want_tcp.append(arm.jacobian("tcp", Q, frame="local"))
+    barrier = threading.Barrier(3)
+    stop = threading.Event()
+    errors = []
+
+    def check():
+        barrier.wait()
+        try:
+            for _ in range(200):
+                np.testing.assert_array_equal(arm.jacobian("tool", Q), want_tool)
+                got = arm.jacobian("tcp", Q, frame="local")
+                assert any(np.array_equal(got, w) for w in want_tcp)
+        except BaseException as exc:        # reported by the main thread
+            errors.append(exc)
+
+    def mutate():
+        barrier.wait()
+        k = 0
+        while not stop.is_set():
+            arm.add(f"extra{k}", arm.root)
+            arm.set_q(Q[k % 64])
+            arm["tcp"].tf = places[k % 2]
+            arm.remove(f"extra{k}")
+            k += 1
+
+    workers = [threading.Thread(target=check) for _ in range(2)]
+    mutator = threading.Thread(target=mutate)
+    for t in workers + [mutator]:
+        t.start()
+    for t in workers:
+        t.join()
+    stop.set()
+    mutator.join()
+    assert not errors, errors[0]
