@@ -11,7 +11,7 @@ the minimum over the repeats; read the ratios within one run):
   Python loop over Pinocchio's ``computeFrameJacobian``;
 * ``Frames.twist_series`` of 1e5 stamps against ``lookup_series`` of the
   same stamps (two stamped passes and the rotation log against one pass),
-  per stamp, on a two-frame path with 1e4 samples each.
+  per stamp, on a two-frame path with 1e4 samples each of smooth motions.
 
 Prints a Markdown table.
 """
@@ -88,8 +88,11 @@ def twist_rows(quick):
     rng = np.random.default_rng(SEED)
     fr = Frames(cache_time=float("inf"))
     for name, parent in (("a", "world"), ("b", "a")):
-        tfs = transforms.from_euler("xyz", rng.uniform(-np.pi, np.pi, (n, 3)),
-                                    rng.uniform(-1.0, 1.0, (n, 3)))
+        # A smooth motion (what has a velocity): sinusoids of random phases,
+        # up to 3 rad/s and 1 m/s.
+        ph = rng.uniform(0.0, 2 * np.pi, (2, 3))
+        tfs = transforms.from_euler("xyz", np.sin(np.outer(ts, [1.0, 2.0, 3.0]) + ph[0]),
+                                    np.sin(np.outer(ts, [0.5, 1.0, 0.7]) + ph[1]))
         fr.set_series(name, parent, ts, tfs)
     T = 10_000 if quick else 100_000
     stamps = np.sort(rng.uniform(0.0, 100.0, T))

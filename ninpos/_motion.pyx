@@ -13,6 +13,7 @@ stamps where every history on it has samples), shifted at either end.
 
 cimport numpy as cnp
 from cpython.mem cimport PyMem_RawFree
+from libc.math cimport atan2, sqrt
 
 from ninpos._coordsys cimport Coordsys, as_end, coordsys_check_kinds, hop_extrapolation
 from ninpos._kernels cimport POS_OK, POS_RIGID3
@@ -140,6 +141,37 @@ cdef bint _data_range(Coordsys src, Coordsys dst, cnp.ndarray ts, double dt, dou
             PyMem_RawFree(hops)
 
 
+cdef inline void _rotation_log(double* w, const double* r, double* q) noexcept nogil:
+    """``w`` = the rotation vector of the rotation block of ``r`` (4x4).
+
+    Below 2 pi / 3 from its skew part: with ``c = (tr R - 1) / 2 = cos t``
+    and ``s = vee(R - R^T) / 2`` (``|s| = sin t``, along the axis),
+    ``w = t / sin t * s``, ``t = atan2(|s|, c)`` (a Taylor series of
+    ``t / sin t`` near 0), which stays accurate there since ``sin t`` is
+    away from 0 but for t -> 0, where ``s`` itself is exact.  Nearer pi,
+    ``s`` vanishes while the axis does not: Shepperd's quaternion
+    (``pos_tf_to_quat``) and its rotation vector, as transforms.as_rotvec."""
+    cdef double c = 0.5 * (r[0] + r[5] + r[10] - 1.0)
+    cdef double s0, s1, s2, sn, t, k
+    if c > -0.5:
+        s0 = 0.5 * (r[9] - r[6])
+        s1 = 0.5 * (r[2] - r[8])
+        s2 = 0.5 * (r[4] - r[1])
+        sn = sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        if sn < 1e-4:           # t / sin t = 1 + t^2 / 6 + 7 t^4 / 360, t ~ sn
+            k = sn * sn
+            k = 1.0 + k / 6.0 + 7.0 * k * k / 360.0
+        else:
+            t = atan2(sn, c)
+            k = t / sn
+        w[0] = k * s0
+        w[1] = k * s1
+        w[2] = k * s2
+        return
+    pos_tf_to_quat(q, r)
+    pos_quat_to_rotvec(w, q)
+
+
 cdef void _twists(double* out, const double* m1, const double* m2, const double* t1,
                   const double* t2, Py_ssize_t T) noexcept nogil:
     """``out[k]`` = ((p2 - p1) / d, log(R2 R1^T) / d), ``d = t2 - t1``, for
@@ -163,8 +195,7 @@ cdef void _twists(double* out, const double* m1, const double* m2, const double*
             for j in range(3):      # (R2 R1^T)[i, j] = row i of R2 . row j of R1
                 r[4 * i + j] = (b[4 * i] * a[4 * j] + b[4 * i + 1] * a[4 * j + 1]
                                 + b[4 * i + 2] * a[4 * j + 2])
-        pos_tf_to_quat(q, r)
-        pos_quat_to_rotvec(w, q)
+        _rotation_log(w, r, q)
         o[3] = w[0] * inv
         o[4] = w[1] * inv
         o[5] = w[2] * inv

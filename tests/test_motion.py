@@ -415,3 +415,24 @@ def test_jacobians_under_threads_see_one_state():
     stop.set()
     mutator.join()
     assert not errors, errors[0]
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 1e-4, 0.3, 2.0, 2 * np.pi / 3 - 1e-9,
+                                   2 * np.pi / 3 + 1e-9, 3.0, np.pi - 1e-7, np.pi])
+def test_twist_rotation_log_over_the_whole_range(angle):
+    """Samples at the window's ends: ``w * dt`` is the rotation log of the
+    relative rotation, against SciPy's ``as_rotvec``."""
+    rng = np.random.default_rng(int(angle * 1e6))
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    R0 = Rotation.from_rotvec(rng.normal(size=3))
+    R1 = Rotation.from_rotvec(angle * axis) * R0
+    fr = Frames()
+    tfs = np.tile(np.eye(4), (2, 1, 1))
+    tfs[0, :3, :3], tfs[1, :3, :3] = R0.as_matrix(), R1.as_matrix()
+    fr.set_series("x", "world", [0.0, 2.0], tfs)
+    _, w = fr.lookup_twist("world", "x", stamp=1.0, dt=2.0)
+    want = (R1 * R0.inv()).as_rotvec()
+    if angle == np.pi:                  # log(R) at pi is +-axis * pi: either sign
+        want = want if np.dot(want, w) >= 0 else -want
+    np.testing.assert_allclose(w * 2.0, want, atol=1e-12, rtol=0)
