@@ -44,6 +44,14 @@ cdef extern from "ninpos/src/pos_registry.h":
     void pos_zeroupper() noexcept nogil
 
 
+# Frames of a Jacobian (Registry.jacobian_c; Model.jacobian's ``frame``
+# "world", "local", "aligned"; ninpos.capi's POS_JACOBIAN_* codes).
+cdef enum:
+    JAC_WORLD = 0      # Pinocchio's WORLD: the spatial velocity, world axes
+    JAC_LOCAL = 1      # LOCAL: the frame's velocity in its own axes
+    JAC_ALIGNED = 2    # LOCAL_WORLD_ALIGNED: the frame's velocity, world axes
+
+
 cdef class Registry:
     # -- the structure (one pos_slot per slot, registration order) --
     cdef pos_slot* slots
@@ -109,3 +117,8 @@ cdef class Registry:
     cdef int _apply(self, const double* q, const unsigned char* rows,
                     const double* stamp) except -1
     cdef int poses_c(self, double* out, Py_ssize_t n) except -1
+    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, Py_ssize_t m, Py_ssize_t* path, double* F,
+                              pos_joint* rows) except -1
+    cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept
+    cdef int jacobian_c(self, object name, Py_ssize_t k, const double* Q, Py_ssize_t B,
+                        int frame, double* out) except -1

@@ -92,7 +92,9 @@ cdef extern from "ninpos/src/pos_registry.h":
 cdef enum:
     _AHEAD = 8          # nodes prefetched ahead of a pass
     _SMALL_JOINTS = 64  # joint rows whose transforms set_q keeps on the stack
+    _NOGIL_MIN = 256    # joint columns above which jacobian() releases the GIL
     _CHUNK = 4096       # configurations of poses(Q) between two looks at Ctrl-C
+    _JAC_SMALL = 32     # positions on a Jacobian's path kept on the stack
 
 # What a fill returns: done, the registry changed size since the caller
 # allocated, or a node was re-parented behind the registry's back since it
@@ -102,6 +104,10 @@ cdef enum:
     _RESIZED = -1
     _STALE = -2
     _NO_DATA = -3
+
+
+#: ``Model.jacobian``'s ``frame``: its code (JAC_* of _registry.pxd).
+JACOBIAN_FRAMES = {"world": JAC_WORLD, "local": JAC_LOCAL, "aligned": JAC_ALIGNED}
 
 
 cdef inline double* _f64(cnp.ndarray a) noexcept:
@@ -1416,6 +1422,176 @@ cdef class Registry:
                 PyMem_Free(rows)
                 PyMem_Free(need)
 
+    # -- motion: Jacobians ------------------------------------------------------------------
+
+    cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, Py_ssize_t m, Py_ssize_t* path, double* F,
+                              pos_joint* rows) except -1:
+        """Under the lock: what the Jacobian of position ``k`` reads, copied.
+        The path from the root of the pass down to ``k`` (``m`` positions,
+        ``_jac_depth``; ``path`` room for them) is folded into its moving
+        joints: ``rows[i]`` the i-th joint row on the path (root first) and
+        ``F[i]`` (16 doubles each) the product of the fixed local transforms
+        before it (``F[0]`` starting from the world, as poses(Q): locks
+        ignored), ``F[nk]`` those after the last.  Returns ``nk``, the
+        joints on the path; ``F`` holds ``m + 1`` and ``rows`` ``m``
+        entries."""
+        cdef Py_ssize_t nk = 0, i, kk = k, j
+        cdef const pos_node* a
+        cdef pos_node* nd
+        for i in range(m - 1, -1, -1):
+            path[i] = kk
+            kk = self.plan[kk].ppos
+        tf_identity(F)
+        nd = self.plan[path[0]].node
+        if nd != NULL:                  # the root of the pass: its ancestors
+            a = nd.parent
+            while a != NULL:
+                tf_compose(F, a.local, F)
+                a = a.parent
+        for i in range(m):
+            kk = path[i]
+            nd = self.plan[kk].node
+            j = self.slots[self.plan[kk].slot].jrow
+            if j >= 0:
+                # Joint types beyond one value about or along an axis need
+                # their own columns: refused until they have them.
+                if self.joints[j].type != POS_JOINT_REVOLUTE and \
+                        self.joints[j].type != POS_JOINT_PRISMATIC:
+                    raise ValueError(
+                        f"jacobian: joint type {self.joints[j].type} (of link "
+                        f"{self.slot_names[self.joints[j].slot]!r}) not supported yet")
+                rows[nk] = self.joints[j]
+                nk += 1
+                tf_identity(F + 16 * nk)
+            elif nd != NULL:
+                tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
+        return nk
+
+    cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept:
+        """Positions from ``k`` up to the root of its pass (under the lock)."""
+        cdef Py_ssize_t m = 0
+        while k >= 0:
+            m += 1
+            k = self.plan[k].ppos
+        return m
+
+    cdef int jacobian_c(self, object name, Py_ssize_t k, const double* Q, Py_ssize_t B,
+                        int frame, double* out) except -1:
+        """The Jacobians ``(B, 6, nq)`` of the frame ``name`` (or, for a None
+        ``name``, of position ``k`` in iteration order) for the ``B`` rows of
+        ``Q`` (``B * nq`` finite doubles; NULL: the present ``q``, ``B`` 1)
+        into ``out``, in ``frame`` (JAC_WORLD, JAC_LOCAL, JAC_ALIGNED).  The
+        path is copied under the lock; the columns are computed after it,
+        without the GIL for many configurations, answering Ctrl-C between
+        chunks of them."""
+        # Columns: nv == nq while every joint has one value.
+        cdef Py_ssize_t nq = self.nq, nv = self.nq
+        cdef Py_ssize_t m, nk = 0, b, b1
+        # A path of up to _JAC_SMALL positions and q of up to _SMALL_JOINTS
+        # values live on the stack (a control loop's call allocates nothing).
+        cdef double F_s[16 * (_JAC_SMALL + 1)]
+        cdef double work_s[6 * _JAC_SMALL]
+        cdef pos_joint rows_s[_JAC_SMALL]
+        cdef Py_ssize_t path_s[_JAC_SMALL]
+        cdef double q_s[_SMALL_JOINTS]
+        cdef double* F = F_s
+        cdef double* work = work_s
+        cdef pos_joint* rows = rows_s
+        cdef Py_ssize_t* path = path_s
+        cdef double* q0 = q_s
+        if frame != JAC_WORLD and frame != JAC_LOCAL and frame != JAC_ALIGNED:
+            raise ValueError(f"jacobian: bad frame code {frame}")
+        try:
+            self._lock()
+            try:
+                self._sync()
+                self._ensure_plan()
+                if name is not None:
+                    k = self.pos_of[self._slot(name, "frame")]
+                elif not 0 <= k < self.nlive:
+                    raise IndexError(f"jacobian: frame index {k} out of range "
+                                     f"[0, {self.nlive})")
+                # C buffers (no Python object): their size is known only here.
+                m = self._jac_depth(k)
+                if m > _JAC_SMALL:
+                    F = <double*>PyMem_Malloc((m + 1) * 16 * sizeof(double))
+                    work = <double*>PyMem_Malloc(m * 6 * sizeof(double))
+                    rows = <pos_joint*>PyMem_Malloc(m * sizeof(pos_joint))
+                    path = <Py_ssize_t*>PyMem_Malloc(m * sizeof(Py_ssize_t))
+                if nq > _SMALL_JOINTS:
+                    q0 = <double*>PyMem_Malloc(nq * sizeof(double))
+                if F == NULL or work == NULL or rows == NULL or path == NULL or q0 == NULL:
+                    raise MemoryError()
+                if Q == NULL and nq:
+                    memcpy(q0, self.q, nq * sizeof(double))
+                nk = self._jac_copy(k, m, path, F, rows)
+            finally:
+                self._unlock()
+            if Q == NULL:
+                Q = q0
+                B = 1
+            b = 0
+            while b < B:
+                b1 = min(B, b + _CHUNK)
+                if (b1 - b) * nk > _NOGIL_MIN:
+                    with nogil:
+                        _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
+                else:           # releasing the GIL costs more than so few joints
+                    _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
+                b = b1
+                if b < B:
+                    PyErr_CheckSignals()    # Ctrl-C between chunks
+        finally:
+            if F != F_s:
+                PyMem_Free(F)
+            if work != work_s:
+                PyMem_Free(work)
+            if rows != rows_s:
+                PyMem_Free(rows)
+            if path != path_s:
+                PyMem_Free(path)
+            if q0 != q_s:
+                PyMem_Free(q0)
+        return 0
+
+    def _reg_jacobian(self, name, cnp.ndarray Q, int frame, cnp.ndarray out):
+        """``model.jacobian``: the Jacobians of ``name`` into ``out`` (float64
+        C-contiguous ``(B, 6, nq)``), for the rows of ``Q`` (float64
+        C-contiguous ``(B, nq)``, finite; None: the present q, ``B`` 1), all
+        checked by the caller."""
+        cdef Py_ssize_t B = 1 if Q is None else Q.shape[0]
+        self.jacobian_c(name, -1, NULL if Q is None else _f64(Q), B, frame, _f64(out))
+        return out
+
+    def _reg_jacobian_fast(self, name, object q, object frame):
+        """Fast path of ``model.jacobian(name, q, frame=frame)``: for ``q``
+        None or a C-contiguous float64 ndarray of ``nq`` finite values and a
+        known ``frame``, a new ``(6, nq)`` Jacobian; None (nothing done) for
+        anything else, which the caller checks."""
+        cdef object code = JACOBIAN_FRAMES.get(frame) if type(frame) is str else None
+        if code is None:
+            return None
+        cdef cnp.ndarray a = None
+        cdef Py_ssize_t i
+        cdef double* src = NULL
+        if q is not None:
+            if type(q) is not cnp.ndarray:
+                return None
+            a = <cnp.ndarray>q
+            if (cnp.PyArray_TYPE(a) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(a) != 1
+                    or cnp.PyArray_DIMS(a)[0] != self.nq or not cnp.PyArray_ISCARRAY_RO(a)):
+                return None
+            src = _f64(a)
+            for i in range(self.nq):
+                if not isfinite(src[i]):
+                    return None
+        cdef cnp.npy_intp dims[2]
+        dims[0] = 6
+        dims[1] = self.nq
+        cdef cnp.ndarray out = cnp.PyArray_EMPTY(2, dims, cnp.NPY_FLOAT64, 0)
+        self.jacobian_c(name, -1, src, 1, <int>code, _f64(out))
+        return out
+
     # -- the C API (ninpos.capi) ---------------------------------------------------------------
 
     cdef int poses_c(self, double* out, Py_ssize_t n) except -1:
@@ -1535,3 +1711,93 @@ def node_of(Coordsys cs):
 def wrap(Node node):
     """A plain ``Coordsys`` handle on ``node``."""
     return coordsys_from_node(node, node.c.kind)
+
+
+# -- motion: Jacobians -------------------------------------------------------------------
+
+cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
+                     Py_ssize_t nq, Py_ssize_t nv, Py_ssize_t nk, const double* F,
+                     const pos_joint* rows, int frame, double* ap) noexcept nogil:
+    """Jacobians for configurations ``b0 .. b1`` (see Registry.jacobian_c).
+
+    The frame's world pose is ``F[0] J_0 F[1] J_1 ... J_{nk-1} F[nk]``, with
+    ``J_i`` joint i's local transform ``origin @ motion(value)``.  The world
+    pose of joint i's link gives its axis ``a = R_i axis`` and a point on it
+    ``p_i`` (rotation about or translation along the axis moves neither), so
+    its column is ``[a x (p_ref - p_i); a]`` (revolute) or ``[a; 0]``
+    (prismatic): the velocity of the point at ``p_ref`` moving with the
+    frame and the angular velocity, per unit of joint value.  ``p_ref`` is
+    the world origin for JAC_WORLD (Pinocchio's WORLD: the spatial
+    velocity) and the frame's origin otherwise; JAC_LOCAL then rotates
+    both rows into the frame.  A mimic adds ``mult`` times its column to
+    its driver's.  ``ap``: room for 6 doubles per joint (its a and p)."""
+    cdef double cur[16]
+    cdef double loc[16]
+    cdef double pr[3]
+    cdef double lin[3]
+    cdef double ang[3]
+    cdef double c[6]
+    cdef double* J
+    cdef const pos_joint* r
+    cdef const double* x
+    cdef Py_ssize_t b, i, e
+    cdef double* w
+    pos_zeroupper()
+    for b in range(b0, b1):
+        J = out + 6 * nv * b
+        memset(J, 0, 6 * nv * sizeof(double))
+        tf_copy(cur, F)
+        for i in range(nk):
+            r = &rows[i]
+            _joint_local(loc, r, Q + nq * b)      # (revolute or prismatic: checked)
+            tf_compose(cur, cur, loc)
+            w = ap + 6 * i
+            x = &r.axis[0]
+            w[0] = cur[0] * x[0] + cur[1] * x[1] + cur[2] * x[2]
+            w[1] = cur[4] * x[0] + cur[5] * x[1] + cur[6] * x[2]
+            w[2] = cur[8] * x[0] + cur[9] * x[1] + cur[10] * x[2]
+            w[3] = cur[3]
+            w[4] = cur[7]
+            w[5] = cur[11]
+            tf_compose(cur, cur, F + 16 * (i + 1))
+        if frame == JAC_WORLD:
+            pr[0] = 0.0
+            pr[1] = 0.0
+            pr[2] = 0.0
+        else:
+            pr[0] = cur[3]
+            pr[1] = cur[7]
+            pr[2] = cur[11]
+        for i in range(nk):
+            r = &rows[i]
+            w = ap + 6 * i
+            if r.type == POS_JOINT_REVOLUTE:
+                _cross_from(lin, w, pr)
+                ang[0] = w[0]
+                ang[1] = w[1]
+                ang[2] = w[2]
+            else:
+                lin[0] = w[0]
+                lin[1] = w[1]
+                lin[2] = w[2]
+                ang[0] = 0.0
+                ang[1] = 0.0
+                ang[2] = 0.0
+            if frame == JAC_LOCAL:         # R^T: the frame's axes are cur's columns
+                for e in range(3):
+                    c[e] = cur[e] * lin[0] + cur[4 + e] * lin[1] + cur[8 + e] * lin[2]
+                    c[3 + e] = cur[e] * ang[0] + cur[4 + e] * ang[1] + cur[8 + e] * ang[2]
+            else:
+                for e in range(3):
+                    c[e] = lin[e]
+                    c[3 + e] = ang[e]
+            for e in range(6):
+                J[nv * e + r.qi] += r.mult * c[e]
+
+
+cdef inline void _cross_from(double* out, const double* a_p, const double* pr) noexcept nogil:
+    """``out = a x (pr - p)`` for ``a_p`` = (a, p)."""
+    cdef double d0 = pr[0] - a_p[3], d1 = pr[1] - a_p[4], d2 = pr[2] - a_p[5]
+    out[0] = a_p[1] * d2 - a_p[2] * d1
+    out[1] = a_p[2] * d0 - a_p[0] * d2
+    out[2] = a_p[0] * d1 - a_p[1] * d0

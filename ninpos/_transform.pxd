@@ -60,3 +60,7 @@ cdef int series_run(pos_series* s, const double* t, Py_ssize_t T, double* out,
                     Py_ssize_t* failed) noexcept nogil
 # Free what series_plan allocated (safe on a zeroed or failed plan).
 cdef void series_free(pos_series* s) noexcept nogil
+
+# ``stamps`` as a new C-contiguous 1-D float64 array of finite values (the
+# rule of tf_series, shared by the series built on it).
+cdef object _stamps_array(object stamps)

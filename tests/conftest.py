@@ -59,3 +59,18 @@ def consumer(consumer_build):
 def internal_consumer(consumer_build):
     """``tests/consumer/ninpos_internal_consumer.pyx``: the internal interface."""
     return consumer_build.modules["ninpos_internal_consumer"]
+
+
+@pytest.fixture
+def sigint():
+    """Ctrl-C reaches Python during the test: SIGINT handled by
+    ``signal.default_int_handler`` (a process started in the background of a
+    non-interactive shell, as CI may be, inherits SIGINT ignored, and then
+    ``_thread.interrupt_main`` does nothing)."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)

@@ -513,7 +513,7 @@ def test_unnamed_frame_with_history_is_labelled():
 # -- Ctrl-C during the map of a very large cloud -----------------------------------------
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_ctrl_c_interrupts_a_large_cloud_map(dtype):
+def test_ctrl_c_interrupts_a_large_cloud_map(dtype, sigint):
     # 4e9 points viewed on one point (stride 0, in and out): no memory, and
     # far more work than the 0.2 s before the interrupt (seconds without it).
     rng = np.random.default_rng(3)

@@ -320,7 +320,7 @@ def test_the_world_above_a_model():
 
 
 @pytest.mark.slow
-def test_poses_of_many_configurations_answer_ctrl_c():
+def test_poses_of_many_configurations_answer_ctrl_c(sigint):
     """poses(Q) looks at Ctrl-C between chunks of configurations: the
     KeyboardInterrupt comes from inside the call (its traceback passes
     through ninpos/_registry.pyx) and the model is unchanged.  About 1 GB of

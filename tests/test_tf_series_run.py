@@ -31,7 +31,7 @@ def _state(nodes):
              cs.cache_time) for cs in nodes]
 
 
-def test_ctrl_c_stops_a_long_series_and_leaves_the_tree_unchanged():
+def test_ctrl_c_stops_a_long_series_and_leaves_the_tree_unchanged(sigint):
     rng = np.random.default_rng(21)
     nodes = _deep_chain(rng, 400)
     leaf = nodes[-1]
