@@ -37,6 +37,49 @@ def _open_error(path: str, e: BaseException) -> ValueError:
     return ValueError(f"{path!r} is not a readable ROS bag ({type(e).__name__}: {e})")
 
 
+def _need_rosbags(what: str) -> None:
+    """``ImportError`` naming the extra when rosbags is not installed."""
+    try:
+        import rosbags  # noqa: F401
+    except ImportError as e:        # pragma: no cover - rosbags is in the test extra
+        raise ImportError(f"ninpos.io.{what} needs the rosbags package: "
+                          f"pip install 'ninpos[ros]'") from e
+
+
+def _read_bag(name: str, topics: set[str], msgtypes: frozenset[str], want: str,
+              keep: Any) -> bool:
+    """Read the messages on ``topics`` of the bag ``name`` in bag order, each
+    handed to ``keep(reader, connection, raw bytes)``; True for a ROS 1 bag.
+    A topic of another type than ``msgtypes`` raises ``ValueError`` naming it
+    and its type (``want`` says what was expected), before any message is
+    read; anything the readers raise becomes ``ValueError`` naming the path."""
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    if not os.path.exists(name):
+        raise ValueError(f"{name!r} is not a readable ROS bag (no such file or directory)")
+    try:
+        with AnyReader([Path(name)],
+                       default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+            conns = [c for c in reader.connections if c.topic in topics]
+            for c in conns:
+                if c.msgtype not in msgtypes:
+                    raise ValueError(f"{name!r}: topic {c.topic!r} holds {c.msgtype}, "
+                                     f"not {want}")
+            # (an empty connection list would mean every connection to rosbags)
+            for conn, _, raw in reader.messages(connections=conns) if conns else ():
+                keep(reader, conn, raw)
+            return not reader.is2
+    except ValueError as e:
+        if str(e).startswith(repr(name)):
+            raise
+        raise _open_error(name, e) from e
+    except Exception as e:          # rosbags' readers, sqlite3, struct, zstd ...
+        raise _open_error(name, e) from e
+
+
 def read_tf_bag(path: str | os.PathLike[str], *, topics: Iterable[str] = ("/tf", "/tf_static"),
                 frames: Frames | None = None) -> Frames:
     """Read the transforms of a ROS 1 or ROS 2 bag into a ``Frames``.
@@ -87,13 +130,7 @@ def read_tf_bag(path: str | os.PathLike[str], *, topics: Iterable[str] = ("/tf",
         names the path.  The whole bag is read and checked before any frame
         is set, so a refused bag leaves ``frames`` unchanged.
     """
-    try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError as e:        # pragma: no cover - rosbags is in the test extra
-        raise ImportError("ninpos.io.read_tf_bag needs the rosbags package: "
-                          "pip install 'ninpos[ros]'") from e
-    from pathlib import Path
+    _need_rosbags("read_tf_bag")
 
     from ninpos._ros import RosMsgError, decode_tf_messages
 
@@ -103,30 +140,14 @@ def read_tf_bag(path: str | os.PathLike[str], *, topics: Iterable[str] = ("/tf",
     if frames is not None and not isinstance(frames, Frames):
         raise TypeError(f"frames must be a ninpos.Frames, got {type(frames).__name__}")
     name = os.fspath(path)
-    if not os.path.exists(name):
-        raise ValueError(f"{name!r} is not a readable ROS bag (no such file or directory)")
     raws: list[Any] = []
     conn_of: list[Any] = []
-    ros1 = False
-    try:
-        with AnyReader([Path(name)],
-                       default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
-            ros1 = not reader.is2
-            conns = [c for c in reader.connections if c.topic in wanted]
-            for c in conns:
-                if c.msgtype not in TF_MSGTYPES:
-                    raise ValueError(f"{name!r}: topic {c.topic!r} holds {c.msgtype}, "
-                                     f"not tf2_msgs/msg/TFMessage")
-            # (an empty connection list would mean every connection to rosbags)
-            for conn, _, raw in reader.messages(connections=conns) if conns else ():
-                raws.append(raw)
-                conn_of.append(conn)
-    except ValueError as e:
-        if str(e).startswith(repr(name)):
-            raise
-        raise _open_error(name, e) from e
-    except Exception as e:          # rosbags' readers, sqlite3, struct, zstd ...
-        raise _open_error(name, e) from e
+
+    def keep(reader: Any, conn: Any, raw: bytes) -> None:
+        raws.append(raw)
+        conn_of.append(conn)
+
+    ros1 = _read_bag(name, wanted, TF_MSGTYPES, "tf2_msgs/msg/TFMessage", keep)
     topic_of = [c.topic for c in conn_of]
     static_of = [t.endswith("_static") for t in topic_of]
     try:
@@ -300,13 +321,7 @@ def read_joint_states(path: str | os.PathLike[str], model: Any, *,
         checked before anything is recorded: a refused bag leaves ``model``
         unchanged.
     """
-    try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError as e:        # pragma: no cover - rosbags is in the test extra
-        raise ImportError("ninpos.io.read_joint_states needs the rosbags package: "
-                          "pip install 'ninpos[ros]'") from e
-    from pathlib import Path
+    _need_rosbags("read_joint_states")
 
     from ninpos.urdf import Model
 
@@ -315,27 +330,14 @@ def read_joint_states(path: str | os.PathLike[str], model: Any, *,
     if not isinstance(topic, str):
         raise TypeError(f"topic must be a str, got {type(topic).__name__}")
     name = os.fspath(path)
-    if not os.path.exists(name):
-        raise ValueError(f"{name!r} is not a readable ROS bag (no such file or directory)")
     read: list[tuple[float, list[str], Any]] = []
-    try:
-        with AnyReader([Path(name)],
-                       default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
-            conns = [c for c in reader.connections if c.topic == topic]
-            for c in conns:
-                if c.msgtype not in JOINT_STATE_MSGTYPES:
-                    raise ValueError(f"{name!r}: topic {topic!r} holds {c.msgtype}, "
-                                     f"not sensor_msgs/msg/JointState")
-            for conn, _, raw in reader.messages(connections=conns) if conns else ():
-                msg: Any = reader.deserialize(raw, conn.msgtype)
-                read.append((msg_stamp(msg.header.stamp), list(msg.name),
-                             np.asarray(msg.position, dtype=np.float64)))
-    except ValueError as e:
-        if str(e).startswith(repr(name)):
-            raise
-        raise _open_error(name, e) from e
-    except Exception as e:          # rosbags' readers, sqlite3, struct, zstd ...
-        raise _open_error(name, e) from e
+
+    def keep(reader: Any, conn: Any, raw: bytes) -> None:
+        msg: Any = reader.deserialize(raw, conn.msgtype)
+        read.append((msg_stamp(msg.header.stamp), list(msg.name),
+                     np.asarray(msg.position, dtype=np.float64)))
+
+    _read_bag(name, {topic}, JOINT_STATE_MSGTYPES, "sensor_msgs/msg/JointState", keep)
     # JointState positions are one number a joint: free, planar and ball
     # joints (several values in q) are not read from it.
     wanted = {j for j in model.joint_names

@@ -100,15 +100,19 @@ static inline Py_ssize_t pos_stamps_upper(const double* s, Py_ssize_t n, double 
     return lo;
 }
 
-/* Room for one more sample after the newest: reclaim the pruned front when
-   it is at least half the array, else double it. */
-static inline int pos_history_reserve(pos_history* h) {
+/* Room for `extra` more samples after the newest, so that as many
+   insertions that follow cannot fail: the pruned front is reclaimed when it
+   is at least half the array and that makes room (so that a history pruned
+   as it grows moves each sample O(1) times), else the arrays grow, at least
+   doubling.  POS_ERR_NOMEM leaves the samples unchanged. */
+static inline int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) {
+    const Py_ssize_t need = h->n + extra;
     Py_ssize_t cap;
     double* s;
     double* m;
     double* k;
-    if (h->start + h->n < h->cap) return POS_OK;
-    if (h->start > 0 && h->start >= h->n) {
+    if (h->start + need <= h->cap) return POS_OK;
+    if (h->start > 0 && h->start >= h->n && need <= h->cap) {
         memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
         memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
         memmove(h->keys, h->keys + POS_KEY_WIDTH * h->start,
@@ -116,7 +120,8 @@ static inline int pos_history_reserve(pos_history* h) {
         h->start = 0;
         return POS_OK;
     }
-    cap = h->cap < 4 ? 4 : 2 * h->cap;
+    cap = 2 * h->cap > h->start + need ? 2 * h->cap : h->start + need;
+    if (cap < 4) cap = 4;
     s = (double*)PyMem_RawRealloc(h->stamps, (size_t)cap * sizeof(double));
     if (s == NULL) return POS_ERR_NOMEM;
     h->stamps = s;
@@ -128,6 +133,11 @@ static inline int pos_history_reserve(pos_history* h) {
     h->keys = k;
     h->cap = cap;
     return POS_OK;
+}
+
+/* Room for one more sample after the newest. */
+static inline int pos_history_reserve(pos_history* h) {
+    return pos_history_reserve_n(h, 1);
 }
 
 /* Drop the samples more than cache_time older than the newest. */
@@ -546,39 +556,6 @@ static inline int pos_path_latest(const pos_hop* hops, Py_ssize_t n, double* t, 
 }
 
 /* -- a series of samples at once ------------------------------------------------------ */
-
-/* Room for `extra` more samples after the newest, so that as many
-   pos_history_insert calls that follow cannot fail: the pruned front is
-   reclaimed, then the arrays grow (at least doubling).  POS_ERR_NOMEM leaves
-   the samples unchanged (possibly moved to the front). */
-static inline int pos_history_reserve_n(pos_history* h, Py_ssize_t extra) {
-    const Py_ssize_t need = h->n + extra;
-    Py_ssize_t cap;
-    double* s;
-    double* m;
-    double* k;
-    if (h->start + need <= h->cap) return POS_OK;
-    if (h->start > 0) {
-        memmove(h->stamps, h->stamps + h->start, (size_t)h->n * sizeof(double));
-        memmove(h->tfs, h->tfs + 16 * h->start, (size_t)h->n * 16 * sizeof(double));
-        memmove(h->keys, h->keys + POS_KEY_WIDTH * h->start,
-                (size_t)h->n * POS_KEY_WIDTH * sizeof(double));
-        h->start = 0;
-        if (need <= h->cap) return POS_OK;
-    }
-    cap = 2 * h->cap > need ? 2 * h->cap : need;
-    s = (double*)PyMem_RawRealloc(h->stamps, (size_t)cap * sizeof(double));
-    if (s == NULL) return POS_ERR_NOMEM;
-    h->stamps = s;
-    m = (double*)PyMem_RawRealloc(h->tfs, (size_t)cap * 16 * sizeof(double));
-    if (m == NULL) return POS_ERR_NOMEM;   /* stamps grew alone: still consistent */
-    h->tfs = m;
-    k = (double*)PyMem_RawRealloc(h->keys, (size_t)cap * POS_KEY_WIDTH * sizeof(double));
-    if (k == NULL) return POS_ERR_NOMEM;
-    h->keys = k;
-    h->cap = cap;
-    return POS_OK;
-}
 
 /* The spans cached in the keys of samples first - 1 .. last (see
    pos_history_respan): after samples first .. last were appended. */
