@@ -484,10 +484,9 @@ cdef class Mapping:
         cdef pos_hop buf[32]
         cdef pos_hop* hops = buf
         cdef Py_ssize_t na = 0, nb = 0, i, found = -1
-        cdef long no_limit = 2**62
-        cdef int rc = node_path(pa, pb, no_limit, buf, 32, &hops, &na, &nb)
+        cdef int rc = node_path(pa, pb, POS_NO_HOP_LIMIT, buf, 32, &hops, &na, &nb)
         if rc != POS_OK:
-            raise_status(rc, no_limit, "the path of a mapping")
+            raise_status(rc, POS_NO_HOP_LIMIT, "the path of a mapping")
         for i in range(na + nb):
             if hops[i].n > 0:
                 found = i

@@ -8,6 +8,7 @@ API.
 """
 
 from cython.parallel cimport prange
+from libc.limits cimport LONG_MAX
 
 from ninpos cimport capi
 
@@ -166,7 +167,7 @@ def walk_many(cs, long n_iter):
     cdef double m[16]
     cdef long _it
     cdef int rc = capi.POS_OK
-    cdef long lim = 1 << 62
+    cdef long lim = LONG_MAX          # no limit: ninpos's POS_NO_HOP_LIMIT
     capi.pos_walk(n, lim, m)
     with nogil:
         for _it in range(n_iter):
