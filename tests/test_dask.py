@@ -7,21 +7,23 @@ import subprocess
 import sys
 from pathlib import Path
 
-import cloudpickle
-import dask
-import dask.array as da
-import distributed
 import numpy as np
 import pytest
-import zarr
 
-import ninpos
-from ninpos import WCS, Bridge, CoordCloud, Coordsys, CoordTf, Rigid2, mapCS, transforms
+WHY = "the dask extra: pip install 'ninpos[dask]' (the test extra has it)"
+dask = pytest.importorskip("dask", reason=WHY)
+da = pytest.importorskip("dask.array", reason=WHY)
+distributed = pytest.importorskip("distributed", reason=WHY)
+zarr = pytest.importorskip("zarr", reason=WHY)
+cloudpickle = pytest.importorskip("cloudpickle", reason=WHY)
 
-from helpers import planar, rigid
+import ninpos  # noqa: E402
+from ninpos import WCS, Bridge, CoordCloud, Coordsys, CoordTf, Rigid2, mapCS, transforms  # noqa: E402
 
-# dask, distributed and zarr are in the ``test`` extra: missing, these tests
-# fail rather than skip.
+from helpers import planar, rigid  # noqa: E402
+
+# dask, distributed and zarr are in the ``test`` extra; without them these
+# tests skip, naming the extra.
 
 ROOT = str(Path(ninpos.__file__).resolve().parent.parent)   # where ninpos is imported from
 REPO = Path(__file__).resolve().parent.parent                # examples/ and benchmarks/

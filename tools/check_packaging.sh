@@ -20,6 +20,8 @@ step "build sdist and wheel (the wheel is built from the sdist)"
 "$py" -m pip install --quiet --root-user-action=ignore build
 "$py" -m build --outdir "$work/dist" "$root" >"$work/build.log" 2>&1 \
     || { tail -50 "$work/build.log"; exit 1; }
+# The build's warnings, shown (the log itself goes with the temp folder).
+grep -i "warning" "$work/build.log" | sort -u | head -40 || true
 sdist=$(ls "$work"/dist/ninpos-*.tar.gz)
 wheel=$(ls "$work"/dist/ninpos-*.whl)
 
@@ -111,6 +113,7 @@ step "rebuild with POS_OFFSET_DEFAULT_HOP_LIMIT=16"
 POS_OFFSET_DEFAULT_HOP_LIMIT=16 "$vpy" -m pip wheel --quiet --no-deps \
     --wheel-dir "$work/dist16" "$sdist" >"$work/build16.log" 2>&1 \
     || { tail -50 "$work/build16.log"; exit 1; }
+grep -i "warning" "$work/build16.log" | sort -u | head -40 || true
 "$vpy" -m pip install --quiet --no-deps --force-reinstall "$work"/dist16/ninpos-*.whl
 "$vpy" - <<'PY'
 import numpy as np

@@ -23,6 +23,8 @@ cd "$work"
 py="$(python -c 'import sys; print(sys.executable)')"
 NINPOS_CYTHON_DEBUG=1 "$py" setup.py build_ext --inplace -j 2 >"$work/build.log" 2>&1 \
     || { tail -30 "$work/build.log"; exit 1; }
+# The debug build's warnings, shown (the log goes with the temp folder).
+grep -i "warning" "$work/build.log" | sort -u | head -40 || true
 
 if [ "$#" -eq 0 ]; then
     # The core, the named layer and time (registry, stamped walks), and the
