@@ -20,6 +20,7 @@ Rows (each a ratio where a goal is one):
 
 from __future__ import annotations
 
+import gc
 import pickle
 import sys
 import time
@@ -76,24 +77,46 @@ def chain(n):
 
 
 def once(fn):
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+    """CPU seconds of one call of ``fn``, the garbage collector paused (its
+    passes depend on everything else the process holds)."""
+    gc.collect()
+    gc.disable()
+    try:
+        t0 = time.process_time()
+        fn()
+        return time.process_time() - t0
+    finally:
+        gc.enable()
 
 
-def growth(make, what, small, large):
-    """Cost at ``large`` over cost at ``small`` (best of three each)."""
-    def best(n):
-        return min(what(make(n)) for _ in range(3))
-    return best(large) / best(small)
+def growth(make, what, small, large, rounds=5):
+    """Cost at ``large`` over cost at ``small``: the best of ``rounds`` of
+    each, the two sizes taking turns."""
+    trees = {small: make(small), large: make(large)}
+    best = {small: float("inf"), large: float("inf")}
+    for _ in range(rounds):
+        for n in (small, large):
+            best[n] = min(best[n], what(trees[n], n))
+    return best[large] / best[small]
 
 
-def remove_all(fr):
-    names = fr.names[1:]
-    t0 = time.perf_counter()
-    for x in reversed(names):
-        fr.remove(x)
-    return time.perf_counter() - t0
+def remove_all(fr, n):
+    """Remove every frame of a fresh tree like ``fr``, children first."""
+    g = random_tree(n)
+    names = list(reversed(g.names[1:]))
+    return once(lambda: [g.remove(x) for x in names])
+
+
+def build(n, seed=0):
+    """CPU seconds of ``add``-ing ``n`` frames (parents and transforms drawn
+    before)."""
+    rng = np.random.default_rng(seed)
+    parents = [-1] + rng.integers(0, np.arange(1, n)).tolist()
+    names = ["world"] + [f"f{i}" for i in range(1, n)]
+    tfs = list(transforms.from_rotvec(rng.normal(size=(n, 3)), rng.normal(size=(n, 3))))
+    fr = Frames()
+    add = fr.add
+    return once(lambda: [add(names[i], names[parents[i]], tfs[i]) for i in range(1, n)])
 
 
 def robot_cases(path, pin):
@@ -147,13 +170,16 @@ def main(argv=None):
         line += (f"; C limit {lim:.1f} ns: poses() {per['ninpos poses()'] / lim:.2f}x, "
                  f"poses(out=) {per['ninpos poses(out=)'] / lim:.2f}x the limit")
     print(line)
-    for label, what in (("show_tree", lambda f: once(lambda: show_tree(f))),
-                        ("to_dot", lambda f: once(lambda: to_dot(f))),
-                        ("str", lambda f: once(lambda: str(f))),
+    for label, what in (("show_tree", lambda f, n: once(lambda: show_tree(f))),
+                        ("to_dot", lambda f, n: once(lambda: to_dot(f))),
+                        ("str", lambda f, n: once(lambda: str(f))),
+                        ("pickle round trip", lambda f, n: once(
+                            lambda: pickle.loads(pickle.dumps(f)))),
                         ("remove all", remove_all)):
         print(f"{label}, 4k -> 16k frames: {growth(random_tree, what, 4000, 16000):.1f}x "
               f"(linear: 4x)")
-    def parent_of_cost(f):
+
+    def parent_of_cost(f, n):
         return measure({"p": lambda: f.parent_of("f999")}, repeat=3)["p"]
     print(f"parent_of, 1e3 -> 1e5 frames: "
           f"{growth(random_tree, parent_of_cost, 1000, 100_000):.2f}x")
@@ -163,8 +189,8 @@ def main(argv=None):
     tk = min(once(lambda: pickle.loads(pickle.dumps(deep))) for _ in range(2))
     print(f"150,000-deep chain: poses() {tp * 1e3:.1f} ms, show_tree {ts / tp:.0f}x poses(), "
           f"pickle round trip {tk / tp:.0f}x poses()")
-    tb = min(once(lambda: random_tree(n)) for _ in range(2))
-    print(f"build 1e5 frames with add: {tb:.3f} s (with the transforms drawn)")
+    tb = min(build(n) for _ in range(3))
+    print(f"build 1e5 frames with add: {tb:.3f} s (CPU, best of 3)")
     for label, res in robots_rows():
         if isinstance(res, str):
             print(f"{label}: {res}")
