@@ -265,7 +265,9 @@ class Frames(_registry.Registry):
         ``ValueError`` naming it, and nothing changes.
         """
         child, parent, tf, stamp = tf_stamped(msg, static)   # the rules of ninpos._ros
-        return self.set(child, parent, tf, stamp=stamp)
+        if child == parent:                 # (frame ids are plain str: set's checks, short)
+            raise ValueError(f"frame {child!r} cannot be its own parent")
+        return self._reg_set(child, parent, tf, stamp, self._cache_time, self._may_move_root)
 
     def set_series(self, child: str, parent: str, stamps: npt.ArrayLike,
                    tfs: npt.ArrayLike) -> Coordsys | None:
