@@ -248,20 +248,6 @@ cdef int _walk_at(pos_node* n, double t, long hop_limit, double* out) noexcept n
 DEFAULT_CACHE_TIME = POS_HISTORY_DEFAULT_CACHE_TIME
 
 
-@cython.final
-cdef class _Held:
-    """``with`` block of a registry's lock (for the Python layer)."""
-    cdef Registry reg
-
-    def __enter__(self):
-        self.reg._lock()
-        return self.reg
-
-    def __exit__(self, *exc):
-        self.reg._unlock()
-        return False
-
-
 @cython.auto_pickle(False)
 cdef class Registry:
     """Names, nodes and structure of a registry of frames (see the module
@@ -300,13 +286,6 @@ cdef class Registry:
 
     cdef void _unlock(self) noexcept:
         PyThread_release_lock(self.lock)
-
-    def _held(self):
-        """A ``with`` block holding the lock (Python code that must see one
-        state of the registry, e.g. pickling)."""
-        cdef _Held h = _Held.__new__(_Held)
-        h.reg = self
-        return h
 
     # -- slots ----------------------------------------------------------------------------
 
@@ -1701,11 +1680,6 @@ def relink(list nodes, list parents):
         if up is not None and up.c.kind != node.c.kind:
             raise ValueError("corrupt pickled registry: mixed traits")
         node_attach(node, up)    # new nodes, parents first: no cycle
-
-
-def node_of(Coordsys cs):
-    """The backend node of a handle (picklable without its parent)."""
-    return cs.node
 
 
 def wrap(Node node):
