@@ -44,12 +44,12 @@ ctypedef struct pos_series:
 # GIL): the path, checks, and private copies of the samples the stamps need,
 # so that series_run can neither fail half way for a missing sample nor be
 # disturbed by writers.  Returns POS_OK; POS_ERR_NONFINITE (*failed: the
-# stamp); POS_ERR_HOP_LIMIT (default hop limit); POS_ERR_EXTRAPOLATION
+# stamp); POS_ERR_HOP_LIMIT (a walk needs more than hop_limit hops); POS_ERR_EXTRAPOLATION
 # (*failed: the hop, *stamp: the stamp, min or max of t, it holds no data
 # at; s.hops are then still views of the nodes, for the message);
 # POS_ERR_NOMEM.  Whatever it returns, series_free(s) must follow.
 cdef int series_plan(pos_series* s, const pos_node* src, const pos_node* dst, int kind,
-                     const double* t, Py_ssize_t T, Py_ssize_t* failed,
+                     const double* t, Py_ssize_t T, long hop_limit, Py_ssize_t* failed,
                      double* stamp) noexcept
 # Run a planned series at the T stamps t (all inside [min, max] of the
 # planned stamps; any order, fastest ascending) into out, 16 doubles a stamp

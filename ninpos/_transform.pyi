@@ -17,7 +17,8 @@ def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ..., *,
           src_stamp: float | Literal["latest"] | None = None,
           fixed: Coordsys | WCS_t | None = None) -> CoordTf: ...
 def tf_series(a: Coordsys | WCS_t, b: Coordsys | WCS_t, stamps: npt.ArrayLike, *,
-              out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]: ...
+              out: npt.NDArray[np.float64] | None = None,
+              hop_limit: int = ...) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
 class Mapping:

@@ -188,7 +188,7 @@ cdef object _stamps_array(object stamps):
 
 
 cdef int series_plan(pos_series* s, const pos_node* src, const pos_node* dst, int kind,
-                     const double* t, Py_ssize_t T, Py_ssize_t* failed,
+                     const double* t, Py_ssize_t T, long hop_limit, Py_ssize_t* failed,
                      double* stamp) noexcept:
     """Plan a series (declared, with its contract, in _transform.pxd)."""
     cdef Py_ssize_t i, k, lo, hi, size
@@ -208,7 +208,7 @@ cdef int series_plan(pos_series* s, const pos_node* src, const pos_node* dst, in
         if k == 0 or t[k] > tmax:
             tmax = t[k]
     # NULL, 0: the hops are always a new array (or NULL for an empty path)
-    cdef int rc = node_path(src, dst, POS_OFFSET_DEFAULT_HOP_LIMIT, NULL, 0, &s.hops,
+    cdef int rc = node_path(src, dst, hop_limit, NULL, 0, &s.hops,
                             &s.na, &s.nb)
     if rc != POS_OK:
         return rc
@@ -299,7 +299,7 @@ cdef void series_free(pos_series* s) noexcept nogil:
 cdef Py_ssize_t _SERIES_PIECE = 1 << 20
 
 
-def tf_series(a, b, stamps, *, out=None):
+def tf_series(a, b, stamps, *, out=None, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
     """The transforms from ``a`` to ``b`` at each of ``stamps``, in one call.
 
     ``tf_series(a, b, ts)[k]`` is ``mapCS(a, b, stamp=ts[k]).tf``: each node
@@ -318,6 +318,10 @@ def tf_series(a, b, stamps, *, out=None):
         Finite times in float seconds, any order.
     out : ndarray, optional
         C-contiguous writeable float64 array of shape ``(T,) + tf_shape``.
+    hop_limit : int, optional
+        Hops allowed to each side of the path (keyword only; default
+        ``ninpos.pos_offset_default_hop_limit``, ``ninpos.NO_HOP_LIMIT``
+        for none).
 
     Returns
     -------
@@ -329,9 +333,14 @@ def tf_series(a, b, stamps, *, out=None):
     ValueError
         ``stamps`` is not a 1-D array of finite numbers, or ``out`` is
         unsuitable.
+    TypeError
+        ``stamps`` of a dtype transforms refuse (float16, longdouble,
+        complex, object, ...) or a masked array.
     ExtrapolationError
         A stamp is outside the samples of a node on the path; nothing is
         written into ``out``.
+    HopLimitExceededError
+        A side of the path needs more than ``hop_limit`` hops.
     KeyboardInterrupt
         Ctrl-C (or another signal handler's exception) during the run: the
         tree is unchanged, but ``out``, if given, may be partly written.
@@ -358,14 +367,15 @@ def tf_series(a, b, stamps, *, out=None):
     cdef double* dest
     cdef cnp.ndarray tmp = None
     cdef bint direct
-    cdef int rc = series_plan(&plan, pa, pb, kind, t, T, &failed, &stamp)
+    cdef long limit = as_hop_limit(hop_limit)
+    cdef int rc = series_plan(&plan, pa, pb, kind, t, T, limit, &failed, &stamp)
     try:
         if rc == POS_ERR_EXTRAPOLATION:
             hop_extrapolation(src, dst, plan.na, failed, plan.hops, stamp, "tf_series")
         if rc == POS_ERR_NOMEM:
             raise MemoryError("tf_series")
         if rc != POS_OK:
-            raise_status(rc, POS_OFFSET_DEFAULT_HOP_LIMIT, "tf_series")
+            raise_status(rc, limit, "tf_series")
         # Straight into the result when it is 4x4 and cannot fail half way
         # (an interpolated Affine3 transform may be singular).
         direct = (kind == POS_RIGID3 or (kind == POS_AFFINE3 and out is None))

@@ -385,7 +385,8 @@ class Frames(_registry.Registry):
         return mapCS(src, dst, limit, stamp=stamp, src_stamp=src_stamp, fixed=fcs)
 
     def lookup_series(self, target: str, source: str, stamps: npt.ArrayLike, *,
-                      out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+                      out: npt.NDArray[np.float64] | None = None,
+                      hop_limit: int | None = None) -> npt.NDArray[np.float64]:
         """The transforms from ``source`` to ``target`` at each of ``stamps``
         (tf2's ``lookupTransform(target, source, t)`` for every ``t``), in one
         call: ``ninpos.tf_series(fr[source], fr[target], stamps, out=out)``.
@@ -397,6 +398,9 @@ class Frames(_registry.Registry):
             Finite float seconds, any order.
         out : ndarray, optional
             C-contiguous writeable float64 array of shape ``(T,) + tf_shape``.
+        hop_limit : int, optional
+            Hops allowed to each side of the path (default
+            ``ninpos.pos_offset_default_hop_limit``).
 
         Returns
         -------
@@ -421,7 +425,8 @@ class Frames(_registry.Registry):
         src = self[source]
         dst = self[target]
         self._check_connected(target, source)
-        return tf_series(src, dst, stamps, out=out)  # type: ignore[no-any-return]
+        limit = pos_offset_default_hop_limit if hop_limit is None else hop_limit
+        return tf_series(src, dst, stamps, out=out, hop_limit=limit)  # type: ignore[no-any-return]
 
     def twist_series(self, target: str, source: str, stamps: npt.ArrayLike, *,
                      dt: float = 0.01) -> npt.NDArray[np.float64]:

@@ -344,3 +344,21 @@ def test_poses_of_many_configurations_answer_ctrl_c(sigint):
     assert any(f.endswith("_registry.pyx") for f in files), files
     np.testing.assert_array_equal(arm.poses(), before)
     np.testing.assert_array_equal(arm.q, q)
+
+
+def test_hop_limits_of_series():
+    fr = chain(1101)
+    for k in (1, 1100):
+        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, 0.0)
+        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, 1.0)
+    stamps = np.array([0.25, 0.5])
+    with pytest.raises(HopLimitExceededError):          # default limit 1024
+        fr.lookup_series("world", "c1100", stamps)
+    with pytest.raises(HopLimitExceededError):
+        ninpos.tf_series(fr["c1100"], fr["world"], stamps)
+    got = fr.lookup_series("world", "c1100", stamps, hop_limit=1100)
+    np.testing.assert_array_equal(got[:, :3, 3], [[0, 0, 1100.0]] * 2)
+    np.testing.assert_array_equal(
+        ninpos.tf_series(fr["c1100"], fr["world"], stamps, hop_limit=NO_HOP_LIMIT), got)
+    with pytest.raises(HopLimitExceededError):
+        fr.lookup_series("world", "c1100", stamps, hop_limit=1099)
