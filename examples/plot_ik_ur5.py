@@ -49,6 +49,13 @@ else:
     ax = fig.add_subplot(projection="3d")
     ax.plot(*targets.T, "o", color="grey", markersize=3, label="targets")
     ax.plot(*path.T, "-", color="tab:blue", label="tool0")
+    # One scale on every axis (the targets lie in a plane of constant x,
+    # which alone would stretch x to its rounding noise).
+    centre = (path.max(axis=0) + path.min(axis=0)) / 2
+    half = (path.max(axis=0) - path.min(axis=0)).max() / 2
+    ax.set(xlim=(centre[0] - half, centre[0] + half), ylim=(centre[1] - half, centre[1] + half),
+           zlim=(centre[2] - half, centre[2] + half), xlabel="x (m)", ylabel="y (m)",
+           zlabel="z (m)")
     ax.set_title("UR5: damped least squares with jacobian()")
     ax.legend()
     ax.view_init(elev=15, azim=-30)
