@@ -207,14 +207,9 @@ cdef inline int tf_check(const double* m, int kind) noexcept nogil:
                 or m[10] != 1.0 or m[11] != 0.0):
             return POS_ERR_NOT_PLANAR
     # R^T R = I within the tolerance (columns orthonormal), then det > 0: the
-    # deviation and the determinant of the rotation kernels' one check.
+    # rotation kernels' one check (pos_rotation_error), its status as is.
     cdef double err, det
-    pos_rotation_error(m, 4, &err, &det)
-    if not err <= POS_ORTHO_TOL:
-        return POS_ERR_NOT_ORTHONORMAL
-    if det < 0.0:
-        return POS_ERR_REFLECTION
-    return POS_OK
+    return pos_rotation_error(m, 4, &err, &det)
 
 
 cdef inline double tf_ortho_deviation(const double* m) noexcept nogil:

@@ -365,7 +365,7 @@ cdef str _rotation_problem(const double* m, int stride):
     if not err <= POS_ROT_TOL:
         return (f"not orthonormal (max |R^T R - I| = {err:.3g} > {POS_ROT_TOL:g}); "
                 "transforms.orthonormalize gives the nearest rotation")
-    return f"determinant is {det:.6g}, expected +1"
+    return f"determinant is {det:.6g}: a reflection, not a rotation"
 
 
 cdef str _last_row_problem(const double* m, int dim):
@@ -541,7 +541,7 @@ def from_rotation(R, t=None):
     >>> from_rotation(np.diag([1, 1, -1]))
     Traceback (most recent call last):
     ...
-    ValueError: R is not a rotation: determinant is -1, expected +1
+    ValueError: R is not a rotation: determinant is -1: a reflection, not a rotation
     """
     m = _matrix_of(R)
     if m is None:

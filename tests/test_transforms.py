@@ -721,11 +721,11 @@ def test_ragged_input_raises_value_error(argname, call):
 
 
 NOT_ROTATIONS = [
-    pytest.param(np.diag([1.0, 1.0, -1.0]), "determinant is -1, expected", id="reflection"),
+    pytest.param(np.diag([1.0, 1.0, -1.0]), "determinant is -1: a reflection", id="reflection"),
     pytest.param(2.0 * np.eye(3), r"not orthonormal \(max \|R\^T R - I\| = 3", id="scaled"),
     pytest.param(np.zeros((3, 3)), "not orthonormal", id="zero"),
     pytest.param(np.eye(3) + 1e-4 * np.triu(np.ones((3, 3)), 1), "not orthonormal", id="skew"),
-    pytest.param(-np.eye(3), "determinant is -1, expected", id="inversion"),
+    pytest.param(-np.eye(3), "determinant is -1: a reflection", id="inversion"),
 ]
 
 
@@ -775,3 +775,28 @@ def test_planar_readers_reject_non_homogeneous_matrix(reader):
     match = r"^tf is not homogeneous: last row must be \[0.0, 0.0, 1.0\]"
     with pytest.raises(ValueError, match=match):
         reader(SEEDED_MATRICES[0])  # a 3x3 rotation is not a planar transform
+
+
+def test_every_reader_takes_what_a_rigid3_node_accepts():
+    """One rule for "is a rotation" (docs/design.md, "Transform helpers"):
+    the nodes' check and the helpers' readers agree at the tolerance."""
+    from scipy.spatial.transform import Rotation
+
+    from ninpos import WCS, Coordsys
+
+    edge = np.diag([1.0 + 4.9e-7] * 3 + [1.0])          # |R^T R - I| = 9.8e-7 <= 1e-6
+    cs = Coordsys(WCS, edge)
+    np.testing.assert_array_equal(cs.tf, edge)
+    q = tr.as_quaternion(cs.tf)
+    np.testing.assert_allclose(q, [0.0, 0.0, 0.0, 1.0], atol=1e-6)
+    tr.as_rotvec(cs.tf)
+    tr.as_euler(cs.tf, "xyz")
+    tr.rotation_part(cs.tf)
+    tr.to_ros(cs.tf)
+    np.testing.assert_allclose(Rotation.from_matrix(tr.rotation_part(cs.tf)).as_quat(),
+                               q, atol=1e-6)
+    beyond = np.diag([1.0 + 6e-7] * 3 + [1.0])          # 1.2e-6 > 1e-6: refused by both
+    with pytest.raises(ValueError, match="orthonormal"):
+        Coordsys(WCS, beyond)
+    with pytest.raises(ValueError, match="orthonormal"):
+        tr.as_quaternion(beyond)

@@ -36,7 +36,9 @@
 #include "pos_status.h"
 
 /* Rotation check of the readers and builders: |R^T R - I| <= POS_ORTHO_TOL
-   entry-wise (the nodes' rigid check, pos_status.h) and |det R - 1| too. */
+   entry-wise and det R > 0 (pos_rotation_error): the one rule, which the
+   nodes' rigid check (tf_check) calls too, so that every reader takes
+   whatever a Rigid3 node accepts. */
 #define POS_ROT_TOL POS_ORTHO_TOL
 /* Last-row check of the readers: |row - (0 0 0 1)| <= 1e-6 entry-wise. */
 #define POS_LAST_ROW_TOL 1e-6
@@ -764,8 +766,9 @@ static inline int pos_check_last_row(const double* m, int dim) {
 /* Deviation of the 3x3 block of m (row stride `stride`: 4 in a 4x4, 3 in a
    bare 3x3) from a rotation: max |R^T R - I| in *err and det R in *det.
    Returns POS_ERR_NOT_ORTHONORMAL if *err > POS_ROT_TOL, else
-   POS_ERR_REFLECTION if det < 0, else POS_ERR_NOT_ORTHONORMAL if
-   |det - 1| > POS_ROT_TOL, else POS_OK. */
+   POS_ERR_REFLECTION if det < 0, else POS_OK.  (With the columns that
+   close to orthonormal, det is within about 1.5 POS_ROT_TOL of +1 or -1: its
+   sign is all there is left to check.) */
 static inline int pos_rotation_error(const double* m, int stride, double* err, double* det) {
     double e = 0.0, d;
     int i, j, k;
@@ -784,7 +787,6 @@ static inline int pos_rotation_error(const double* m, int stride, double* err, d
     *det = d;
     if (!(e <= POS_ROT_TOL)) return POS_ERR_NOT_ORTHONORMAL;
     if (d < 0.0) return POS_ERR_REFLECTION;
-    if (!(fabs(d - 1.0) <= POS_ROT_TOL)) return POS_ERR_NOT_ORTHONORMAL;
     return POS_OK;
 }
 
