@@ -20,26 +20,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from test_urdf_crosscheck import MOVING, ROBOTS, ROBOTS_DIR, TOL, needs_robots
 
 import ninpos
 from ninpos import Frames, load_urdf, transforms
 from ninpos.errors import ExtrapolationError
-from ninpos.urdf import example_robots
 
 ARM = Path(ninpos.__file__).parent / "data" / "arm.urdf"
-ROBOTS = {
-    "ur5": "ur_description/urdf/ur5_robot.urdf",
-    "panda": "panda_description/urdf/panda.urdf",
-    "talos": "talos_data/robots/talos_full_v2.urdf",
-    "pr2": "pr2_description/urdf/pr2.urdf",
-}
-MOVING = ("revolute", "continuous", "prismatic")
 FRAMES = ("world", "local", "aligned")
-TOL = 1e-10
-ROBOTS_DIR = example_robots()
-needs_robots = pytest.mark.skipif(
-    ROBOTS_DIR is None, reason="example-robot-data is not installed (pip install "
-    "example-robot-data): it ships the UR5, Panda, Talos and PR2 URDFs")
 
 
 # -- Jacobians against Pinocchio ---------------------------------------------------------

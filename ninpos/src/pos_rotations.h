@@ -312,6 +312,17 @@ static inline void pos_euler_to_tf(double* out16, const double* angles, const in
 /* Stacks of Euler angles and rotation vectors, four at a time on AVX        */
 /* ------------------------------------------------------------------------- */
 
+/* One transform of a stack, m (its rotation built), finished: the
+   translation t3 (NULL: zero) put in, then stored at o with pos_store16. */
+static inline void pos_item_store(double* o, double* m, const double* t3, int stream) {
+    if (t3 != NULL) {
+        m[3] = t3[0];
+        m[7] = t3[1];
+        m[11] = t3[2];
+    }
+    pos_store16(o, m, stream);
+}
+
 /* One transform of a stack: pos_euler_to_tf, then the translation t3 (NULL:
    zero), stored with pos_store16. */
 static inline void pos_euler_item(double* o, const double* angles, const double* t3,
@@ -319,12 +330,7 @@ static inline void pos_euler_item(double* o, const double* angles, const double*
                                   int stream) {
     double m[16];
     pos_euler_to_tf(m, angles, axes, n, intrinsic, scale);
-    if (t3 != NULL) {
-        m[3] = t3[0];
-        m[7] = t3[1];
-        m[11] = t3[2];
-    }
-    pos_store16(o, m, stream);
+    pos_item_store(o, m, t3, stream);
 }
 
 #if POS_HAVE_AVX_DISPATCH
@@ -536,12 +542,7 @@ static inline void pos_euler_to_tf_n(double* o, const double* angles, ptrdiff_t 
 static inline void pos_rotvec_item(double* o, const double* v, const double* t3, int stream) {
     double m[16];
     pos_rotvec_to_tf(m, v);
-    if (t3 != NULL) {
-        m[3] = t3[0];
-        m[7] = t3[1];
-        m[11] = t3[2];
-    }
-    pos_store16(o, m, stream);
+    pos_item_store(o, m, t3, stream);
 }
 
 #if POS_HAVE_AVX_DISPATCH
@@ -644,12 +645,7 @@ static inline void pos_about_axis_item(double* o, const double* unit_axis3, doub
                                        const double* t3, int stream) {
     double m[16];
     pos_about_axis(m, unit_axis3, angle);
-    if (t3 != NULL) {
-        m[3] = t3[0];
-        m[7] = t3[1];
-        m[11] = t3[2];
-    }
-    pos_store16(o, m, stream);
+    pos_item_store(o, m, t3, stream);
 }
 
 #if POS_HAVE_AVX_DISPATCH
