@@ -62,21 +62,16 @@ Threading contract
 from ninpos cimport _kernels as K
 from ninpos cimport _node as N
 cimport numpy as cnp
-from cpython.mem cimport PyMem_RawFree
+from cpython.mem cimport PyMem_RawFree, PyMem_RawMalloc
 from cpython.ref cimport PyObject
 from libc.math cimport isfinite
 from libc.string cimport memcpy
 from ninpos._cloud cimport cloud_map_contig3
-from ninpos._coordsys cimport Coordsys, coordsys_from_node
+from ninpos._coordsys cimport Coordsys
 from ninpos._registry cimport JAC_ALIGNED, JAC_LOCAL, JAC_WORLD, Registry
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, raise_status
-from ninpos.traits cimport Traits, traits_of_kind
+from ninpos._transform cimport pos_series, series_free, series_plan, series_run
 
-import numpy as np
-
-from ninpos._coordsys import WCS as _WCS
-from ninpos._transform import tf_series as _tf_series
-from ninpos.errors import ExtrapolationError, HopLimitExceededError
 
 cnp.import_array()
 
@@ -395,65 +390,31 @@ cdef int pos_map_at_checked(pos_node_t* src, pos_node_t* dst, double t, long hop
     return 0
 
 
-# A node pointer is the ``c`` field of its (final) Node object: the offset,
-# measured once on a real Node, leads back to the object under the GIL.
-cdef Py_ssize_t _node_c_offset():
-    cdef double m[16]
-    K.tf_identity(m)
-    cdef N.Node probe = N.node_new(None, POS_RIGID3, m, None)
-    return <char*>&probe.c - <char*><PyObject*>probe
-
-
-cdef Py_ssize_t _NODE_C_OFFSET = _node_c_offset()
-
-
-cdef object _handle(const pos_node_t* n, int kind):
-    if n == NULL:
-        return _WCS if kind == POS_RIGID3 else Coordsys(traits=traits_of_kind(kind))
-    cdef object node = <object><PyObject*>(<char*>n - _NODE_C_OFFSET)
-    return coordsys_from_node(<N.Node>node, kind)
-
-
-cdef int _status_of(BaseException e) noexcept:
-    """The status of an exception raised by the Python API (the inverse of
-    pos_raise_status for the errors a walk can raise)."""
-    if isinstance(e, ExtrapolationError):
-        return POS_ERR_EXTRAPOLATION
-    if isinstance(e, HopLimitExceededError):
-        return POS_ERR_HOP_LIMIT
-    if isinstance(e, MemoryError):
-        return POS_ERR_NOMEM
-    if isinstance(e, TypeError):
-        return POS_ERR_KIND
-    if isinstance(e, ValueError) and "singular" in str(e):
-        return POS_ERR_SINGULAR
-    return POS_ERR_ARG
-
-
 cdef int _series(const pos_node_t* src, const pos_node_t* dst, int kind,
                  const double* stamps, Py_ssize_t T, double* out) noexcept:
-    """pos_tf_series with the GIL held: ``ninpos.tf_series`` (the copy under
-    the GIL, then the nogil walks), its result written into ``out`` only when
-    every stamp succeeded; a status, never an unraisable exception."""
-    cdef cnp.ndarray ts, res, emb
-    cdef Traits tr
-    cdef Py_ssize_t k
-    try:
-        ts = np.empty(T, dtype=np.float64)
-        if T:
-            memcpy(cnp.PyArray_DATA(ts), stamps, T * sizeof(double))
-        res = np.ascontiguousarray(_tf_series(_handle(src, kind), _handle(dst, kind), ts))
-        if kind != POS_RIGID3 and kind != POS_AFFINE3:
-            tr = traits_of_kind(kind)          # the kind's shape -> its 4x4 embedding
-            emb = np.empty((T, 16), dtype=np.float64)
-            for k in range(T):
-                tr.tf_to_c(res[k], <double*>cnp.PyArray_DATA(emb) + 16 * k, "tf")
-            res = emb
-        if T:
-            memcpy(out, cnp.PyArray_DATA(res), T * 16 * sizeof(double))
-    except BaseException as e:
-        return _status_of(e)
-    return POS_OK
+    """pos_tf_series with the GIL held: the plan of ``ninpos.tf_series`` (its
+    copies of the samples, under the GIL), then its run without the GIL, into
+    ``out`` only when every stamp succeeded (a Rigid3 run cannot fail, so it
+    writes ``out`` directly; others go through a scratch buffer)."""
+    cdef pos_series plan
+    cdef Py_ssize_t failed = 0
+    cdef double stamp = 0.0
+    cdef double* dest = out
+    cdef int rc = series_plan(&plan, _real(src), _real(dst), kind, stamps, T,
+                              POS_OFFSET_DEFAULT_HOP_LIMIT, &failed, &stamp)
+    if rc == K.POS_OK and kind != K.POS_RIGID3 and T > 0:
+        dest = <double*>PyMem_RawMalloc(T * 16 * sizeof(double))
+        if dest == NULL:
+            rc = K.POS_ERR_NOMEM
+    if rc == K.POS_OK:
+        with nogil:
+            rc = series_run(&plan, stamps, T, dest, &failed)
+        if rc == K.POS_OK and dest != out:
+            memcpy(out, dest, T * 16 * sizeof(double))
+    if dest != out:
+        PyMem_RawFree(dest)
+    series_free(&plan)
+    return rc
 
 
 cdef int pos_tf_series(pos_node_t* src, pos_node_t* dst, const double* stamps,

@@ -427,6 +427,12 @@ def test_tf_series_errors_leave_out_untouched(consumer):
     assert consumer.tf_series_raw(nodes[-1], WCS, -1) == 33
     assert consumer.tf_series_raw(nodes[-1], WCS, 2) == 33
     assert consumer.tf_series_raw(nodes[-1], WCS, 0) == 0
+    # An interpolated Affine3 destination that cannot be inverted: singular.
+    flip = Coordsys(Coordsys(traits=Affine3), np.eye(4))
+    flip.set_tf(np.eye(4), stamp=0.0)
+    flip.set_tf(np.diag([-1.0, 1.0, 1.0, 1.0]), stamp=1.0)
+    assert consumer.tf_series(WCS, flip, np.array([0.0, 0.5, 1.0]), out) == 2
+    assert (out == 7.0).all()
     assert consumer.tf_series(WCS, WCS, np.array([1.0]), out) == 0
     np.testing.assert_array_equal(out[0], np.eye(4))
 
