@@ -13,6 +13,7 @@ from ninpos._show import plot_frames, show_tree, to_dot
 from ninpos._transform import CoordTf, mapCS, tf_series
 from ninpos.errors import ConnectivityError, ExtrapolationError, HopLimitExceededError
 from ninpos.frames import Frames
+from ninpos.mjcf import MjcfModel, load_mjcf
 from ninpos.traits import Affine3, Offset3, Rigid2, Rigid3, Traits
 from ninpos.urdf import Joint, Model, load_urdf
 from ninpos.values import CoordCloud, CoordValue
@@ -31,6 +32,7 @@ __all__ = [
     "ExtrapolationError",
     "Frames",
     "HopLimitExceededError",
+    "MjcfModel",
     "Joint",
     "Model",
     "Offset3",
@@ -41,6 +43,7 @@ __all__ = [
     "WCS_t",
     "get_include",
     "io",
+    "load_mjcf",
     "load_urdf",
     "mapCS",
     "plot_frames",

@@ -323,16 +323,17 @@ class Model(Frames):
         an older stamp leaves it unchanged)."""
         return self._reg_q()
 
-    def _as_q(self, q: Any, ndim: tuple[int, ...] = (1,)) -> npt.NDArray[np.float64]:
+    def _as_q(self, q: Any, ndim: tuple[int, ...] = (1,),
+              what: str = "q") -> npt.NDArray[np.float64]:
         if isinstance(q, Mapping):
-            raise TypeError("q must be an array of nq joint values; to set joints by name, "
-                            "use set_joints({name: value, ...})")
-        a = _real_f64(q, "q")
+            raise TypeError(f"{what} must be an array of nq joint values; to set joints by "
+                            f"name, use set_joints({{name: value, ...}})")
+        a = _real_f64(q, what)
         if a.ndim not in ndim or a.shape[-1] != self.nq:
             want = "(nq,)" if ndim == (1,) else "(nq,) or (B, nq)"
-            raise ValueError(f"q must have shape {want} with nq={self.nq}, got {a.shape}")
+            raise ValueError(f"{what} must have shape {want} with nq={self.nq}, got {a.shape}")
         if not _registry.all_finite(a):
-            raise ValueError("q must be finite (NaN or inf given)")
+            raise ValueError(f"{what} must be finite (NaN or inf given)")
         return a
 
     def set_q(self, q: Any, *, stamp: float | None = None) -> None:
@@ -650,7 +651,12 @@ def _decode(data: bytes) -> str:
     return data.decode("latin-1")       # ASCII-compatible: markup is visible as is
 
 
-def _refuse_dtd(text: str, where: str) -> None:
+def _a(kind: str) -> str:
+    """``kind`` with its article: "a URDF", "an MJCF"."""
+    return ("an " if kind[0] in "AEFHILMNORSX" else "a ") + kind
+
+
+def _refuse_dtd(text: str, where: str, kind: str = "URDF") -> None:
     """Refuse any document type declaration and any entity declaration before
     a parser sees the document (nothing is expanded, read or defaulted).
 
@@ -658,15 +664,16 @@ def _refuse_dtd(text: str, where: str) -> None:
     or to a local file's contents), an external DTD is fetched, and the
     attribute defaults of an internal ``<!ATTLIST>`` are applied by the
     parser, so that ``<!ATTLIST origin xyz CDATA "5 6 7">`` would move every
-    bare ``<origin/>``.  URDFs have no DTD: none is needed to read one.
+    bare ``<origin/>``.  URDFs have no DTD: none is needed to read one (nor
+    an MJCF: ``kind`` names the format in the messages).
     """
     if _ENTITY.search(text):
         raise ValueError(f"{where}: entity declarations are refused (entity expansion is "
-                         f"not allowed in a URDF)")
+                         f"not allowed in {_a(kind)})")
     if _DOCTYPE.search(text):
         raise ValueError(f"{where}: a document type declaration (<!DOCTYPE ...>) is refused: "
                          f"its entities, external DTD or attribute defaults would change "
-                         f"what the URDF says; remove it")
+                         f"what the {kind} says; remove it")
 
 
 def _floats(elem: ET.Element, attr: str, n: int, default: tuple[float, ...],
@@ -755,7 +762,7 @@ def _parse_joint(e: ET.Element) -> Joint:
     return Joint(name, jtype, ends[0], ends[1], origin, axis, lower, upper, mimic)
 
 
-def _xml_text(source: str) -> str | None:
+def _xml_text(source: str, kind: str = "URDF") -> str | None:
     """The XML of a string source, or None when it is a path.
 
     XML is what starts with ``<`` once leading whitespace and a byte-order
@@ -764,37 +771,40 @@ def _xml_text(source: str) -> str | None:
     path it would only say "file not found"."""
     text = source.lstrip().removeprefix(_BOM).lstrip()
     if not text:
-        raise ValueError("empty URDF: the source string is empty or only whitespace")
+        raise ValueError(f"empty {kind}: the source string is empty or only whitespace")
     return text if text.startswith("<") else None
 
 
-def _read_source(source: Any,
-                 xacro_args: Mapping[str, str] | None = None) -> tuple[str | bytes, str]:
+def _read_source(source: Any, xacro_args: Mapping[str, str] | None = None,
+                 kind: str = "URDF") -> tuple[str | bytes, str]:
     """(document for the parser, where) from a path or an XML string; the
     DTD check runs on the text before it is returned.  A ``.xacro`` path, or
     any source with ``xacro_args``, is expanded by the ``xacro`` package
     first: the source is checked before xacro reads it, and its expansion
-    after."""
-    text = _xml_text(source) if isinstance(source, str) else None
+    after.  ``kind`` names the format in the messages; xacro is a URDF's
+    only."""
+    text = _xml_text(source, kind) if isinstance(source, str) else None
     if isinstance(source, os.PathLike) or (isinstance(source, str) and text is None):
         path = os.fspath(source)
         if not isinstance(path, str):
-            raise TypeError("a URDF path must be a str or os.PathLike of str")
+            raise TypeError(f"{_a(kind)} path must be a str "
+                            f"or os.PathLike of str")
         with open(path, "rb") as f:
             data = f.read()
         decoded = _decode(data)
         if not decoded.lstrip().removeprefix(_BOM).strip():
-            raise ValueError(f"{path}: empty URDF: the file is empty or only whitespace")
-        _refuse_dtd(decoded, path)
-        if path.endswith(".xacro") or xacro_args is not None:
+            raise ValueError(f"{path}: empty {kind}: the file is empty or only whitespace")
+        _refuse_dtd(decoded, path, kind)
+        if kind == "URDF" and (path.endswith(".xacro") or xacro_args is not None):
             return _xacro(path, None, xacro_args), path
         return data, path           # expat reads the encoding declaration
     if text is not None:
-        _refuse_dtd(text, "URDF string")
-        if xacro_args is not None:
+        _refuse_dtd(text, f"{kind} string", kind)
+        if kind == "URDF" and xacro_args is not None:
             return _xacro("URDF string", text, xacro_args), "URDF string"
-        return text, "URDF string"
-    raise TypeError(f"source must be a path or a URDF XML string, got {type(source).__name__}")
+        return text, f"{kind} string"
+    raise TypeError(f"source must be a path or {_a(kind)} "
+                    f"XML string, got {type(source).__name__}")
 
 
 def _xacro(where: str, text: str | None, args: Mapping[str, str] | None) -> str:

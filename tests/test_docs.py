@@ -13,6 +13,7 @@ import ninpos._ros
 import ninpos._transform
 import ninpos.frames
 import ninpos.io
+import ninpos.mjcf
 import ninpos.transforms
 import ninpos.urdf
 import ninpos.values
@@ -21,7 +22,7 @@ import ninpos.values
 @pytest.mark.parametrize(
     "module",
     [ninpos._coordsys, ninpos._transform, ninpos._bridge, ninpos.values, ninpos.transforms,
-     ninpos.frames, ninpos.urdf, ninpos.io, ninpos._ros],
+     ninpos.frames, ninpos.urdf, ninpos.mjcf, ninpos.io, ninpos._ros],
     ids=lambda m: m.__name__,
 )
 def test_docstring_examples(module):
