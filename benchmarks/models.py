@@ -9,6 +9,13 @@ Measured in one run, side by side, on the URDFs of ``example-robot-data``
 * ``poses(Q)`` for B = 1e4 configurations against a Python loop over
   Pinocchio (FK + frames + reads) and Pinocchio's FK + frames per
   configuration;
+* Talos with a floating base (``load_urdf(floating_base=True)``, Pinocchio's
+  ``JointModelFreeFlyer``): ``poses(Q)`` for B = 1e4 against a Python loop
+  over Pinocchio (FK + frames + reads);
+* dm_control's MJCF humanoid (``load_mjcf``): ``set_qpos`` then ``poses()``
+  against ``mujoco.mj_kinematics`` and copying ``xpos``/``xmat`` (and the
+  sites' too), and ``poses(qpos=Q)`` for B = 1e4 against a Python loop over
+  ``mj_kinematics`` (copying ``xpos``/``xmat``);
 * ``Frames.poses()`` on a 1e5-frame random tree, per frame;
 * building a 1e5-frame ``Frames`` with ``add``;
 * ``load_urdf`` of the UR5 and Talos beside Pinocchio's ``buildModelFromUrdf`` and
@@ -55,8 +62,10 @@ def us(t):
 
 
 def pin_config(pm, pin, model, q):
-    vals = dict(zip(model.joint_names, q, strict=True))
+    vals = {n: q[model.q_slice(n)][0] for n in model.joint_names if n != ninpos.urdf.ROOT_JOINT}
     qp = pin.neutral(pm)
+    if model.joint_names[:1] == (ninpos.urdf.ROOT_JOINT,):
+        qp[:7] = q[:7]          # x y z qx qy qz qw in both
     for j in model.joints:
         if j.type in MOVING:
             v = j.mimic[1] * vals[j.mimic[0]] + j.mimic[2] if j.mimic else vals[j.name]
@@ -198,6 +207,99 @@ def _import(module, skipped, label):
         return None
 
 
+def floating_rows(path, quick, skipped):
+    """Talos on a free joint: poses(Q) against a Python loop over Pinocchio."""
+    pin = _import("pinocchio", skipped, "Pinocchio (pip install pin)")
+    if pin is None:
+        return []
+    model = ninpos.load_urdf(path, floating_base=True)
+    pm = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    pd = pm.createData()
+    fids = [pm.getFrameId(link, pin.BODY) for link in model.names]
+    rng = np.random.default_rng(2)
+    B = 1000 if quick else 10_000
+    Q = np.stack([model.random_q(rng) for _ in range(B)])
+    QP = [pin_config(pm, pin, model, qq) for qq in Q[:1000]]
+
+    def loop():
+        for qq in QP:
+            pin.forwardKinematics(pm, pd, qq)
+            pin.updateFramePlacements(pm, pd)
+            [pd.oMf[i].homogeneous for i in fids]
+
+    out = np.empty((B, len(model), 4, 4))
+    t = measure({"batch": lambda: model.poses(Q), "out": lambda: model.poses(Q, out=out),
+                 "loop": loop}, repeat=3 if quick else 5)
+    t_loop = t["loop"] * B / len(QP)
+    return [(f"Talos, floating base: poses(Q{arg}), B={B}, vs a Python loop over Pinocchio "
+             f"(FK+frames+reads)", us(t[key] / B) + " /config", us(t_loop / B) + " /config",
+             f"{t_loop / t[key]:.1f}x faster (goal 20x)")
+            for key, arg in (("batch", ""), ("out", ", out=out"))]
+
+
+def dm_control_file(rel):
+    """A file of the installed dm_control package (found, not imported), or None."""
+    spec = importlib.util.find_spec("dm_control")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    path = os.path.join(list(spec.submodule_search_locations)[0], rel)
+    return path if os.path.isfile(path) else None
+
+
+def mjcf_rows(quick, skipped):
+    """dm_control's humanoid from MJCF against MuJoCo's own kinematics."""
+    mujoco = _import("mujoco", skipped, "MuJoCo (pip install mujoco)")
+    path = dm_control_file("suite/humanoid.xml")
+    if path is None:
+        skipped["MJCF humanoid"] = "dm_control's files are not installed (pip install dm-control)"
+    if mujoco is None or path is None:
+        return []
+    model = ninpos.load_mjcf(path)
+    m = mujoco.MjModel.from_xml_path(path)
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    B = 1000 if quick else 10_000
+    Q = np.tile(m.qpos0, (B, 1))
+    Q += rng.uniform(-1, 1, Q.shape)
+    Q[:, 3:7] /= np.linalg.norm(Q[:, 3:7], axis=1, keepdims=True)     # the free joint's quat
+    qpos = Q[0]
+
+    def mj():
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        return d.xpos.copy(), d.xmat.copy()
+
+    def mj_sites():
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        return d.xpos.copy(), d.xmat.copy(), d.site_xpos.copy(), d.site_xmat.copy()
+
+    def loop():
+        for q in Q[:1000]:
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            d.xpos.copy()
+            d.xmat.copy()
+
+    rep = 3 if quick else 7
+    t = measure({"ours": lambda: (model.set_qpos(qpos), model.poses()), "mj": mj,
+                 "mj_sites": mj_sites}, repeat=rep)
+    out = np.empty((B, len(model), 4, 4))
+    tb = measure({"batch": lambda: model.poses(qpos=Q), "out": lambda: model.poses(qpos=Q, out=out),
+                  "loop": loop}, repeat=3 if quick else 5)
+    t_loop = tb["loop"] * B / 1000
+    n = f"{len(model.body_names)} bodies, {len(model.site_names)} sites"
+    return [
+        (f"MJCF humanoid ({n}): set_qpos + poses() vs mj_kinematics + copy xpos, xmat",
+         us(t["ours"]), us(t["mj"]), f"{t['ours'] / t['mj']:.2f}x MuJoCo's time (goal 1.5x)"),
+        ("MJCF humanoid: set_qpos + poses() vs mj_kinematics + copy body and site poses",
+         us(t["ours"]), us(t["mj_sites"]), f"{t['ours'] / t['mj_sites']:.2f}x MuJoCo's time"),
+    ] + [(f"MJCF humanoid: poses(qpos=Q{arg}), B={B}, vs a Python loop over mj_kinematics "
+          f"(+ copy xpos, xmat)", us(tb[key] / B) + " /config", us(t_loop / B) + " /config",
+          f"{t_loop / tb[key]:.1f}x faster (goal 3x)")
+         for key, arg in (("batch", ""), ("out", ", out=out"))]
+
+
 def frames_rows(quick):
     n = 10_000 if quick else 100_000
     rng = np.random.default_rng(1)
@@ -268,8 +370,10 @@ def main(argv=None):
     else:
         for name, rel in ROBOTS.items():
             rows += robot_rows(name, d / rel, args.quick, skipped)
+        rows += floating_rows(d / ROBOTS["Talos"], args.quick, skipped)
         for name in ("UR5", "Talos"):
             rows += load_rows(name, d / ROBOTS[name], skipped)
+    rows += mjcf_rows(args.quick, skipped)
     rows += frames_rows(args.quick)
     print(f"ninpos {ninpos.__version__}, Python {sys.version.split()[0]}, NumPy {np.__version__}, "
           f"{os.cpu_count()} CPUs, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")

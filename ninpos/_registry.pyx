@@ -1314,13 +1314,17 @@ cdef class Registry:
         finally:
             self._unlock()
 
-    def _reg_poses_q(self, cnp.ndarray Q, names):
+    def _reg_poses_q(self, cnp.ndarray Q, names, cnp.ndarray into=None):
         """``(poses, positions)``: world poses ``(B, n, 4, 4)`` of every
         position for each row of ``Q`` (``(B, nq)`` float64 C-contiguous,
         finite: checked by the caller), locks ignored and the nodes
         untouched; ``positions`` as for ``_reg_poses``.  Frames not moved by
         a joint contribute their present local transforms, and a root of the
-        pass the product of its ancestors' local transforms."""
+        pass the product of its ancestors' local transforms.  ``into``: a
+        writeable C-contiguous float64 array (checked by the caller) that
+        the poses are written into when it has their shape (a fresh array
+        otherwise: the registry changed size meanwhile), sparing a large
+        batch a new array's first touch and a copy."""
         cdef Py_ssize_t B = Q.shape[0], nq = self.nq, nj = self.nj
         cdef list sel_names = None if names is None else list(names)
         cdef cnp.ndarray sel = None
@@ -1340,7 +1344,10 @@ cdef class Registry:
         cdef const double* pq
         while True:
             n = self.nlive
-            out = np.empty((B, n, 4, 4))
+            if into is not None and into.shape[0] == B and into.shape[1] == n:
+                out = into
+            else:
+                out = np.empty((B, n, 4, 4))
             base = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
             pre = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
             ppos = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))

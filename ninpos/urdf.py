@@ -466,7 +466,13 @@ class Model(Frames):
         if isinstance(names, str):
             raise TypeError("names must be an iterable of frame names, not a str")
         a = self._as_q(q, (1, 2))
-        buf, sel = self._reg_poses_q(a[None, :] if a.ndim == 1 else a, names)
+        into = None
+        if out is not None and names is None:           # written in place, not copied
+            _check_out(out, (*a.shape[:-1], len(self), 4, 4))
+            into = out.reshape(-1, len(self), 4, 4)
+        buf, sel = self._reg_poses_q(a[None, :] if a.ndim == 1 else a, names, into)
+        if into is not None and buf is into:
+            return out
         res = buf if sel is None else buf[:, sel]
         if a.ndim == 1:
             res = res[0]
