@@ -453,3 +453,18 @@ def test_bad_source_types():
         load_mjcf(doc(""), parent=Coordsys(WCS, np.zeros(3), traits=ninpos.Offset3))
     with pytest.raises(FileNotFoundError):
         load_mjcf("/nonexistent/model.xml")
+
+
+def test_refused_batch_leaves_out_unchanged():
+    """poses(qpos=Q, out=) writes into out as it goes, unless a configuration
+    will be refused (a zero quaternion): then out stays as it was."""
+    model = load_mjcf(TREE)
+    Q = np.tile(model.qpos0, (4, 1))
+    Q[2, 9:13] = 0.0                                # the ball's quaternion
+    out = np.full((4, len(model.names), 4, 4), 7.0)
+    with pytest.raises(ValueError, match="configuration 2"):
+        model.poses(qpos=Q, out=out)
+    assert (out == 7.0).all()
+    Q[2, 9] = 1.0
+    assert model.poses(qpos=Q, out=out) is out
+    np.testing.assert_array_equal(out, model.poses(qpos=Q))

@@ -588,3 +588,27 @@ def test_stamped_set_q_of_free_joints_is_a_joint_states_stream():
     np.testing.assert_allclose(m.poses(), free_reference(m, q2), atol=1e-12, rtol=0)
     for t, q in ((1.0, q1), (2.0, q2)):
         np.testing.assert_allclose(m.poses(stamp=t), free_reference(m, q), atol=1e-12, rtol=0)
+
+
+def test_poses_batch_out_refused_leaves_out_unchanged():
+    """poses(Q, out=) writes into out in place, but a batch that will be
+    refused (a mimic value that overflows, a zero quaternion) leaves it."""
+    urdf = """<robot name="m"><link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j" type="revolute"><parent link="a"/><child link="b"/></joint>
+      <joint name="k" type="revolute"><parent link="b"/><child link="c"/>
+        <mimic joint="j" multiplier="1e300"/></joint></robot>"""
+    model = load_urdf(urdf, floating_base=True)
+    Q = np.tile(model.q, (3, 1))
+    Q[1, 7] = 1e10                                  # 1e300 * 1e10 overflows
+    out = np.full((3, len(model), 4, 4), 5.0)
+    with pytest.raises(ValueError, match="configuration 1"):
+        model.poses(Q, out=out)
+    assert (out == 5.0).all()
+    Q[1, 7] = 0.5
+    Q[2, 3:7] = 0.0                                 # the free joint's quaternion
+    with pytest.raises(ValueError, match="configuration 2"):
+        model.poses(Q, out=out)
+    assert (out == 5.0).all()
+    Q[2, 6] = 1.0
+    assert model.poses(Q, out=out) is out
+    np.testing.assert_array_equal(out, model.poses(Q))
