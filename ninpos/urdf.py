@@ -472,7 +472,7 @@ class Model(Frames):
             _check_out(out, (*a.shape[:-1], len(self), 4, 4))
             into = out.reshape(-1, len(self), 4, 4)
         buf, sel = self._reg_poses_q(a[None, :] if a.ndim == 1 else a, names, into)
-        if into is not None and buf is into:
+        if out is not None and buf is into:
             return out
         res = buf if sel is None else buf[:, sel]
         if a.ndim == 1:
