@@ -88,10 +88,9 @@ def _unit(v: tuple[float, ...], what: str) -> tuple[float, ...]:
     ``ValueError`` when shorter than MuJoCo's ``mjEPS``."""
     big = max(map(abs, v))
     s = tuple(c / big for c in v) if big > 0.0 else v
-    norm = math.sqrt(sum(c * c for c in s)) * big if big > 0.0 else 0.0
-    if not norm >= _EPS:
+    n = math.sqrt(sum(c * c for c in s))           # in [1, 2] when big > 0
+    if not n * big >= _EPS:
         raise ValueError(f"{what} is zero (or shorter than {_EPS:g})")
-    n = math.sqrt(sum(c * c for c in s))
     return tuple(c / n for c in s)
 
 
@@ -300,12 +299,18 @@ class _Reader:
         return _merge(self.resolved(name, e.tag), own)
 
     def resolved(self, cls: str, tag: str) -> dict[str, str]:
-        key = (cls, tag)
-        if key not in self._resolved:
-            parent, own = self.classes[cls]
-            base = self.resolved(parent, tag) if parent is not None else {}
-            self._resolved[key] = _merge(base, own.get(tag, {}))
-        return self._resolved[key]
+        """The attributes class ``cls`` gives a ``tag`` element: its own over
+        its parent's, up to ``main`` (a loop: any depth of classes)."""
+        chain: list[str] = []
+        c: str | None = cls
+        while c is not None and (c, tag) not in self._resolved:
+            chain.append(c)
+            c = self.classes[c][0]
+        base = {} if c is None else self._resolved[(c, tag)]
+        for c in reversed(chain):
+            base = _merge(base, self.classes[c][1].get(tag, {}))
+            self._resolved[(c, tag)] = base
+        return self._resolved[(cls, tag)]
 
     def one_orientation(self, e: ET.Element, attrs: dict[str, str],
                         body: str | None = None) -> None:

@@ -468,3 +468,19 @@ def test_refused_batch_leaves_out_unchanged():
     Q[2, 9] = 1.0
     assert model.poses(qpos=Q, out=out) is out
     np.testing.assert_array_equal(out, model.poses(qpos=Q))
+
+
+def test_any_depth_reads():
+    """Bodies, frames and default classes nest to any depth (no recursion)."""
+    n = 3000
+    xml = ("<mujoco><default>"
+           + "".join(f'<default class="c{i}"><joint axis="1 0 {i}"/>' for i in range(n))
+           + "</default>" * n + "</default><worldbody>"
+           + "".join(f'<body name="b{i}" pos="0 0 .1"><frame pos="0 .1 0">' for i in range(n))
+           + f'<joint class="c{n - 1}"/><site name="tip"/>' + "</frame></body>" * n
+           + "</worldbody></mujoco>")
+    model = load_mjcf(xml)
+    assert len(model.body_names) == n + 1
+    tip = model.poses(names=["site:tip"])[0]
+    np.testing.assert_allclose(tip[:3, 3], [0, 0.1 * n, 0.1 * n], rtol=1e-12)
+    np.testing.assert_allclose(model.joints[0].axis, np.array([1, 0, n - 1]) / np.hypot(1, n - 1))
