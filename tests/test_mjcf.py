@@ -18,6 +18,12 @@ from ninpos import WCS, Coordsys, MjcfModel, Model, load_mjcf
 G = '<geom size=".1"/>'
 
 
+@pytest.fixture(autouse=True)
+def _mujoco_log_in_tmp(tmp_path, monkeypatch):
+    """MuJoCo writes its warnings to MUJOCO_LOG.TXT in the current directory."""
+    monkeypatch.chdir(tmp_path)
+
+
 @pytest.fixture(scope="module")
 def mujoco():
     return pytest.importorskip("mujoco", reason="MuJoCo (pip install mujoco) is the reference")

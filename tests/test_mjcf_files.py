@@ -45,6 +45,12 @@ MUJOCO_REFUSES = {
 NINPOS_REFUSES: dict[str, str] = {}
 
 
+@pytest.fixture(autouse=True)
+def _mujoco_log_in_tmp(tmp_path, monkeypatch):
+    """MuJoCo writes its warnings to MUJOCO_LOG.TXT in the current directory."""
+    monkeypatch.chdir(tmp_path)
+
+
 def _outcome(f):
     if f in NINPOS_REFUSES:
         return "ninpos refuses: " + NINPOS_REFUSES[f]
