@@ -281,13 +281,23 @@ def mjcf_rows(quick, skipped):
             d.xpos.copy()
             d.xmat.copy()
 
+    X, M = np.empty((1000, m.nbody, 3)), np.empty((1000, m.nbody, 9))
+    SX, SM = np.empty((1000, m.nsite, 3)), np.empty((1000, m.nsite, 9))
+
+    def loop_sites():
+        for b, q in enumerate(Q[:1000]):
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            X[b], M[b], SX[b], SM[b] = d.xpos, d.xmat, d.site_xpos, d.site_xmat
+
     rep = 3 if quick else 7
     t = measure({"ours": lambda: (model.set_qpos(qpos), model.poses()), "mj": mj,
                  "mj_sites": mj_sites}, repeat=rep)
     out = np.empty((B, len(model), 4, 4))
     tb = measure({"batch": lambda: model.poses(qpos=Q), "out": lambda: model.poses(qpos=Q, out=out),
-                  "loop": loop}, repeat=3 if quick else 5)
+                  "loop": loop, "loop_sites": loop_sites}, repeat=3 if quick else 5)
     t_loop = tb["loop"] * B / 1000
+    t_loop_sites = tb["loop_sites"] * B / 1000
     n = f"{len(model.body_names)} bodies, {len(model.site_names)} sites"
     return [
         (f"MJCF humanoid ({n}): set_qpos + poses() vs mj_kinematics + copy xpos, xmat",
@@ -297,7 +307,10 @@ def mjcf_rows(quick, skipped):
     ] + [(f"MJCF humanoid: poses(qpos=Q{arg}), B={B}, vs a Python loop over mj_kinematics "
           f"(+ copy xpos, xmat)", us(tb[key] / B) + " /config", us(t_loop / B) + " /config",
           f"{t_loop / tb[key]:.1f}x faster (goal 3x)")
-         for key, arg in (("batch", ""), ("out", ", out=out"))]
+         for key, arg in (("batch", ""), ("out", ", out=out"))] + [
+        (f"MJCF humanoid: poses(qpos=Q, out=out), B={B}, vs a Python loop over mj_kinematics "
+         f"storing body and site poses", us(tb["out"] / B) + " /config",
+         us(t_loop_sites / B) + " /config", f"{t_loop_sites / tb['out']:.1f}x faster")]
 
 
 def frames_rows(quick):
