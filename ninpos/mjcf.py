@@ -443,7 +443,9 @@ def _content(r: _Reader, elem: ET.Element, cls: str | None, body: str,
             out.append((e, frame, c))
         elif e.tag == "frame":
             what = r.what(e, body)
-            inner = _compose(frame, r.pose(e, dict(e.attrib), what))
+            attrs = dict(e.attrib)
+            r.one_orientation(e, attrs, body)
+            inner = _compose(frame, r.pose(e, attrs, what))
             kc = e.get("childclass", c)
             if kc is not None and kc not in r.classes:
                 raise ValueError(f"{what}: unknown childclass {kc!r}")

@@ -370,6 +370,10 @@ BAD = {
     "zero quat": (body("", 'quat="0 0 0 0"'), r"<body name='b'>: quat='0 0 0 0' is zero"),
     "short quat": (body("", 'quat="1 0 0"'), r"quat='1 0 0'.*4 finite"),
     "two orientations": (body("", 'quat="1 0 0 0" euler="0 0 0"'), "several orientations"),
+    "frame two orientations": (doc('<frame zaxis="0 0 1" euler="0 0 0"/>'),
+                               "<frame> of body 'world': several orientations"),
+    "default two orientations": ('<mujoco><default><site quat="1 0 0 0" zaxis="0 0 1"/>'
+                                 '</default></mujoco>', "<site>: several orientations"),
     "zero axisangle": (body("", 'axisangle="0 0 0 30"'), "axis of axisangle"),
     "xyaxes parallel": (body("", 'xyaxes="1 0 0 2 0 0"'), "y axis of xyaxes"),
     "zero zaxis": (body("", 'zaxis="0 0 0"'), "zaxis='0 0 0' is zero"),
@@ -418,7 +422,8 @@ def test_bad_mjcf(xml, match):
 
 def test_bad_mjcf_is_refused_by_mujoco_too(mujoco):
     """The refusals that MuJoCo shares (not the unsupported elements)."""
-    shared = ["garbage pos", "short pos", "zero quat", "two orientations", "unknown joint type",
+    shared = ["garbage pos", "short pos", "zero quat", "two orientations",
+              "frame two orientations", "default two orientations", "unknown joint type",
               "zero axis", "tiny axis", "unknown class", "repeated body", "nested free",
               "free and hinge", "ball then hinge", "site fromto sphere", "include missing",
               "bad angle"]
