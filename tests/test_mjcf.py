@@ -495,3 +495,23 @@ def test_any_depth_reads():
     tip = model.poses(names=["site:tip"])[0]
     np.testing.assert_allclose(tip[:3, 3], [0, 0.1 * n, 0.1 * n], rtol=1e-12)
     np.testing.assert_allclose(model.joints[0].axis, np.array([1, 0, n - 1]) / np.hypot(1, n - 1))
+
+
+def test_jacobian_against_mujoco(mujoco, rng):
+    """Joint frames sit on their axes, so the model's Jacobian (hinges and
+    slides) is MuJoCo's mj_jacSite: linear rows at the site, world axes."""
+    xml = doc(f'<body name="a" pos="1 0 0.5" euler="30 0 60">'
+              f'{JOINTS["hinge slide hinge"]}{G}<body pos="0 0 -.5" xyaxes="0 1 0 -1 0 0">{G}'
+              '<joint pos="0 .1 .2" axis="0 1 1" ref="10"/><site name="tip" pos=".3 0 .1"/>'
+              '</body></body>')
+    m = mujoco.MjModel.from_xml_string(xml)
+    model = load_mjcf(xml)
+    for _ in range(3):
+        qpos = random_qpos(m, rng)
+        d = mujoco_data(m, qpos)
+        mujoco.mj_comPos(m, d)                      # the dof axes mj_jacSite reads
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, 0)
+        model.set_qpos(qpos)
+        J = model.jacobian("site:tip", frame="aligned")
+        np.testing.assert_allclose(J, np.vstack([jacp, jacr]), rtol=0, atol=TOL)
