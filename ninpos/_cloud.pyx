@@ -202,7 +202,9 @@ cdef cnp.ndarray cloud_input(object x, int qdim, str what):
     else:
         try:
             a = np.asarray(x)
-        except (TypeError, ValueError) as exc:
+        except ValueError as exc:   # ragged nested sequences: as traits.as_real_f64
+            raise ValueError(f"{what} must be a rectangular numeric array: {exc}") from None
+        except TypeError as exc:
             raise TypeError(f"{what} must be a real numeric (N, {qdim}) array: {exc}") from None
     dt = a.dtype
     if dt.kind == "f":

@@ -68,7 +68,7 @@ from ninpos._status cimport (
 import numpy as np
 
 from ninpos.errors import ExtrapolationError
-from ninpos.traits cimport Traits, real_dtype, traits_of_kind
+from ninpos.traits cimport Traits, as_real_f64, traits_of_kind
 
 from ninpos.traits import Rigid3
 
@@ -291,12 +291,12 @@ cdef object _series_arrays(Traits tr, object stamps, object tfs):
     """``(stamps, tfs)`` of a series as C-contiguous float64 arrays, ``(T,)``
     and the 4x4 embeddings ``(T, 16)``; None for an empty series.  Shapes
     and dtypes checked, values not yet (``_series_check``)."""
-    st = _series_array(stamps, "stamps")
+    st = as_real_f64(stamps, "set_tf_series: stamps")
     if st.ndim != 1:
         raise ValueError(f"set_tf_series: stamps must be 1-D, got shape {st.shape}")
     cdef Py_ssize_t T = st.shape[0]
     cdef tuple shape = (T,) + tr.tf_shape
-    m = _series_array(tfs, "tfs")
+    m = as_real_f64(tfs, "set_tf_series: tfs")
     if m.shape != shape:
         if T == 0 and m.size == 0:
             return None
@@ -353,18 +353,6 @@ def _check_tf_series(Traits traits, stamps, tfs):
                   <const double*>cnp.PyArray_DATA(<cnp.ndarray>full),
                   (<cnp.ndarray>st).shape[0], NULL, NULL, NULL)
     return (<cnp.ndarray>st).shape[0]
-
-
-cdef object _series_array(object x, str what):
-    """``x`` as a C-contiguous float64 array (integers and floats only)."""
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"set_tf_series: {what} must be a real numeric array: {exc}") from None
-    if not real_dtype(a.dtype):
-        raise TypeError(f"set_tf_series: {what} must be a real numeric array (integer, "
-                        f"float32 or float64), got dtype {a.dtype}")
-    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 cdef cnp.ndarray _series_embed(object m, int kind, Py_ssize_t T):

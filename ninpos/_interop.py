@@ -27,34 +27,9 @@ from typing import Any
 import numpy as np
 
 from ninpos._ros import from_ros, to_ros
+from ninpos._transforms import _rigid_stack  # type: ignore[attr-defined]
 
 __all__ = ["from_ros", "to_ros", "to_scipy"]
-
-def _rigid_stack(tf: Any, what: str) -> np.ndarray:
-    """``tf`` as a checked float64 ``(N, 4, 4)`` stack of rigid transforms."""
-    from ninpos import transforms as T
-
-    arr = np.asarray(tf)
-    if arr.dtype.kind not in "fiu":
-        raise TypeError(f"{what} must be a real (4, 4) or (N, 4, 4) array, got dtype "
-                        f"{arr.dtype}")
-    if arr.ndim not in (2, 3) or arr.shape[-2:] != (4, 4):
-        raise ValueError(f"{what} must have shape (4, 4) or (N, 4, 4), got {arr.shape}")
-    stack = arr.reshape(-1, 4, 4)
-    try:   # the whole stack checked in C
-        return T.from_rotation(T.rotation_part(stack), T.translation_part(stack))
-    except ValueError as exc:
-        error = exc
-    for i, m in enumerate(stack):   # name the first item that is not rigid
-        try:
-            T.from_rotation(T.rotation_part(m), T.translation_part(m))
-        except ValueError as exc:
-            error = exc
-            if arr.ndim == 3:
-                what = f"{what}[{i}]"
-            break
-    raise ValueError(f"{what} is not a rigid transform: {error}") from None
-
 
 def to_scipy(tf: Any) -> Any:
     """A rigid transform (or a stack of them) as a SciPy ``RigidTransform``.

@@ -53,7 +53,7 @@ from ninpos._status cimport (
     as_hop_limit,
     raise_status,
 )
-from ninpos.traits cimport Traits, real_dtype, traits_of_kind
+from ninpos.traits cimport Traits, as_real_f64, check_out_f64, traits_of_kind
 
 from copy import deepcopy
 
@@ -162,7 +162,7 @@ cdef int _time_travel(CoordTf t, Coordsys src, Coordsys dst, long limit, object 
 cdef object _stamps_array(object stamps):
     """``stamps`` as a new C-contiguous 1-D float64 array of finite values.
 
-    The dtype rule is the one of transforms (``traits.real_dtype``):
+    The dtype rule is the one of every array input (``traits.as_real_f64``):
     integers, float32 and float64; float16, long double, complex, bool,
     object, strings and datetimes raise ``TypeError``, as does a masked
     array (its mask would be dropped: a masked stamp is no time).  Not 1-D,
@@ -171,17 +171,12 @@ cdef object _stamps_array(object stamps):
     if isinstance(stamps, np.ma.MaskedArray):
         raise TypeError("stamps must be a plain array, got a masked array (its mask would "
                         "be ignored): pass stamps.compressed() or the stamps to use")
-    try:
-        arr = np.asarray(stamps)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"stamps must be a 1-D array of finite floats: {exc}") from None
-    if not real_dtype(arr.dtype):
-        raise TypeError(f"stamps must be real numbers (integer, float32 or float64), got "
-                        f"dtype {arr.dtype}")
+    arr = as_real_f64(stamps, "stamps")
     if arr.ndim != 1:
         raise ValueError(f"stamps must be a 1-D array of finite floats, got "
                          f"{arr.ndim}-D {arr.dtype}")
-    arr = np.array(arr, dtype=np.float64, order="C")   # a copy: read without the GIL
+    if arr is stamps:
+        arr = arr.copy()   # a copy of its own: read without the GIL
     if not np.isfinite(arr).all():
         raise ValueError("stamps must be finite (no NaN or inf)")
     return arr
@@ -331,11 +326,12 @@ def tf_series(a, b, stamps, *, out=None, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT)
     Raises
     ------
     ValueError
-        ``stamps`` is not a 1-D array of finite numbers, or ``out`` is
-        unsuitable.
+        ``stamps`` is not a 1-D array of finite numbers, or ``out`` has
+        another shape or dtype, is read-only or not C-contiguous.
     TypeError
         ``stamps`` of a dtype transforms refuse (float16, longdouble,
-        complex, object, ...) or a masked array.
+        complex, object, ...) or a masked array, or ``out`` is not an
+        ndarray.
     ExtrapolationError
         A stamp is outside the samples of a node on the path; nothing is
         written into ``out``.
@@ -353,11 +349,7 @@ def tf_series(a, b, stamps, *, out=None, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT)
     cdef Py_ssize_t T = ts.shape[0]
     cdef tuple shape = (T,) + coordsys_traits(src).tf_shape
     if out is not None:
-        if (not isinstance(out, np.ndarray) or out.dtype != np.float64
-                or out.shape != shape or not out.flags.c_contiguous
-                or not out.flags.writeable):
-            raise ValueError(f"out must be a writeable C-contiguous float64 array of "
-                             f"shape {shape}")
+        check_out_f64(out, shape, "out")
     cdef pos_node* pa = &src.node.c if src.node is not None else NULL
     cdef pos_node* pb = &dst.node.c if dst.node is not None else NULL
     cdef const double* t = <const double*>cnp.PyArray_DATA(ts)

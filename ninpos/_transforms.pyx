@@ -21,7 +21,8 @@ import numpy as np
 
 from ninpos._kernels cimport POS_RIGID3, tf_check, tf_compose, tf_invert_affine, tf_invert_rigid
 from ninpos._node cimport pos_simd_level
-from ninpos.traits cimport is_plain_f64, new_f64, real_dtype
+from ninpos._status cimport raise_status
+from ninpos.traits cimport as_real_f64, is_plain_f64, new_f64
 
 cnp.import_array()
 
@@ -85,30 +86,6 @@ cdef double RAD = 180.0 / M_PI
 # --------------------------------------------------------------------------- #
 # Arguments
 # --------------------------------------------------------------------------- #
-
-cdef cnp.ndarray _as_f64(object x, str name):
-    """``x`` as a C-contiguous float64 array (``x`` itself when it is one).
-
-    Integers convert exactly; float16 (too coarse for the 1e-6 rotation
-    check), longdouble (would round silently), bool, complex, object and
-    strings raise ``TypeError``, ragged sequences ``ValueError``.
-    """
-    if is_plain_f64(x):
-        return <cnp.ndarray>x
-    if x is None:
-        raise TypeError(f"{name} must be a numeric array, got None")
-    if isinstance(x, (str, bytes)):
-        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}")
-    cdef cnp.ndarray a
-    try:
-        a = np.asarray(x)
-    except ValueError as exc:  # ragged nested sequences
-        raise ValueError(f"{name} must be a rectangular numeric array: {exc}") from None
-    if not real_dtype(a.dtype):
-        raise TypeError(f"{name} must be a real numeric array, got dtype {a.dtype} "
-                        "(integer, float32 or float64 expected)")
-    return a.astype(np.float64, order="C", copy=False)
-
 
 cdef inline bint _read_small(object x, int k, double* out):
     """Read a float64 ndarray of shape (k,), or a list or tuple of ``k``
@@ -185,7 +162,7 @@ cdef object _vecs(object x, int k, str name, double* small, const double** data,
         data[0] = small
         n[0] = -1
         return None
-    a = _as_f64(x, name)
+    a = as_real_f64(x, name)
     dims = cnp.PyArray_DIMS(a)
     if cnp.PyArray_NDIM(a) == 1 and dims[0] == k:
         n[0] = -1
@@ -430,7 +407,7 @@ cdef object _rotations(object R, bint from_object, str shown, object t):
     """Transforms from (3, 3) / (N, 3, 3) rotation matrices ``R``, or also
     (4, 4) / (N, 4, 4) rigid transforms when ``R`` came from ``as_matrix()``
     (named ``shown``), checked, with translations ``t``."""
-    cdef cnp.ndarray a = _as_f64(R, shown)
+    cdef cnp.ndarray a = as_real_f64(R, shown)
     cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
     cdef int nd = cnp.PyArray_NDIM(a)
     cdef build_t b
@@ -786,7 +763,7 @@ def from_euler(seq, angles, t=None, *, degrees=False):
         b.r = small
         n = -1
     else:
-        a = _as_f64(angles, "angles")
+        a = as_real_f64(angles, "angles")
         dims = cnp.PyArray_DIMS(a)
         nd = cnp.PyArray_NDIM(a)
         if k == 1 and (nd == 0 or (nd == 1 and dims[0] == 1)):
@@ -871,7 +848,7 @@ def about_axis(axis, angle, t=None):
         b.r = &ang
         n = -1
     else:
-        a = _as_f64(angle, "angle")
+        a = as_real_f64(angle, "angle")
         if cnp.PyArray_NDIM(a) == 0:
             n = -1
         elif cnp.PyArray_NDIM(a) == 1:
@@ -897,7 +874,7 @@ cdef cnp.ndarray _tf_input(object tf, str name, bint planar_ok, Py_ssize_t* n, i
     if m is not None:
         a = _rotations(m, True, f"{name}.as_matrix()", None)
     else:
-        a = _as_f64(tf, name)
+        a = as_real_f64(tf, name)
     cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
     cdef int nd = cnp.PyArray_NDIM(a)
     cdef int d = dims[nd - 1] if nd >= 2 else 0
@@ -1379,6 +1356,36 @@ def invert(tf):
     if bad >= 0:
         raise ValueError(f"{_item('tf', n, bad)} is singular; it has no inverse")
     return out
+
+
+def _rigid_stack(tf, str what):
+    """``tf``, a ``(4, 4)`` or ``(N, 4, 4)`` real array, as a checked float64
+    ``(N, 4, 4)`` stack of rigid transforms (interop and ``interpolate``).
+
+    The dtype rule of every array input (``traits.as_real_f64``); each item
+    checked in one C loop by the nodes' rule (``tf_check`` for Rigid3:
+    finite, last row ``0 0 0 1``, rotation part within 1e-6); the first bad
+    one is named in the ``ValueError``.
+    """
+    cdef cnp.ndarray a = as_real_f64(tf, what)
+    cdef int nd = cnp.PyArray_NDIM(a)
+    cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
+    if nd not in (2, 3) or dims[nd - 2] != 4 or dims[nd - 1] != 4:
+        raise ValueError(f"{what} must have shape (4, 4) or (N, 4, 4), got "
+                         f"{(<object>a).shape}")
+    cdef const double* p = <const double*>cnp.PyArray_DATA(a)
+    cdef Py_ssize_t count = dims[0] if nd == 3 else 1, i, bad = -1
+    cdef int rc = 0
+    with nogil:
+        for i in range(count):
+            rc = tf_check(p + 16 * i, POS_RIGID3)
+            if rc != 0:
+                bad = i
+                break
+    if bad >= 0:
+        raise_status(rc, 0, f"{_item(what, count if nd == 3 else -1, bad)} is not a rigid "
+                     f"transform:", p + 16 * bad)
+    return a.reshape(count, 4, 4)
 
 
 # --------------------------------------------------------------------------- #

@@ -25,7 +25,7 @@ from ninpos._ros import tf_stamped
 from ninpos._status import _check_cache_time, _check_stamp  # type: ignore[import-not-found]
 from ninpos._transform import CoordTf, mapCS
 from ninpos.errors import ConnectivityError
-from ninpos.traits import Rigid3, Traits
+from ninpos.traits import Rigid3, Traits, as_real_f64, check_out_f64
 
 __all__ = ["Frames"]
 
@@ -309,12 +309,10 @@ class Frames(_registry.Registry):
         parent = _check_name(parent, "parent")
         if child == parent:
             raise ValueError(f"frame {child!r} cannot be its own parent")
-        st = np.ascontiguousarray(stamps, dtype=np.float64) \
-            if isinstance(stamps, np.ndarray) else stamps
-        if _check_tf_series(self._traits, st, tfs) == 0:      # checks everything
+        if _check_tf_series(self._traits, stamps, tfs) == 0:      # checks everything
             return self[child] if child in self else None
-        st = np.ascontiguousarray(st, dtype=np.float64)
-        m = np.ascontiguousarray(tfs, dtype=np.float64)
+        st = as_real_f64(stamps, "stamps")
+        m = as_real_f64(tfs, "tfs")
         # Created with any valid transform, or re-parented (its history
         # cleared), then the series recorded: one step of the registry.
         return self._reg_set(child, parent, m[0], None, self._cache_time,
@@ -575,9 +573,9 @@ class Frames(_registry.Registry):
         if stamp is None and names is None and hop_limit is None and self._is_4x4:
             if out is None:
                 return self._reg_fresh_poses()   # the common call
-            _check_out(out, (len(self), 4, 4))
+            check_out_f64(out, (len(self), 4, 4))
             while not self._reg_poses_into(out):    # the registry changed size meanwhile
-                _check_out(out, (len(self), 4, 4))
+                check_out_f64(out, (len(self), 4, 4))
             return out
         if isinstance(stamp, str) and stamp == "latest":
             return self._deliver(self._reg_latest_poses(names, limit), None, out)
@@ -599,7 +597,7 @@ class Frames(_registry.Registry):
             res = m
         if out is None:
             return np.ascontiguousarray(res)
-        _check_out(out, res.shape)
+        check_out_f64(out, res.shape)
         out[...] = res
         return out
 
@@ -652,13 +650,4 @@ def _restore_frames(cls: type[Frames], state: tuple[Any, ...]) -> Frames:
     fr = cls.__new__(cls)
     fr._restore(state)
     return fr
-
-
-def _check_out(out: object, shape: tuple[int, ...]) -> None:
-    if not isinstance(out, np.ndarray):
-        raise TypeError(f"out must be a NumPy array, got {type(out).__name__}")
-    if out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous \
-            or not out.flags.writeable:
-        raise ValueError(f"out must be a writable C-contiguous float64 array of shape {shape}, "
-                         f"got {out.dtype} {out.shape}")
 

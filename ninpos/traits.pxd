@@ -23,3 +23,11 @@ cdef Traits traits_of_kind(int kind)
 cdef bint is_plain_f64(object x) noexcept   # read in place as is
 cdef bint real_dtype(object dtype)          # converts to float64 without loss or doubt
 cdef object new_f64(int nd, Py_ssize_t* dims)   # a new C-contiguous float64 array
+# x as a C-contiguous float64 array; TypeError (dtype, None, str) or
+# ValueError (ragged), messages naming ``what``.
+cpdef object as_real_f64(object x, str what)
+# out= arrays: writeable C-contiguous native float64 of shape dims[:ndim];
+# TypeError if not an ndarray, ValueError otherwise.
+cdef double* out_f64_data(object out, int ndim, const Py_ssize_t* dims,
+                          str what) except NULL
+cpdef object check_out_f64(object out, tuple shape, str what=*)   # returns out

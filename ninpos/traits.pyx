@@ -69,16 +69,33 @@ cdef bint real_dtype(object dtype):
     return dtype.kind in "iu" or (dtype.kind == "f" and dtype.itemsize in (4, 8))
 
 
-cdef cnp.ndarray _real_array(object x, str what):
-    """``x`` as a float64 ndarray, refusing non-real dtypes (complex, object...)."""
+cpdef object as_real_f64(object x, str what):
+    """``x`` as a C-contiguous float64 ndarray: the one rule for array inputs
+    (as scikit-learn's ``check_array``), ``x`` itself when it is one.
+
+    Integers convert exactly, float32 and float64 are kept; float16 (too
+    coarse for the 1e-6 rotation check), longdouble (would round silently),
+    bool, complex, object, strings and None raise ``TypeError``; a ragged
+    nested sequence raises ``ValueError``.  Messages start with ``what``.
+    Shapes are the caller's to check.
+    """
+    if is_plain_f64(x):
+        return x
+    if x is None:
+        raise TypeError(f"{what} must be a real numeric array, got None")
+    if isinstance(x, (str, bytes)):
+        raise TypeError(f"{what} must be a real numeric array, got {type(x).__name__}")
     cdef cnp.ndarray a
     try:
         a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
+    except ValueError as exc:   # ragged nested sequences
+        raise ValueError(f"{what} must be a rectangular numeric array (not ragged): "
+                         f"{exc}") from None
+    except TypeError as exc:
         raise TypeError(f"{what} must be a real numeric array: {exc}") from None
     if not real_dtype(a.dtype):
-        raise TypeError(f"{what} must be a real numeric array (integer, float32 or "
-                        f"float64), got dtype {a.dtype}")
+        raise TypeError(f"{what} must be a real numeric array, got dtype {a.dtype} "
+                        "(integer, float32 or float64 expected)")
     return a.astype(np.float64, order="C", copy=False)
 
 
@@ -110,19 +127,28 @@ cdef object new_f64(int nd, Py_ssize_t* dims):
                                 NULL, NULL, 0, NULL)
 
 
-cdef inline double* _check_out(object out, int ndim, cnp.npy_intp d0, cnp.npy_intp d1,
-                               str what) except NULL:
-    """Data pointer of a writeable C-contiguous float64 ``out`` of shape
-    ``(d0,)`` or ``(d0, d1)``.  The checks read the array's C fields (no
-    dtype or shape objects), so that filling ``out`` costs less than making
-    a new array."""
+cdef double* out_f64_data(object out, int ndim, const Py_ssize_t* dims,
+                          str what) except NULL:
+    """Data pointer of ``out`` if it is a writeable, C-contiguous, native-order
+    float64 ndarray of shape ``dims[:ndim]``: the one rule for ``out=``.
+
+    Not an ndarray raises ``TypeError``; another dtype or shape, read-only
+    or not C-contiguous raises ``ValueError``; messages start with
+    ``what``.  The checks read the array's C fields (no dtype or shape
+    objects), so that filling ``out`` costs less than making a new array.
+    """
     if not isinstance(out, cnp.ndarray):   # a C type check, no module lookup
         raise TypeError(f"{what} must be a numpy.ndarray, got {type(out).__name__}")
     cdef cnp.ndarray a = <cnp.ndarray>out
-    cdef cnp.npy_intp* dims = cnp.PyArray_DIMS(a)
-    if (cnp.PyArray_TYPE(a) != cnp.NPY_DOUBLE or not cnp.PyArray_ISNOTSWAPPED(a)
-            or cnp.PyArray_NDIM(a) != ndim or dims[0] != d0 or (ndim == 2 and dims[1] != d1)):
-        shape = (d0,) if ndim == 1 else (d0, <object>d1)
+    cdef cnp.npy_intp* have = cnp.PyArray_DIMS(a)
+    cdef bint same = cnp.PyArray_NDIM(a) == ndim
+    cdef int i
+    for i in range(ndim if same else 0):
+        if have[i] != dims[i]:
+            same = False
+            break
+    if not same or cnp.PyArray_TYPE(a) != cnp.NPY_DOUBLE or not cnp.PyArray_ISNOTSWAPPED(a):
+        shape = tuple([dims[i] for i in range(ndim)])
         raise ValueError(f"{what} must be a float64 array of shape {shape}, "
                          f"got {a.dtype} {(<object>a).shape}")
     if not cnp.PyArray_ISWRITEABLE(a):
@@ -130,6 +156,27 @@ cdef inline double* _check_out(object out, int ndim, cnp.npy_intp d0, cnp.npy_in
     if not cnp.PyArray_IS_C_CONTIGUOUS(a):
         raise ValueError(f"{what} must be C-contiguous")
     return <double*>cnp.PyArray_DATA(a)
+
+
+cpdef object check_out_f64(object out, tuple shape, str what="out"):
+    """``out`` itself, checked by the ``out=`` rule (``out_f64_data``) for
+    ``shape``: ``TypeError`` if not an ndarray, ``ValueError`` otherwise."""
+    cdef Py_ssize_t dims[32]
+    cdef int ndim = len(shape), i
+    if ndim > 32:
+        raise ValueError(f"{what}: too many dimensions ({ndim})")
+    for i in range(ndim):
+        dims[i] = shape[i]
+    out_f64_data(out, ndim, dims, what)
+    return out
+
+
+cdef inline double* _check_out(object out, int ndim, Py_ssize_t d0, Py_ssize_t d1,
+                               str what) except NULL:
+    cdef Py_ssize_t dims[2]
+    dims[0] = d0
+    dims[1] = d1
+    return out_f64_data(out, ndim, dims, what)
 
 
 cdef class Traits:
@@ -170,7 +217,7 @@ cdef class Traits:
             # asarray/astype and the shape tuple; tf_check below still runs.
             a = <cnp.ndarray>tf
         else:
-            a = _real_array(tf, what)
+            a = as_real_f64(tf, what)
             shape = (<object>a).shape
             if shape != self.tf_shape:
                 raise ValueError(f"{what} of {self.name} must have shape {self.tf_shape}, "
@@ -248,7 +295,7 @@ cdef class Traits:
 
         NaN is allowed in quantities (sensors produce it); it propagates.
         """
-        cdef cnp.ndarray a = _real_array(q, what)
+        cdef cnp.ndarray a = as_real_f64(q, what)
         if (<object>a).shape != self.quantity_shape:
             raise ValueError(f"{what} of {self.name} must have shape {self.quantity_shape}, "
                              f"got {(<object>a).shape}")

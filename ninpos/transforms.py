@@ -142,8 +142,8 @@ def interpolate(tf0: Any, tf1: Any, s: Any) -> Any:
 
     from ninpos._interop import _rigid_stack
 
-    single = np.ndim(tf0) == 2 and np.ndim(tf1) == 2 and np.ndim(s) == 0
     a, b = _rigid_stack(tf0, "tf0"), _rigid_stack(tf1, "tf1")
+    single = np.ndim(tf0) == 2 and np.ndim(tf1) == 2 and np.ndim(s) == 0
     f = np.atleast_1d(np.asarray(s, dtype=np.float64))
     if f.ndim != 1 or not np.isfinite(f).all():
         raise ValueError("interpolate: s must be finite fractions, a number or (M,)")

@@ -39,8 +39,8 @@ import numpy.typing as npt
 
 from ninpos import _registry, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t
-from ninpos.frames import Frames, _check_out
-from ninpos.traits import Rigid3
+from ninpos.frames import Frames
+from ninpos.traits import Rigid3, as_real_f64, check_out_f64
 
 __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 
@@ -327,7 +327,7 @@ class Model(Frames):
         if isinstance(q, Mapping):
             raise TypeError("q must be an array of nq joint values; to set joints by name, "
                             "use set_joints({name: value, ...})")
-        a = _real_f64(q, "q")
+        a = as_real_f64(q, "q")
         if a.ndim not in ndim or a.shape[-1] != self.nq:
             want = "(nq,)" if ndim == (1,) else "(nq,) or (B, nq)"
             raise ValueError(f"q must have shape {want} with nq={self.nq}, got {a.shape}")
@@ -471,7 +471,7 @@ class Model(Frames):
             res = res[0]
         if out is None:
             return res if sel is None else np.ascontiguousarray(res)
-        _check_out(out, res.shape)
+        check_out_f64(out, res.shape)
         out[...] = res
         return out
 
@@ -544,7 +544,7 @@ class Model(Frames):
         if out is None:
             res = np.empty(shape)
         else:
-            _check_out(out, shape)
+            check_out_f64(out, shape)
             res = out
         self._reg_jacobian(name, None if a is None else a.reshape(-1, self.nq), code, res)
         return res
@@ -580,31 +580,6 @@ def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
     return m
 
 
-def _check_real_dtype(dtype: np.dtype[Any], what: str) -> None:
-    """Joint values are real numbers: NumPy ints and floats (not bool,
-    complex, datetime64, str, bytes or objects)."""
-    if dtype.kind not in "iuf" or dtype == np.longdouble:
-        raise TypeError(f"{what} must be real numbers, got dtype {dtype}")
-
-
-def _real_f64(q: Any, what: str) -> npt.NDArray[np.float64]:
-    """``q`` as a C-contiguous float64 array, refusing what is not real numbers."""
-    if isinstance(q, (str, bytes, bool)):
-        raise TypeError(f"{what} must be real numbers, got {type(q).__name__}")
-    if isinstance(q, np.ndarray):
-        _check_real_dtype(q.dtype, what)
-        return np.ascontiguousarray(q, dtype=np.float64)
-    try:
-        a = np.asarray(q)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be an array of real numbers, got "
-                         f"{type(q).__name__}") from None
-    if a.dtype == object and a.ndim and all(isinstance(v, (list, tuple)) for v in a.flat):
-        raise ValueError(f"{what} is ragged: rows of different lengths")
-    _check_real_dtype(a.dtype, what)
-    return np.ascontiguousarray(a, dtype=np.float64)
-
-
 def _joint_value(value: Any, name: str) -> float:
     """One joint value: a finite real number (``TypeError``, ``ValueError``)."""
     if isinstance(value, (bool, np.bool_, str, bytes, complex, np.complexfloating)) or \
@@ -621,7 +596,7 @@ def _joint_value(value: Any, name: str) -> float:
 def _joint_values(value: Any, name: str, n: int) -> npt.NDArray[np.float64]:
     """The ``n`` values of a free, planar or ball joint: finite real numbers
     (``TypeError``, ``ValueError``)."""
-    a = _real_f64(value, f"values of joint {name!r}")
+    a = as_real_f64(value, f"values of joint {name!r}")
     if a.shape != (n,):
         raise ValueError(f"joint {name!r} takes {n} values, got shape {a.shape}")
     if not _registry.all_finite(a):

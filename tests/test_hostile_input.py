@@ -332,8 +332,8 @@ def test_stamp_arrays_refuse_the_dtypes_transforms_refuse(stamps, dtype):
     a = stamped_frame()
     before = snapshot(a)
     out = np.full((len(stamps), 4, 4), 7.0)
-    with pytest.raises(TypeError, match=rf"stamps must be real numbers \(integer, float32 or "
-                                        rf"float64\), got dtype ({dtype})"):
+    with pytest.raises(TypeError, match=rf"stamps must be a real numeric array, got dtype "
+                                        rf"({dtype}) \(integer, float32 or float64"):
         tf_series(a, WCS, stamps, out=out)
     np.testing.assert_array_equal(out, 7.0)
     assert_same(before, [a])

@@ -478,7 +478,7 @@ def test_tf_series_bad_stamps_and_out():
         with pytest.raises(ValueError, match="stamps"):
             tf_series(a, WCS, bad)
     for bad in (["a"], [0.5j]):     # dtypes transforms refuse: TypeError, as there
-        with pytest.raises(TypeError, match="stamps must be real numbers"):
+        with pytest.raises(TypeError, match="stamps must be a real numeric array"):
             tf_series(a, WCS, bad)
     for out in (np.empty((2, 4, 4), dtype=np.float32), np.empty((3, 4, 4)),
                 np.empty((4, 4, 2)).transpose(2, 0, 1)):

@@ -698,14 +698,14 @@ OPTIONAL_T_CALLS = [
 @pytest.mark.parametrize(("value", "match"), NON_NUMERIC)
 @pytest.mark.parametrize(("argname", "call"), REQUIRED_ARG_CALLS)
 def test_non_numeric_required_argument_raises_type_error(argname, call, value, match):
-    with pytest.raises(TypeError, match=rf"^{argname} must be a (real )?numeric array, .*{match}"):
+    with pytest.raises(TypeError, match=rf"^{argname} must be a (real )?numeric array\b.*{match}"):
         call(value)
 
 
 @pytest.mark.parametrize(("value", "match"), NON_NUMERIC[1:])
 @pytest.mark.parametrize("call", OPTIONAL_T_CALLS)
 def test_non_numeric_translation_raises_type_error(call, value, match):
-    with pytest.raises(TypeError, match=rf"^t must be a (real )?numeric array, .*{match}"):
+    with pytest.raises(TypeError, match=rf"^t must be a (real )?numeric array\b.*{match}"):
         call(value)
 
 

@@ -487,7 +487,7 @@ def test_set_joint_of_a_free_joint_takes_its_values_and_normalises():
     for bad, err, msg in [(0.5, ValueError, "takes 7 values"),
                           ([1, 2, 3], ValueError, "takes 7 values"),
                           ([0, 0, 0, 0, 0, 0, np.nan], ValueError, "finite"),
-                          (["a"] * 7, TypeError, "real numbers"),
+                          (["a"] * 7, TypeError, "real numeric array"),
                           ([0, 0, 0, 0, 0, 0, 0], ValueError, "quaternion q\\[4:8\\].*zero")]:
         with pytest.raises(err, match=msg):
             m.set_joint("fly", bad)
