@@ -15,6 +15,8 @@ _F64 = npt.NDArray[np.float64]
 
 DEFAULT_CACHE_TIME: float
 
+def parents_first(parents: list[int]) -> list[int]: ...
+
 @disjoint_base
 class Registry:
     def _reg_len(self) -> int: ...

@@ -34,7 +34,7 @@ transform, for both.
 cimport cython
 cimport numpy as cnp
 from cpython.exc cimport PyErr_CheckSignals
-from cpython.mem cimport PyMem_Free, PyMem_Malloc, PyMem_RawFree, PyMem_Realloc
+from cpython.mem cimport PyMem_Free, PyMem_Malloc, PyMem_RawFree, PyMem_RawMalloc, PyMem_Realloc
 from cpython.pythread cimport (
     NOWAIT_LOCK,
     WAIT_LOCK,
@@ -477,26 +477,23 @@ cdef class Registry:
         return 0
 
     cdef int _topological(self) except -1:
-        """The plan's slots in earliest-registered topological order: a
-        binary heap of the slots whose parent is placed."""
-        cdef Py_ssize_t* heap = <Py_ssize_t*>PyMem_Malloc(max(self.nlive, 1) * sizeof(Py_ssize_t))
-        if heap == NULL:
+        """The plan's slots in earliest-registered topological order
+        (``_parents_first`` over the live slots)."""
+        cdef Py_ssize_t n = max(self.nslots, 1), s, k
+        cdef Py_ssize_t* par = <Py_ssize_t*>PyMem_Malloc(2 * n * sizeof(Py_ssize_t))
+        if par == NULL:
             raise MemoryError()
-        cdef Py_ssize_t m = 0, s, k = 0, c
+        cdef Py_ssize_t* order = par + n
         for s in range(self.nslots):
             self.pos_of[s] = -1
-            if self.slots[s].flags & POS_SLOT_LIVE and self.slots[s].parent < 0:
-                _heap_push(heap, &m, s)
-        while m > 0:
-            s = _heap_pop(heap, &m)
-            self.pos_of[s] = k
-            self.plan[k].slot = s
-            k += 1
-            c = self.slots[s].first_kid
-            while c >= 0:
-                _heap_push(heap, &m, c)
-                c = self.slots[c].next_kid
-        PyMem_Free(heap)
+            par[s] = self.slots[s].parent if self.slots[s].flags & POS_SLOT_LIVE else -2
+        cdef Py_ssize_t placed = _parents_first(self.nslots, par, order)
+        for k in range(max(placed, 0)):
+            self.pos_of[order[k]] = k
+            self.plan[k].slot = order[k]
+        PyMem_Free(par)
+        if placed < 0:
+            raise MemoryError()
         return 0
 
     # -- queries (Python layer) ------------------------------------------------------------
@@ -1642,6 +1639,66 @@ cdef inline Py_ssize_t _heap_pop(Py_ssize_t* h, Py_ssize_t* m) noexcept nogil:
     if m[0] > 0:
         h[i] = v
     return top
+
+
+cdef Py_ssize_t _parents_first(Py_ssize_t n, const Py_ssize_t* parent,
+                               Py_ssize_t* order) noexcept nogil:
+    """The one parents-first order (the registry's plan, a URDF's links):
+    items ``0 .. n-1``, ``parent[i]`` the parent's index (-1: a root, -2 or
+    less: absent), written into ``order`` roots first, each after its
+    parent, otherwise earliest index first (a binary heap of the items
+    whose parent is placed).  Returns how many were placed (items under an
+    absent parent or in a cycle are not), -1 if out of memory."""
+    cdef Py_ssize_t* mem = <Py_ssize_t*>PyMem_RawMalloc(3 * max(n, 1) * sizeof(Py_ssize_t))
+    if mem == NULL:
+        return -1
+    cdef Py_ssize_t* heap = mem
+    cdef Py_ssize_t* first_kid = mem + max(n, 1)
+    cdef Py_ssize_t* next_kid = first_kid + max(n, 1)
+    cdef Py_ssize_t i, m = 0, k = 0, c, p
+    for i in range(n):
+        first_kid[i] = -1
+    for i in range(n - 1, -1, -1):
+        p = parent[i]
+        if p == -1:
+            _heap_push(heap, &m, i)
+        elif 0 <= p < n:
+            next_kid[i] = first_kid[p]
+            first_kid[p] = i
+    while m > 0:
+        i = _heap_pop(heap, &m)
+        order[k] = i
+        k += 1
+        c = first_kid[i]
+        while c >= 0:
+            _heap_push(heap, &m, c)
+            c = next_kid[c]
+    PyMem_RawFree(mem)
+    return k
+
+
+def parents_first(parents):
+    """Positions ``0 .. len(parents)-1`` parents first, otherwise in order:
+    the registry's plan order (``_parents_first``) for items whose parent
+    is ``parents[i]`` (a position, or -1 for a root).  Items under no root
+    (a cycle) are left out."""
+    cdef Py_ssize_t n = len(parents), i, placed
+    cdef Py_ssize_t* mem = <Py_ssize_t*>PyMem_Malloc(2 * max(n, 1) * sizeof(Py_ssize_t))
+    if mem == NULL:
+        raise MemoryError()
+    try:
+        for i in range(n):
+            p = parents[i]
+            if not (p == -1 or 0 <= p < n):
+                raise ValueError(f"parents_first: parents[{i}] = {p!r} is not -1 or a "
+                                 f"position < {n}")
+            mem[i] = p
+        placed = _parents_first(n, mem, mem + max(n, 1))
+        if placed < 0:
+            raise MemoryError()
+        return [mem[max(n, 1) + i] for i in range(placed)]
+    finally:
+        PyMem_Free(mem)
 
 
 def all_finite(cnp.ndarray a):

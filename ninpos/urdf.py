@@ -1003,18 +1003,8 @@ def _resolve_mimics(joints: list[Joint], where: str) -> list[Joint]:
 
 def _parents_first(links: list[str], root: str, parent_joint: dict[str, Joint]) -> list[str]:
     """Links with the root first and every link after its parent, otherwise
-    in document order (the earliest link whose parent is placed comes next)."""
-    import heapq
-
+    in document order: the registry's own order (``_registry.parents_first``)."""
     pos = {name: i for i, name in enumerate(links)}
-    kids: dict[str, list[str]] = {}
-    for child, j in parent_joint.items():
-        kids.setdefault(j.parent, []).append(child)
-    ready = [pos[root]]
-    out: list[str] = []
-    while ready:
-        name = links[heapq.heappop(ready)]
-        out.append(name)
-        for c in kids.get(name, ()):
-            heapq.heappush(ready, pos[c])
-    return out
+    parents = [pos[parent_joint[name].parent] if name in parent_joint else -1
+               for name in links]
+    return [links[i] for i in _registry.parents_first(parents)]

@@ -362,3 +362,49 @@ def test_hop_limits_of_series():
         ninpos.tf_series(fr["c1100"], fr["world"], stamps, hop_limit=NO_HOP_LIMIT), got)
     with pytest.raises(HopLimitExceededError):
         fr.lookup_series("world", "c1100", stamps, hop_limit=1099)
+
+
+def heap_reference(parents):
+    """Earliest-first topological order, by heapq (the independent oracle)."""
+    import heapq
+
+    kids = {}
+    for i, p in enumerate(parents):
+        kids.setdefault(p, []).append(i)
+    ready = list(kids.get(-1, ()))
+    heapq.heapify(ready)
+    out = []
+    while ready:
+        i = heapq.heappop(ready)
+        out.append(i)
+        for c in kids.get(i, ()):
+            heapq.heappush(ready, c)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_parents_first_is_the_earliest_topological_order(seed):
+    from ninpos import _registry
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 40))
+    parents = [int(rng.integers(-1, n)) if rng.random() < 0.9 else -1 for _ in range(n)]
+    assert _registry.parents_first(parents) == heap_reference(parents)
+    with pytest.raises(ValueError, match=r"parents\[0\]"):
+        _registry.parents_first([n + 1] + parents)
+
+
+def test_reparented_frames_and_urdf_links_share_the_order():
+    """A registry whose frames were re-parented under later ones walks them
+    in the order ``parents_first`` gives (the one a URDF's links take)."""
+    from ninpos import _registry
+
+    fr = Frames()
+    for name in "abcdef":
+        fr.add(name, "world")
+    fr.set("a", "e", np.eye(4))
+    fr.set("b", "a", np.eye(4))
+    fr.set("c", "f", np.eye(4))
+    reg = ["world", *"abcdef"]
+    parents = [-1] + [reg.index(fr.parent_of(n)) for n in "abcdef"]
+    assert fr.names == [reg[i] for i in _registry.parents_first(parents)]
