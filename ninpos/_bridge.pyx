@@ -42,11 +42,11 @@ from ninpos._coordsys cimport (
     Coordsys,
     as_end,
     coordsys_map,
-    coordsys_traits,
 )
 from ninpos._node cimport node_depth, pos_common_ancestor, pos_epoch, pos_node
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
 from ninpos._transform cimport Mapping, coordtf_new
+from ninpos.traits cimport check_same_traits
 
 from copy import deepcopy
 
@@ -138,9 +138,7 @@ cdef class Bridge(Mapping):
         cdef Coordsys src = as_end(a, b, "a")
         cdef Coordsys dst = as_end(b, a, "b")
         cdef long limit = as_hop_limit(hop_limit)
-        if src._kind != dst._kind:
-            raise TypeError(f"cannot bridge traits {coordsys_traits(src).name} and "
-                            f"{coordsys_traits(dst).name}")
+        check_same_traits(src._kind, dst._kind, "cannot bridge")
         self.set_ends(src, dst)
         self._hop_limit = limit
         self._valid = False

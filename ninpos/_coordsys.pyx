@@ -68,7 +68,7 @@ from ninpos._status cimport (
 import numpy as np
 
 from ninpos.errors import ExtrapolationError
-from ninpos.traits cimport Traits, as_real_f64, traits_of_kind
+from ninpos.traits cimport Traits, as_real_f64, check_same_traits, traits_of_kind
 
 from ninpos.traits import Rigid3
 
@@ -167,10 +167,7 @@ cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
 
 cdef int coordsys_check_kinds(Coordsys src, Coordsys dst) except -1:
     """``TypeError`` unless ``src`` and ``dst`` share traits (every map checks)."""
-    if src._kind != dst._kind:
-        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
-                        f"{coordsys_traits(dst).name}")
-    return 0
+    return check_same_traits(src._kind, dst._kind, "cannot map")
 
 
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
@@ -723,9 +720,7 @@ cdef class Coordsys:
         cdef Coordsys p = as_coordsys(parent, "parent", self._kind)
         if self.node is None:
             raise ValueError("a WCS handle has no parent to set")
-        if p._kind != self._kind:
-            raise TypeError(f"cannot re-parent a {coordsys_traits(self).name} coordinate "
-                            f"system under {coordsys_traits(p).name}")
+        check_same_traits(self._kind, p._kind, "cannot re-parent")
         node_set_parent(self.node, p.node, keep_world)
 
     # -- time ------------------------------------------------------------------------

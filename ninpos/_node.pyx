@@ -42,6 +42,7 @@ from ninpos._kernels cimport (
     tf_identity,
     tf_invert,
 )
+from ninpos.traits cimport check_same_traits
 
 import os
 import warnings
@@ -424,8 +425,7 @@ cdef int node_set_parent(Node n, Node parent, bint keep_world) except -1:
     cdef double w_parent[16]
     cdef int rc = POS_OK
     if parent is not None:
-        if parent.c.kind != n.c.kind:
-            raise TypeError("cannot re-parent across traits")
+        check_same_traits(n.c.kind, parent.c.kind, "cannot re-parent")
         p = &parent.c
         while p != NULL:
             if p == &n.c:

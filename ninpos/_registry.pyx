@@ -109,6 +109,13 @@ cdef enum:
 #: ``Model.jacobian``'s ``frame``: its code (JAC_* of _registry.pxd).
 JACOBIAN_FRAMES = {"world": JAC_WORLD, "local": JAC_LOCAL, "aligned": JAC_ALIGNED}
 
+#: The joint types that move: their row type (POS_JOINT_* of
+#: ninpos/src/pos_registry.h, declared once there) for ``Registry.joints``.
+#: "ball" comes from other formats than URDF.
+JOINT_CODES = {"revolute": POS_JOINT_REVOLUTE, "continuous": POS_JOINT_REVOLUTE,
+               "prismatic": POS_JOINT_PRISMATIC, "floating": POS_JOINT_FREE,
+               "planar": POS_JOINT_PLANAR, "ball": POS_JOINT_BALL}
+
 
 cdef inline double* _f64(cnp.ndarray a) noexcept:
     return <double*>cnp.PyArray_DATA(a)
@@ -190,6 +197,10 @@ cdef inline Py_ssize_t _joint_nqv(int jtype) noexcept nogil:
     if jtype == POS_JOINT_BALL:
         return 4
     return -1
+
+
+#: Values of q each moving joint type reads (``_joint_nqv``).
+JOINT_NQ = {name: _joint_nqv(code) for name, code in JOINT_CODES.items()}
 
 
 cdef inline void _own_q(double* dst, const pos_joint* j, const double* q) noexcept nogil:

@@ -53,7 +53,7 @@ from ninpos._status cimport (
     as_hop_limit,
     raise_status,
 )
-from ninpos.traits cimport Traits, as_real_f64, check_out_f64, traits_of_kind
+from ninpos.traits cimport Traits, as_real_f64, check_out_f64, check_same_traits, traits_of_kind
 
 from copy import deepcopy
 
@@ -635,8 +635,7 @@ cdef class CoordTf(Mapping):
         if ab._dst_node is not self._src_node:
             raise ValueError(f"cannot compose: the right operand maps to {ab.dst_handle()!r}, "
                              f"the left one maps from {self.src_handle()!r}")
-        if ab._kind != self._kind:
-            raise TypeError("cannot compose transforms of different traits")
+        check_same_traits(self._kind, ab._kind, "cannot compose")
         cdef double m[16]
         tf_compose(m, self.m, ab.m)
         cdef CoordTf r = coordtf_new(ab.src_handle(), self.dst_handle(), m)

@@ -15,6 +15,7 @@ cdef class Traits:
     cdef object q_from_c(self, const double* p)
 
 cdef Traits traits_of_kind(int kind)
+cpdef int check_same_traits(int kind_a, int kind_b, str what) except -1   # TypeError
 
 
 # What every module that reads or makes float64 arrays shares (the transform

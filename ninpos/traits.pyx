@@ -395,3 +395,13 @@ cdef tuple _BY_KIND = (Rigid3, Affine3, Offset3, Rigid2)
 
 cdef Traits traits_of_kind(int kind):
     return <Traits>_BY_KIND[kind]
+
+
+cpdef int check_same_traits(int kind_a, int kind_b, str what) except -1:
+    """``TypeError`` unless the kinds ``kind_a`` and ``kind_b`` are one
+    traits: the one check (and message) of maps, bridges, re-parenting,
+    compositions and value algebra."""
+    if kind_a != kind_b:
+        raise TypeError(f"{what}: mismatched traits {traits_of_kind(kind_a).name} and "
+                        f"{traits_of_kind(kind_b).name} (one tree holds one traits)")
+    return 0

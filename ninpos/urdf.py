@@ -45,11 +45,10 @@ from ninpos.traits import Rigid3, as_real_f64, check_out_f64
 __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
-# The joints that move, by their C row type (POS_JOINT_* in
-# ninpos/src/pos_registry.h); "ball" comes from other formats than URDF.
-_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1, "floating": 2, "planar": 3,
-           "ball": 4}
-_NQ = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 7, "planar": 3, "ball": 4}
+# The joints that move, by their C row type, and the values of q they read:
+# one declaration, in ninpos/src/pos_registry.h, mapped by the registry.
+_MOVING = _registry.JOINT_CODES
+_NQ = _registry.JOINT_NQ
 _NV = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 6, "planar": 3, "ball": 3}
 _ONE_DOF = ("revolute", "continuous", "prismatic")      # one value, an axis; may mimic
 _NO_MIMIC_TARGET = ("fixed", "floating", "planar", "ball")

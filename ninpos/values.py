@@ -16,6 +16,7 @@ from ninpos._coordsys import Coordsys, _register_value_classes
 from ninpos._dask import check_rows, is_dask
 from ninpos._status import _check_stamp
 from ninpos._transform import mapCS
+from ninpos.traits import check_same_traits
 
 __all__ = ["CoordCloud", "CoordValue"]
 
@@ -178,9 +179,7 @@ class CoordValue(_InCs):
 
     def _in_my_cs(self, other):
         # ``other``'s quantity in this value's frame, and the stamp they share.
-        if other._cs.traits is not self._cs.traits:
-            raise TypeError(f"cannot combine values of traits {self._cs.traits.name} and "
-                            f"{other._cs.traits.name}")
+        check_same_traits(self._cs.traits.kind, other._cs.traits.kind, "cannot combine values")
         if self._stamp is not None and other._stamp is not None \
                 and self._stamp != other._stamp:
             raise ValueError(f"cannot combine values stamped {self._stamp!r} and "

@@ -369,9 +369,9 @@ def test_mapcs_wrong_types(tree, bad):
 def test_mapcs_across_traits(tree):
     other = next(t for t in TRAITS if t is not tree.tr)
     foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
-    with pytest.raises(TypeError, match="cannot map between traits"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits"):
         mapCS(tree.leaf, foreign)
-    with pytest.raises(TypeError, match="cannot map between traits"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits"):
         mapCS(Coordsys(traits=other), tree.leaf)
 
 
@@ -432,7 +432,7 @@ def test_coordtf_misuse(tree):
     # World handles of two traits are equal to each other, but not composable.
     other = next(t for t in TRAITS if t is not tree.tr)
     foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
-    with pytest.raises(TypeError, match="different traits"):
+    with pytest.raises(TypeError, match="cannot compose: mismatched traits"):
         mapCS(Coordsys(traits=tree.tr), tree.leaf) @ mapCS(foreign, WCS)
 
 
@@ -446,9 +446,9 @@ def test_coordvalue_misuse(tree):
         CoordValue(None)
     with pytest.raises(TypeError, match="point \\+ point"):
         p + tree.side.point()
-    with pytest.raises(TypeError, match="cannot combine values of traits"):
+    with pytest.raises(TypeError, match="cannot combine values: mismatched traits"):
         p - foreign.point()
-    with pytest.raises(TypeError, match="cannot map between traits"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits"):
         p.to(foreign)
     with pytest.raises(TypeError, match="-point"):
         p.__neg__()

@@ -122,7 +122,7 @@ def test_bridge_rigid2():
 def test_bridge_bad_input():
     a = Coordsys(WCS, np.eye(4))
     p = Coordsys(WCS, np.eye(3), traits=Rigid2)
-    with pytest.raises(TypeError, match="cannot bridge traits"):
+    with pytest.raises(TypeError, match="cannot bridge: mismatched traits"):
         Bridge(a, p)
     with pytest.raises(TypeError, match="must be a Coordsys or WCS"):
         Bridge(a, "world")

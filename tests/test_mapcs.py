@@ -104,7 +104,7 @@ def test_locked_node_below_ancestor_ends_that_walk(tree, rng):
 def test_mapcs_bad_input(tree, rng):
     r, a1, a2, b1 = tree
     planar_cs = Coordsys(WCS, planar(rng), traits=Rigid2)
-    with pytest.raises(TypeError, match="cannot map between traits Rigid3 and Rigid2"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits Rigid3 and Rigid2"):
         mapCS(a2, planar_cs)
     with pytest.raises(TypeError, match="a must be a Coordsys or WCS"):
         mapCS("a2", b1)

@@ -108,7 +108,7 @@ class FrameTree(RuleBasedStateMachine):
         pcs, pid = (WCS, None) if to_world else self.pick(j)
         if pcs is not WCS and self.kind_of(pcs) != self.kind_of(cs):
             before = self.snapshot()
-            with pytest.raises(TypeError, match="cannot re-parent a .* under"):
+            with pytest.raises(TypeError, match="cannot re-parent: mismatched traits"):
                 cs.set_parent(pcs, keep_world=keep_world)
             self.assert_unchanged(before)
             return
