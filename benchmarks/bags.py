@@ -317,7 +317,7 @@ def bench_series(rows):
     def loop():
         cs.clear_history()
         for m, s in few:
-            cs.set_tf(m, s)
+            cs.set_tf(m, stamp=s)
     t = measure({"series": series, "loop": loop}, number=1, repeat=5)
     rows.append((f"set_tf_series, {n} sorted samples, new frame", "ninpos",
                  f"{t['series'] / n * 1e9:.1f} ns/sample", "1.00"))

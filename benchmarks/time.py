@@ -11,7 +11,7 @@ minutes; the machine is shared, so read the ratios):
   same numbers);
 * ``tf_series(leaf, WCS, stamps)`` with T = 1e5 sorted stamps on a 3-node
   path, per stamp; peer: the same look-up one stamp at a time;
-* ``cs.set_tf(tf, stamp)`` appending (increasing stamps, the default
+* ``cs.set_tf(tf, stamp=stamp)`` appending (increasing stamps, the default
   ``cache_time`` pruning as it goes), per call; peer: ``cs.tf = tf``.
 
 Each operation's implementations are timed together by the suite's one
@@ -54,7 +54,7 @@ def _chain(rng, depth, samples, span=1.0):
         cs = Coordsys(parent, np.eye(4))
         m = _rigid(rng, samples)
         for t, tf in zip(stamps, m, strict=True):
-            cs.set_tf(tf, t)
+            cs.set_tf(tf, stamp=t)
         nodes.append(cs)
         tfs.append(m)
         parent = cs
@@ -121,12 +121,12 @@ def bench_append(rows):
     m = _rigid(rng, 1)[0]
     # Increasing stamps 1 ms apart: past the 10 s window, pruning as it goes.
     stamps = (k * 1e-3 for k in itertools.count())
-    cs.set_tf(m, next(stamps))
+    cs.set_tf(m, stamp=next(stamps))
 
     def assign():
         cs.tf = m
 
-    t = measure({"append": lambda: cs.set_tf(m, next(stamps)), "assign": assign},
+    t = measure({"append": lambda: cs.set_tf(m, stamp=next(stamps)), "assign": assign},
                 repeat=REPEAT)
     rows.append(("set_tf(tf, stamp), appending", "ninpos", t["append"], 1.0))
     rows.append(("", "cs.tf = tf (no history)", t["assign"], t["assign"] / t["append"]))

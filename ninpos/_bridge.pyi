@@ -11,7 +11,8 @@ __all__ = ["Bridge"]
 class Bridge(Mapping):
     """A live mapping from ``a`` to ``b`` that follows both trees."""
 
-    def __init__(self, a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ...) -> None: ...
+    def __init__(self, a: Coordsys | WCS_t, b: Coordsys | WCS_t, *,
+                 hop_limit: int = ...) -> None: ...
     @property
     def hop_limit(self) -> int: ...
     @property

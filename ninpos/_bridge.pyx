@@ -134,7 +134,7 @@ cdef class Bridge(Mapping):
         PyMem_Free(self._path)
         self._path = NULL
 
-    def __init__(self, a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def __init__(self, a, b, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         cdef Coordsys src = as_end(a, b, "a")
         cdef Coordsys dst = as_end(b, a, "b")
         cdef long limit = as_hop_limit(hop_limit)
@@ -295,7 +295,7 @@ cdef class Bridge(Mapping):
 
     def inverse(self):
         """A ``Bridge`` from ``dst`` to ``src`` with the same hop limit."""
-        return Bridge(self.dst_handle(), self.src_handle(), self._hop_limit)
+        return Bridge(self.dst_handle(), self.src_handle(), hop_limit=self._hop_limit)
 
     def __reduce__(self):
         # A pickled bridge is its snapshot: a CoordTf of the current matrix,
@@ -304,12 +304,12 @@ cdef class Bridge(Mapping):
         return self.snapshot().__reduce__()
 
     def __copy__(self):
-        return Bridge(self.src_handle(), self.dst_handle(), self._hop_limit)
+        return Bridge(self.src_handle(), self.dst_handle(), hop_limit=self._hop_limit)
 
     def __deepcopy__(self, memo):
         # A live bridge on the cloned trees (memo-aware: cloned with them).
         return Bridge(deepcopy(self.src_handle(), memo), deepcopy(self.dst_handle(), memo),
-                      self._hop_limit)
+                      hop_limit=self._hop_limit)
 
     def __repr__(self):
         return (f"<Bridge {self.src_handle()!r} -> {self.dst_handle()!r} "

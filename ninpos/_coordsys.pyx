@@ -545,7 +545,7 @@ cdef class Coordsys:
 
     # -- traversal ---------------------------------------------------------------------
 
-    def tf_to_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None, stamp=None):
+    def tf_to_WCS(self, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, out=None, stamp=None):
         """Transform from this coordinate system to the world.
 
         Walks the tree up to the world, or to the first locked node (whose
@@ -557,8 +557,8 @@ cdef class Coordsys:
         Parameters
         ----------
         hop_limit : int, optional
-            Most hops allowed (one per node multiplied in); default
-            ``pos_offset_default_hop_limit``.
+            Most hops allowed (one per node multiplied in; keyword only);
+            default ``pos_offset_default_hop_limit``.
         out : ndarray, optional
             C-contiguous float64 array of ``tf_shape`` to write into.
         stamp : float or "latest", optional
@@ -585,11 +585,42 @@ cdef class Coordsys:
                             "tf_to_WCS", m)
         return coordsys_traits(self).tf_from_c(m, out)
 
-    def tf_from_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_from_WCS(self, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, out=None, stamp=None):
         """Transform from the world to this coordinate system:
-        ``traits.invert_tf(self.tf_to_WCS(hop_limit))``."""
+        ``traits.invert_tf(self.tf_to_WCS(hop_limit=hop_limit, stamp=stamp))``.
+
+        Parameters
+        ----------
+        hop_limit : int, optional
+            Most hops allowed (keyword only); default
+            ``pos_offset_default_hop_limit``.
+        out : ndarray, optional
+            C-contiguous float64 array of ``tf_shape`` to write into.
+        stamp : float or "latest", optional
+            The time of a stamped walk, as for ``tf_to_WCS``; None: the
+            present.
+
+        Returns
+        -------
+        ndarray
+            The traits' ``tf_data_type`` (``out`` if given).
+
+        Raises
+        ------
+        HopLimitExceededError
+            The walk needed more than ``hop_limit`` hops.
+        ExtrapolationError
+            A node on the way holds no data at ``stamp`` (``out`` untouched).
+        ValueError
+            The world pose is singular (an Affine3 tree).
+        """
         cdef double m[16]
-        coordsys_walk(self, as_hop_limit(hop_limit), m)
+        cdef long limit = as_hop_limit(hop_limit)
+        if stamp is None:
+            coordsys_walk(self, limit, m)
+        else:
+            coordsys_map_at(self, coordsys_from_node(None, self._kind), limit, stamp,
+                            "tf_from_WCS", m)
         if tf_invert(m, m, self._kind) != POS_OK:
             raise ValueError("tf_from_WCS: the world pose is singular (not invertible)")
         return coordsys_traits(self).tf_from_c(m, out)
@@ -598,7 +629,7 @@ cdef class Coordsys:
         """The origin of this coordinate system, as a ``CoordValue`` in it."""
         return _value_classes[0](self)
 
-    def origin_to(self, in_cs, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def origin_to(self, in_cs, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """The origin of this coordinate system expressed in ``in_cs``, as a raw
         quantity: ``mapCS(self, in_cs)(traits.zero())``."""
         cdef double m[16]
@@ -611,7 +642,7 @@ cdef class Coordsys:
 
     # -- locking -----------------------------------------------------------------------
 
-    def lock(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def lock(self, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """Cache ``tf_to_WCS()`` in the backend.
 
         While locked, every walk that reaches this node (its own, its
@@ -725,11 +756,11 @@ cdef class Coordsys:
 
     # -- time ------------------------------------------------------------------------
 
-    def set_tf(self, tf, stamp):
+    def set_tf(self, tf, *, stamp):
         """Record the sample ``(stamp, tf)`` of the local transform.
 
-        ``tf`` is validated like ``cs.tf = tf``; ``stamp`` is a finite number
-        of seconds.  Samples may arrive in any order; a sample at a stamp held
+        ``tf`` is validated like ``cs.tf = tf``; ``stamp`` (keyword only) is
+        a finite number of seconds.  Samples may arrive in any order; a sample at a stamp held
         already replaces it.  When ``stamp`` is the newest so far, ``cs.tf``
         becomes ``tf`` too.  Samples more than ``cache_time`` older than the
         newest are dropped when a newer one arrives, and a sample that old on
@@ -762,7 +793,7 @@ cdef class Coordsys:
     def set_tf_series(self, stamps, tfs):
         """Record the samples ``(stamps[k], tfs[k])``, ``k < T``, in one call.
 
-        The same as ``T`` calls of ``set_tf(tfs[k], stamps[k])`` in that
+        The same as ``T`` calls of ``set_tf(tfs[k], stamp=stamps[k])`` in that
         order: samples may come in any order, a later one at a stamp held
         replaces it, a sample more than ``cache_time`` older than the newest
         is not recorded, and ``cs.tf`` follows the newest.  Everything is

@@ -12,7 +12,7 @@ from ninpos.values import CoordCloud, CoordValue
 
 __all__ = ["mapCS", "CoordTf", "Mapping", "tf_series"]
 
-def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, hop_limit: int = ..., *,
+def mapCS(a: Coordsys | WCS_t, b: Coordsys | WCS_t, *, hop_limit: int = ...,
           stamp: float | Literal["latest"] | None = None,
           src_stamp: float | Literal["latest"] | None = None,
           fixed: Coordsys | WCS_t | None = None) -> CoordTf: ...

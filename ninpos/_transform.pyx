@@ -72,7 +72,7 @@ cdef object _matmul_error(object other):
                      "values or clouds, or t.tf for the matrix (np.asarray(t) also gives it)")
 
 
-def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp=None,
+def mapCS(a, b, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, stamp=None, src_stamp=None,
           fixed=None):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
@@ -87,7 +87,8 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp
     a, b : Coordsys or WCS
         Source and destination; they must share traits.
     hop_limit : int, optional
-        Most hops allowed on each side.
+        Most hops allowed on each side (keyword only, as every
+        ``hop_limit``).
     stamp : float or "latest", optional
         None (default): the present.  A time in float seconds: each node on
         the path contributes its transform at that time (``cs.tf_at``) and

@@ -375,12 +375,13 @@ class Frames(_registry.Registry):
         if fixed is None:
             self._check_connected(target, source)
             if src_stamp is None:
-                return mapCS(src, dst, limit, stamp=stamp)
-            return mapCS(src, dst, limit, stamp=stamp, src_stamp=src_stamp)  # refused there
+                return mapCS(src, dst, hop_limit=limit, stamp=stamp)
+            # refused there:
+            return mapCS(src, dst, hop_limit=limit, stamp=stamp, src_stamp=src_stamp)
         fcs = self[fixed]
         self._check_connected(fixed, source)
         self._check_connected(target, fixed)
-        return mapCS(src, dst, limit, stamp=stamp, src_stamp=src_stamp, fixed=fcs)
+        return mapCS(src, dst, hop_limit=limit, stamp=stamp, src_stamp=src_stamp, fixed=fcs)
 
     def lookup_series(self, target: str, source: str, stamps: npt.ArrayLike, *,
                       out: npt.NDArray[np.float64] | None = None,

@@ -31,6 +31,7 @@ import sysconfig
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -66,93 +67,70 @@ _EYE4 = _readonly(np.eye(4))                          # defaults, copied by Join
 _X_AXIS = _readonly(np.array([1.0, 0.0, 0.0]))
 
 
+@dataclass(frozen=True, eq=False, repr=False)
 class Joint:
-    """A URDF joint (read-only).
+    """A URDF joint (read-only: a frozen dataclass with read-only arrays).
 
-    Attributes
+    Parameters
     ----------
-    name, type : str
-        ``type`` is one of ``fixed``, ``revolute``, ``continuous``,
-        ``prismatic``, ``floating``, ``planar`` (and ``ball``, from formats
-        other than URDF).
+    name : str
+        Joint name.
+    type : str
+        One of ``fixed``, ``revolute``, ``continuous``, ``prismatic``,
+        ``floating``, ``planar`` (and ``ball``, from formats other than
+        URDF).
     parent, child : str
         Link names.
-    origin : ndarray (4, 4)
-        Pose of the joint frame in the parent link (URDF ``xyz`` and fixed-axis
-        ``rpy``: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``).
-    axis : ndarray (3,)
-        Unit axis in the joint frame (default x, as in URDF).
+    origin : array_like, shape (4, 4)
+        Pose of the joint frame in the parent link (URDF ``xyz`` and
+        fixed-axis ``rpy``: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``); kept as
+        a read-only float64 copy.
+    axis : array_like, shape (3,)
+        Unit axis in the joint frame (default x, as in URDF); a read-only
+        float64 copy.
     lower, upper : float
         Limits; ``-inf``/``inf`` when absent and for continuous joints.
     mimic : tuple or None
         ``(joint_name, multiplier, offset)``: the value is
         ``multiplier * value(joint_name) + offset``.
+
+    Notes
+    -----
+    Equality is identity (the arrays have no single truth value); pickling
+    makes the arrays read-only again.
     """
 
-    __slots__ = ("_name", "_type", "_parent", "_child", "_origin", "_axis", "_lower",
-                 "_upper", "_mimic")
+    # Slots written out rather than ``slots=True``: the class that option
+    # rebuilds breaks the frozen ``__setattr__`` for names that are not
+    # fields (a TypeError from ``super()`` instead of FrozenInstanceError,
+    # CPython 3.10-3.13).
+    __slots__ = ("name", "type", "parent", "child", "origin", "axis", "lower", "upper",
+                 "mimic")
 
-    def __init__(self, name: str, type: str, parent: str, child: str,
-                 origin: npt.NDArray[np.float64], axis: npt.NDArray[np.float64],
-                 lower: float, upper: float,
-                 mimic: tuple[str, float, float] | None) -> None:
-        self._name, self._type, self._parent, self._child = name, type, parent, child
-        self._origin = _readonly(np.array(origin, dtype=np.float64))
-        self._axis = _readonly(np.array(axis, dtype=np.float64))
-        self._lower, self._upper, self._mimic = float(lower), float(upper), mimic
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: npt.NDArray[np.float64]
+    axis: npt.NDArray[np.float64]
+    lower: float
+    upper: float
+    mimic: tuple[str, float, float] | None
 
-    @property
-    def name(self) -> str:
-        """Joint name."""
-        return self._name
-
-    @property
-    def type(self) -> str:
-        """Joint type."""
-        return self._type
-
-    @property
-    def parent(self) -> str:
-        """Parent link name."""
-        return self._parent
-
-    @property
-    def child(self) -> str:
-        """Child link name."""
-        return self._child
-
-    @property
-    def origin(self) -> npt.NDArray[np.float64]:
-        """Origin (4, 4), read-only."""
-        return self._origin
-
-    @property
-    def axis(self) -> npt.NDArray[np.float64]:
-        """Unit axis (3,), read-only."""
-        return self._axis
-
-    @property
-    def lower(self) -> float:
-        """Lower limit."""
-        return self._lower
-
-    @property
-    def upper(self) -> float:
-        """Upper limit."""
-        return self._upper
-
-    @property
-    def mimic(self) -> tuple[str, float, float] | None:
-        """``(joint, multiplier, offset)`` or None."""
-        return self._mimic
+    def __post_init__(self) -> None:
+        # Frozen: the conversions are set through object.__setattr__.
+        object.__setattr__(self, "origin", _readonly(np.array(self.origin, dtype=np.float64)))
+        object.__setattr__(self, "axis", _readonly(np.array(self.axis, dtype=np.float64)))
+        object.__setattr__(self, "lower", float(self.lower))
+        object.__setattr__(self, "upper", float(self.upper))
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (Joint, (self._name, self._type, self._parent, self._child, self._origin,
-                        self._axis, self._lower, self._upper, self._mimic))
+        return (Joint, (self.name, self.type, self.parent, self.child, self.origin,
+                        self.axis, self.lower, self.upper, self.mimic))
 
     def __repr__(self) -> str:
-        return (f"<Joint {self._name!r} {self._type} {self._parent!r} -> {self._child!r}"
-                + (f" mimic={self._mimic[0]!r}>" if self._mimic else ">"))
+        return (f"<Joint {self.name!r} {self.type} {self.parent!r} -> {self.child!r}"
+                + (f" mimic={self.mimic[0]!r}>" if self.mimic else ">"))
 
 
 class Model(Frames):

@@ -26,12 +26,14 @@ import pytest
 
 from ninpos import (
     WCS,
+    Bridge,
     Coordsys,
     CoordTf,
     CoordValue,
     HopLimitExceededError,
     Traits,
     mapCS,
+    tf_series,
     traits,
 )
 
@@ -259,14 +261,14 @@ BAD_HOPS = [
 
 def _hop_calls(t, h):
     return [
-        lambda: t.leaf.tf_to_WCS(h),
         lambda: t.leaf.tf_to_WCS(hop_limit=h),
-        lambda: t.leaf.tf_from_WCS(h),
-        lambda: t.leaf.origin_to(t.side, h),
-        lambda: mapCS(t.leaf, t.side, h),
+        lambda: t.leaf.tf_to_WCS(hop_limit=h, stamp=0.0),
+        lambda: t.leaf.tf_from_WCS(hop_limit=h),
+        lambda: t.leaf.origin_to(t.side, hop_limit=h),
+        lambda: mapCS(t.leaf, t.side, hop_limit=h),
         lambda: mapCS(t.leaf, WCS, hop_limit=h),
-        lambda: t.mid.lock(h),
-        lambda: Coordsys().tf_to_WCS(h),
+        lambda: t.mid.lock(hop_limit=h),
+        lambda: Coordsys().tf_to_WCS(hop_limit=h),
     ]
 
 
@@ -278,18 +280,32 @@ def test_bad_hop_limit(tree, h, exc, match):
     assert not tree.mid.locked
 
 
+def test_hop_limit_is_keyword_only(tree):
+    """Every call that walks takes ``hop_limit`` by keyword only (as SciPy's
+    options): a positional one raises ``TypeError`` and changes nothing."""
+    calls = [lambda: tree.leaf.tf_to_WCS(5), lambda: tree.leaf.tf_from_WCS(5),
+             lambda: tree.leaf.origin_to(tree.side, 5), lambda: tree.mid.lock(5),
+             lambda: mapCS(tree.leaf, tree.side, 5), lambda: Bridge(tree.leaf, tree.side, 5),
+             lambda: tf_series(tree.leaf, WCS, [0.0], None, 5)]
+    for call in calls:
+        with pytest.raises(TypeError, match="positional argument"):
+            call()
+    assert not tree.mid.locked
+
+
 def test_hop_limit_zero_and_exact(tree):
     assert tree.leaf.depth == 3
     for h in (0, 1, 2):
         with pytest.raises(HopLimitExceededError, match=f"hop_limit={h}"):
-            tree.leaf.tf_to_WCS(h)
+            tree.leaf.tf_to_WCS(hop_limit=h)
         with pytest.raises(HopLimitExceededError, match=f"hop_limit={h}"):
-            tree.mid.lock(h) if h < 2 else tree.leaf.lock(h)
+            tree.mid.lock(hop_limit=h) if h < 2 else tree.leaf.lock(hop_limit=h)
     assert not tree.mid.locked and not tree.leaf.locked
-    np.testing.assert_array_equal(tree.leaf.tf_to_WCS(np.int64(3)), tree.leaf.tf_to_WCS())
+    np.testing.assert_array_equal(tree.leaf.tf_to_WCS(hop_limit=np.int64(3)), tree.leaf.tf_to_WCS())
     # hop_limit 0: a WCS handle and a locked node succeed.
-    np.testing.assert_array_equal(Coordsys(traits=tree.tr).tf_to_WCS(0), tree.tr.identity())
-    np.testing.assert_array_equal(tree.side.tf_to_WCS(0), tree.side.tf_to_WCS())
+    np.testing.assert_array_equal(Coordsys(traits=tree.tr).tf_to_WCS(hop_limit=0),
+                                  tree.tr.identity())
+    np.testing.assert_array_equal(tree.side.tf_to_WCS(hop_limit=0), tree.side.tf_to_WCS())
 
 
 # -- re-parenting ---------------------------------------------------------------------

@@ -127,9 +127,9 @@ def test_bridge_bad_input():
     with pytest.raises(TypeError, match="must be a Coordsys or WCS"):
         Bridge(a, "world")
     with pytest.raises(ValueError, match="hop_limit must be >= 0"):
-        Bridge(a, WCS, -1)
+        Bridge(a, WCS, hop_limit=-1)
     with pytest.raises(TypeError):
-        Bridge(a, WCS, "many")
+        Bridge(a, WCS, hop_limit="many")
 
 
 def test_bridge_hop_limit():

@@ -212,20 +212,20 @@ def test_tf_to_wcs_read_only_out(tree):
 
 def test_hop_limit_counts_one_per_node(tree):
     a, b, c, d = tree
-    c.tf_to_WCS(3)
+    c.tf_to_WCS(hop_limit=3)
     with pytest.raises(HopLimitExceededError, match="hop_limit=2"):
-        c.tf_to_WCS(2)
-    np.testing.assert_array_equal(Coordsys().tf_to_WCS(0), np.eye(4))
+        c.tf_to_WCS(hop_limit=2)
+    np.testing.assert_array_equal(Coordsys().tf_to_WCS(hop_limit=0), np.eye(4))
     with pytest.raises(HopLimitExceededError, match="hop_limit=0"):
-        a.tf_to_WCS(0)
+        a.tf_to_WCS(hop_limit=0)
 
 
 def test_locked_node_ends_the_walk(tree, rng):
     a, b, c, d = tree
     b.lock()
-    c.tf_to_WCS(1)  # c itself, then b's cache
+    c.tf_to_WCS(hop_limit=1)  # c itself, then b's cache
     with pytest.raises(HopLimitExceededError):
-        c.tf_to_WCS(0)
+        c.tf_to_WCS(hop_limit=0)
     cached = b.tf_to_WCS()
     a.tf = rigid(rng)
     np.testing.assert_allclose(c.tf_to_WCS(), cached @ c.tf, atol=1e-12)
@@ -245,10 +245,10 @@ def test_locked_node_ends_the_walk(tree, rng):
 def test_bad_hop_limit(tree, limit, exc, match):
     for call in (tree[2].tf_to_WCS, tree[2].tf_from_WCS, tree[2].lock):
         with pytest.raises(exc, match=match):
-            call(limit)
+            call(hop_limit=limit)
     assert not tree[2].locked
     with pytest.raises(exc, match=match):
-        mapCS(tree[2], tree[3], limit)
+        mapCS(tree[2], tree[3], hop_limit=limit)
 
 
 # -- origin -------------------------------------------------------------------------
@@ -282,7 +282,7 @@ def test_lock_twice_keeps_first_cache(tree, rng):
 def test_lock_with_too_small_hop_limit_changes_nothing(tree):
     c = tree[2]
     with pytest.raises(HopLimitExceededError, match="hop_limit=1"):
-        c.lock(1)
+        c.lock(hop_limit=1)
     assert not c.locked
 
 
@@ -328,7 +328,7 @@ def test_wcs_lock_is_a_no_op():
     assert w.try_lock() is True
     assert not w.locked
     with w:
-        np.testing.assert_array_equal(w.tf_to_WCS(0), np.eye(4))
+        np.testing.assert_array_equal(w.tf_to_WCS(hop_limit=0), np.eye(4))
     w.unlock()
 
 
@@ -523,7 +523,7 @@ def test_deep_chain_builds_walks_and_frees():
     assert leaf.depth == 150_000
     with pytest.raises(HopLimitExceededError):
         leaf.tf_to_WCS()
-    np.testing.assert_array_equal(leaf.tf_to_WCS(150_000), np.eye(4))
+    np.testing.assert_array_equal(leaf.tf_to_WCS(hop_limit=150_000), np.eye(4))
     root = leaf
     while not root.parent.is_wcs:
         root = root.parent

@@ -358,7 +358,7 @@ def _stamped_chain(rng, depth=4, kind=None):
         cs = Coordsys(cs, random_tf(tr, rng))
         if d % 2 == 0:
             for t in (0.0, 2.0, 1.0, 4.0):
-                cs.set_tf(random_tf(tr, rng), t)
+                cs.set_tf(random_tf(tr, rng), stamp=t)
         nodes.append(cs)
     return nodes
 
@@ -373,8 +373,8 @@ def test_map_at_matches_stamped_mapcs(consumer):
     rng = np.random.default_rng(11)
     nodes = _stamped_chain(rng)
     other = Coordsys(nodes[1], rigid(rng))
-    other.set_tf(rigid(rng), 0.5)
-    other.set_tf(rigid(rng), 3.5)
+    other.set_tf(rigid(rng), stamp=0.5)
+    other.set_tf(rigid(rng), stamp=3.5)
     nodes[2].lock()                                 # locks play no part in a stamped walk
     for t in (0.5, 1.0, 1.7, 3.5):
         for a, b in [(nodes[-1], WCS), (nodes[-1], other), (WCS, other), (other, nodes[0])]:
@@ -439,7 +439,7 @@ def test_tf_series_while_python_records_samples(consumer):
     leaf = Coordsys(WCS, rigid(rng))
     leaf.cache_time = 1.0
     for t in np.arange(0.0, 1.0, 0.01):
-        leaf.set_tf(rigid(rng), t)
+        leaf.set_tf(rigid(rng), stamp=t)
     tfs = [rigid(rng) for _ in range(64)]
     stop = threading.Event()
     start = threading.Barrier(2)
@@ -448,7 +448,7 @@ def test_tf_series_while_python_records_samples(consumer):
         start.wait()
         t = 1.0
         while not stop.is_set():
-            leaf.set_tf(tfs[int(t * 100) % 64], t)
+            leaf.set_tf(tfs[int(t * 100) % 64], stamp=t)
             t += 0.01
     th = threading.Thread(target=writer)
     th.start()

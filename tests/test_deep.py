@@ -58,10 +58,10 @@ def test_depth_and_walk(chain):
     with pytest.raises(HopLimitExceededError, match=f"hop_limit={pos_offset_default_hop_limit}"):
         leaf.tf_to_WCS()
     with pytest.raises(HopLimitExceededError, match=f"hop_limit={DEPTH - 1}"):
-        leaf.tf_to_WCS(DEPTH - 1)
-    np.testing.assert_allclose(leaf.tf_to_WCS(200_000), want, atol=1e-9)
-    np.testing.assert_allclose(leaf.tf_to_WCS(DEPTH), want, atol=1e-9)
-    np.testing.assert_allclose(leaf.tf_from_WCS(DEPTH), np.linalg.inv(want), atol=1e-9)
+        leaf.tf_to_WCS(hop_limit=DEPTH - 1)
+    np.testing.assert_allclose(leaf.tf_to_WCS(hop_limit=200_000), want, atol=1e-9)
+    np.testing.assert_allclose(leaf.tf_to_WCS(hop_limit=DEPTH), want, atol=1e-9)
+    np.testing.assert_allclose(leaf.tf_from_WCS(hop_limit=DEPTH), np.linalg.inv(want), atol=1e-9)
     with pytest.raises(HopLimitExceededError):
         leaf.lock()
     assert not leaf.locked
@@ -73,28 +73,28 @@ def test_cycle_refused(chain):
         with pytest.raises(ValueError, match="cycle"):
             root.set_parent(leaf, keep_world=keep)
     assert root.parent == WCS and leaf.depth == DEPTH
-    np.testing.assert_allclose(leaf.tf_to_WCS(200_000), want, atol=1e-9)
+    np.testing.assert_allclose(leaf.tf_to_WCS(hop_limit=200_000), want, atol=1e-9)
 
 
 def test_copy_deepcopy_pickle(chain):
     root, leaf, want = chain
     c = Coordsys(leaf)
     assert c != leaf and c.depth == DEPTH
-    np.testing.assert_array_equal(c.tf_to_WCS(200_000), leaf.tf_to_WCS(200_000))
+    np.testing.assert_array_equal(c.tf_to_WCS(hop_limit=200_000), leaf.tf_to_WCS(hop_limit=200_000))
     d = copy.deepcopy(leaf)
     assert d != leaf and d.depth == DEPTH
-    np.testing.assert_array_equal(d.tf_to_WCS(200_000), leaf.tf_to_WCS(200_000))
+    np.testing.assert_array_equal(d.tf_to_WCS(hop_limit=200_000), leaf.tf_to_WCS(hop_limit=200_000))
     p = pickle.loads(pickle.dumps(leaf, protocol=pickle.HIGHEST_PROTOCOL))
     assert p != leaf and p.depth == DEPTH
-    np.testing.assert_array_equal(p.tf_to_WCS(200_000), leaf.tf_to_WCS(200_000))
+    np.testing.assert_array_equal(p.tf_to_WCS(hop_limit=200_000), leaf.tf_to_WCS(hop_limit=200_000))
     # The copies are independent trees: moving the original's root moves
     # neither the deep copy nor the unpickled one.
     old = root.tf
     try:
         root.tf = np.eye(4)
-        np.testing.assert_allclose(d.tf_to_WCS(200_000), want, atol=1e-9)
-        np.testing.assert_allclose(p.tf_to_WCS(200_000), want, atol=1e-9)
-        assert not np.allclose(leaf.tf_to_WCS(200_000), want, atol=1e-9)
+        np.testing.assert_allclose(d.tf_to_WCS(hop_limit=200_000), want, atol=1e-9)
+        np.testing.assert_allclose(p.tf_to_WCS(hop_limit=200_000), want, atol=1e-9)
+        assert not np.allclose(leaf.tf_to_WCS(hop_limit=200_000), want, atol=1e-9)
     finally:
         root.tf = old
 
@@ -110,14 +110,14 @@ def test_map_between_deep_leaves():
     wb = model_world(half, half + 5, w_fork)
     with pytest.raises(HopLimitExceededError, match="hop_limit=1024"):
         mapCS(a, b)
-    t = mapCS(a, b, half)          # each side counts its own hops to the fork
+    t = mapCS(a, b, hop_limit=half)          # each side counts its own hops to the fork
     np.testing.assert_allclose(t.tf, np.linalg.inv(wb) @ wa, atol=1e-9)
     with pytest.raises(HopLimitExceededError, match=f"hop_limit={half - 1}"):
-        mapCS(a, b, half - 1)
+        mapCS(a, b, hop_limit=half - 1)
     # keep_world on a deep node: recomputed through 75k nodes each way.
-    w_before = a.tf_to_WCS(DEPTH)
+    w_before = a.tf_to_WCS(hop_limit=DEPTH)
     a.set_parent(b, keep_world=True)
-    np.testing.assert_allclose(a.tf_to_WCS(DEPTH + 1), w_before, atol=1e-9)
+    np.testing.assert_allclose(a.tf_to_WCS(hop_limit=DEPTH + 1), w_before, atol=1e-9)
     assert a.depth == DEPTH + 1
 
 
@@ -150,7 +150,7 @@ FREE_SCRIPT = textwrap.dedent("""
     # 2. copies, deep copies, unpickled chains, locks on the way
     leaf = chain(n)
     c = Coordsys(leaf); d = copy.deepcopy(leaf); p = pickle.loads(pickle.dumps(leaf))
-    p.lock(n)
+    p.lock(hop_limit=n)
     del leaf, c, d, p
     # 3. a handle in the middle: its subtree is freed first, then the rest
     leaf = chain(n)

@@ -214,7 +214,7 @@ def test_poses_equal_walks_with_locks_and_after_reparenting():
         cs.unlock()
     check()
     sel = ["f3", "f1", "world", "f3"]
-    assert_pose(fr.poses(names=sel), np.stack([fr[n].tf_to_WCS(10_000) for n in sel]))
+    assert_pose(fr.poses(names=sel), np.stack([fr[n].tf_to_WCS(hop_limit=10_000) for n in sel]))
 
 
 def test_poses_arguments():

@@ -354,8 +354,8 @@ def test_stamped_poses_of_frames_under_an_unregistered_parent():
     node's history too."""
     rng = np.random.default_rng(5)
     outside = Coordsys(WCS, rigid(rng))
-    outside.set_tf(rigid(rng), 1.0)
-    outside.set_tf(rigid(rng), 3.0)
+    outside.set_tf(rigid(rng), stamp=1.0)
+    outside.set_tf(rigid(rng), stamp=3.0)
     fr = Frames()
     fr.add("a", "world", rigid(rng)).set_parent(outside)
     fr.set("b", "a", rigid(rng), stamp=1.0)

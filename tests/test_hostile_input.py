@@ -251,8 +251,8 @@ ARRAY_IDS = ["list1", "tuple1", "list2", "ndarray1", "ndarray11", "ndarray2", "e
 
 def stamped_frame():
     a = Coordsys(WCS, trans(0.0), name="a")
-    a.set_tf(trans(0.0), 0.0)
-    a.set_tf(trans(2.0), 2.0)
+    a.set_tf(trans(0.0), stamp=0.0)
+    a.set_tf(trans(2.0), stamp=2.0)
     return a
 
 
@@ -261,7 +261,7 @@ def test_an_array_where_one_stamp_is_expected_is_refused(stamp):
     a = stamped_frame()
     before = snapshot(a)
     msg = r"stamp: one stamp was expected, an array was given \((list|tuple|ndarray) "
-    calls = [lambda: a.set_tf(trans(1.0), stamp), lambda: a.tf_at(stamp),
+    calls = [lambda: a.set_tf(trans(1.0), stamp=stamp), lambda: a.tf_at(stamp),
              lambda: mapCS(a, WCS, stamp=stamp), lambda: a.point(stamp=stamp),
              lambda: a.cloud(np.zeros((1, 3)), stamp=stamp)]
     for call in calls:
@@ -293,7 +293,7 @@ def test_scalars_and_zero_d_arrays_of_real_dtype_are_one_stamp(stamp):
     np.testing.assert_array_equal(a.tf_at(stamp), trans(1.0))
     np.testing.assert_array_equal(mapCS(a, WCS, stamp=stamp).tf, trans(1.0))
     assert mapCS(a, WCS, stamp=stamp).stamp == 1.0
-    assert a.set_tf(trans(1.5), stamp)
+    assert a.set_tf(trans(1.5), stamp=stamp)
     np.testing.assert_array_equal(a.history()[0], [0.0, 1.0, 2.0])
 
 
@@ -306,7 +306,7 @@ def test_scalars_and_zero_d_arrays_of_real_dtype_are_one_stamp(stamp):
 def test_one_stamp_of_a_refused_dtype(stamp):
     a = stamped_frame()
     before = snapshot(a)
-    for call in (lambda: a.set_tf(trans(1.0), stamp), lambda: a.tf_at(stamp),
+    for call in (lambda: a.set_tf(trans(1.0), stamp=stamp), lambda: a.tf_at(stamp),
                  lambda: mapCS(a, WCS, stamp=stamp)):
         with pytest.raises(TypeError, match=r"stamp must be a real number of seconds"):
             call()
@@ -369,8 +369,8 @@ BIG = 1.5e308
 def extreme_frame(tr, tf0, tf1, t0=-BIG, t1=BIG):
     a = Coordsys(WCS, tf0, traits=tr, name="far")
     a.cache_time = float("inf")
-    a.set_tf(tf0, t0)
-    a.set_tf(tf1, t1)
+    a.set_tf(tf0, stamp=t0)
+    a.set_tf(tf1, stamp=t1)
     return a
 
 
@@ -409,7 +409,7 @@ def test_ordinary_stamps_keep_the_bits_of_the_plain_fraction():
     a = Coordsys(WCS, np.zeros(3), traits=Offset3)
     a.cache_time = float("inf")
     for s, v in zip(stamps, x, strict=True):
-        a.set_tf([v, 0.0, 0.0], s)
+        a.set_tf([v, 0.0, 0.0], stamp=s)
     ts = rng.uniform(stamps[0], stamps[-1], 200)
     got = tf_series(a, WCS, ts)[:, 0]
     k = np.searchsorted(stamps, ts, side="right") - 1
@@ -429,8 +429,8 @@ def tree_with_history():
     b = Coordsys(root, trans(100.0), name="b")
     c = Coordsys(root, trans(-5.0), name="c")
     for t in (0.0, 1.0, 2.0):
-        root.set_tf(trans(t), t)
-        b.set_tf(trans(100.0 + t), t)
+        root.set_tf(trans(t), stamp=t)
+        b.set_tf(trans(100.0 + t), stamp=t)
     return root, a, leaf, b, c
 
 
@@ -503,7 +503,7 @@ def test_history_above_a_lock_still_counts():
 
 def test_unnamed_frame_with_history_is_labelled():
     a = Coordsys(WCS, trans(0.0))
-    a.set_tf(trans(1.0), 1.0)
+    a.set_tf(trans(1.0), stamp=1.0)
     with pytest.raises(ValueError, match="frame <unnamed>"):
         mapCS(a, WCS)(a.point(stamp=1.0))
     a.clear_history()      # no samples left: a static path again
@@ -566,10 +566,10 @@ def test_chunked_maps_give_the_bits_of_row_by_row_maps(dtype, layout):
 def test_latest_disjoint_histories_named_with_an_empty_hop_first():
     upper = Coordsys(WCS, trans(0.0), name="upper")
     for t in (5.0, 6.0):
-        upper.set_tf(trans(t), t)
+        upper.set_tf(trans(t), stamp=t)
     mid = Coordsys(upper, trans(0.0), name="mid")
     for t in (0.0, 1.0):
-        mid.set_tf(trans(t), t)
+        mid.set_tf(trans(t), stamp=t)
     low = Coordsys(mid, trans(3.0), name="low")      # static: the first hop is empty
     out_of = snapshot(upper, mid, low)
     with pytest.raises(ExtrapolationError, match=r"frame 'mid' ends at 1\.0, before frame "

@@ -81,13 +81,13 @@ def test_each_side_counts_hops_to_the_ancestor():
     root = chain(50)[-1]  # a deep common ancestor: finding it is not limited
     a = chain(3, parent=root)[-1]
     b = chain(2, parent=root)[-1]
-    mapCS(a, b, 3)
+    mapCS(a, b, hop_limit=3)
     with pytest.raises(HopLimitExceededError, match="hop_limit=2"):
-        mapCS(a, b, 2)
-    mapCS(b, a, 3)
+        mapCS(a, b, hop_limit=2)
+    mapCS(b, a, hop_limit=3)
     with pytest.raises(HopLimitExceededError, match="hop_limit=2"):
-        mapCS(b, a, 2)
-    np.testing.assert_array_equal(mapCS(a, a, 0).tf, np.eye(4))
+        mapCS(b, a, hop_limit=2)
+    np.testing.assert_array_equal(mapCS(a, a, hop_limit=0).tf, np.eye(4))
 
 
 def test_locked_node_below_ancestor_ends_that_walk(tree, rng):
@@ -98,7 +98,7 @@ def test_locked_node_below_ancestor_ends_that_walk(tree, rng):
     t = mapCS(a2, b1)
     expected = np.linalg.inv(world_of(b1)) @ a1_world @ a2.tf
     np.testing.assert_allclose(t.tf, expected, atol=1e-12)
-    mapCS(a2, b1, 1)  # a2, then a1's cache: one hop on side a
+    mapCS(a2, b1, hop_limit=1)  # a2, then a1's cache: one hop on side a
 
 
 def test_mapcs_bad_input(tree, rng):
@@ -111,7 +111,7 @@ def test_mapcs_bad_input(tree, rng):
     with pytest.raises(TypeError, match="b must be a Coordsys or WCS"):
         mapCS(a2, np.eye(4))
     with pytest.raises(ValueError, match="hop_limit must be >= 0"):
-        mapCS(a2, b1, -1)
+        mapCS(a2, b1, hop_limit=-1)
     with pytest.raises(TypeError, match="made by mapCS"):
         CoordTf()
 

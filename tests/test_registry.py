@@ -155,7 +155,7 @@ def test_hop_limits_of_poses():
         fr.poses(names=["c49"], hop_limit=38)
     np.testing.assert_array_equal(fr.poses(names=["c12"], hop_limit=2), fr.poses()[[12]])
     for k in range(1, 50):
-        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, 1.0)
+        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, stamp=1.0)
     fr.poses(stamp=1.0, hop_limit=49)                   # stamped walks ignore locks
     with pytest.raises(HopLimitExceededError):
         fr.poses(stamp=1.0, hop_limit=48)
@@ -349,8 +349,8 @@ def test_poses_of_many_configurations_answer_ctrl_c(sigint):
 def test_hop_limits_of_series():
     fr = chain(1101)
     for k in (1, 1100):
-        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, 0.0)
-        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, 1.0)
+        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, stamp=0.0)
+        fr[f"c{k}"].set_tf(fr[f"c{k}"].tf, stamp=1.0)
     stamps = np.array([0.25, 0.5])
     with pytest.raises(HopLimitExceededError):          # default limit 1024
         fr.lookup_series("world", "c1100", stamps)

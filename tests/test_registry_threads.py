@@ -65,7 +65,7 @@ PRELUDE = textwrap.dedent('''
             raise SystemExit(f"str() draws {len(lines)} frames, not {len(names)}")
         for k, name in enumerate(names):
             cs = fr[name]
-            if not np.allclose(poses[k], cs.tf_to_WCS(ninpos.NO_HOP_LIMIT), atol=1e-12):
+            if not np.allclose(poses[k], cs.tf_to_WCS(hop_limit=ninpos.NO_HOP_LIMIT), atol=1e-12):
                 raise SystemExit(f"poses()[{k}] ({name}) is not its walk")
             up = fr.parent_of(name)
             if name != fr.root and up is not None and fr[up] != cs.parent:

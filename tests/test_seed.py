@@ -88,13 +88,13 @@ def test_hop_limit_exceeded_raises(rng):
     """Throws hop_limit_exceeded_error (a std::runtime_error) if the tree
     traversal exceeds hop_limit hops."""
     leaf = chain(10, rigid(rng))[-1]
-    leaf.tf_to_WCS(10)  # depth 10 needs 10 hops
+    leaf.tf_to_WCS(hop_limit=10)  # depth 10 needs 10 hops
     with pytest.raises(HopLimitExceededError, match="hop_limit=9") as info:
-        leaf.tf_to_WCS(9)
+        leaf.tf_to_WCS(hop_limit=9)
     assert isinstance(info.value, RuntimeError)
     assert info.value.hop_limit == 9
     with pytest.raises(HopLimitExceededError, match="hop_limit=9"):
-        leaf.tf_from_WCS(9)
+        leaf.tf_from_WCS(hop_limit=9)
 
 
 def test_hop_limit_guards_against_long_or_cyclic_graphs():
@@ -124,10 +124,10 @@ def test_default_hop_limit_is_the_project_constant():
 def test_tf_from_wcs_is_invert_of_tf_to_wcs(arm):
     """tf_from_WCS: Equivalent to CT::invert_tf(tf_to_WCS(hop_limit))."""
     tool = arm[2]
-    expected = tool.traits.invert_tf(tool.tf_to_WCS(3))
-    np.testing.assert_allclose(tool.tf_from_WCS(3), expected, atol=1e-15)
+    expected = tool.traits.invert_tf(tool.tf_to_WCS(hop_limit=3))
+    np.testing.assert_allclose(tool.tf_from_WCS(hop_limit=3), expected, atol=1e-15)
     with pytest.raises(HopLimitExceededError):
-        tool.tf_from_WCS(2)
+        tool.tf_from_WCS(hop_limit=2)
 
 
 # -- Linked copies ------------------------------------------------------------------
@@ -270,8 +270,8 @@ def test_lock_caches_and_skips_traversal(arm, rng):
     link.tf = rigid(rng)
     np.testing.assert_array_equal(tool.tf_to_WCS(), cached)
     # No traversal: zero hops suffice for a locked node.
-    np.testing.assert_array_equal(tool.tf_to_WCS(0), cached)
-    np.testing.assert_allclose(tool.tf_from_WCS(0), np.linalg.inv(cached), atol=1e-12)
+    np.testing.assert_array_equal(tool.tf_to_WCS(hop_limit=0), cached)
+    np.testing.assert_allclose(tool.tf_from_WCS(hop_limit=0), np.linalg.inv(cached), atol=1e-12)
 
 
 def test_lock_state_not_preserved_by_copy_assignment(arm):
@@ -327,4 +327,4 @@ def test_unlock_resumes_traversal(arm, rng):
     assert not tool.locked
     np.testing.assert_allclose(tool.tf_to_WCS(), world_of(tool), atol=1e-12)
     with pytest.raises(HopLimitExceededError):
-        tool.tf_to_WCS(0)
+        tool.tf_to_WCS(hop_limit=0)

@@ -43,7 +43,7 @@ def frame(tr, cache_time=10.0, rng=None, pre=0):
                   traits=tr)
     cs.cache_time = cache_time
     for k in range(pre):
-        cs.set_tf(random_of(tr, rng), float(k))
+        cs.set_tf(random_of(tr, rng), stamp=float(k))
     return cs
 
 
@@ -69,7 +69,7 @@ def test_set_tf_series_is_a_loop_of_set_tf(tr, order, dup, cache_time):
         b = frame(tr, cache_time, np.random.default_rng(seed), pre)
         assert same(a, b)
         got = a.set_tf_series(stamps, tfs)
-        want = sum(bool(b.set_tf(tfs[k], stamps[k])) for k in range(len(stamps)))
+        want = sum(bool(b.set_tf(tfs[k], stamp=stamps[k])) for k in range(len(stamps)))
         assert got == want
         assert same(a, b)
         s, _ = a.history()
@@ -84,11 +84,11 @@ def test_set_tf_series_appends_after_existing_samples_and_in_calls():
     for chunk in np.array_split(np.arange(90), 4):    # sorted chunks: the appending path
         a.set_tf_series(stamps[chunk], tfs[chunk])
     for k in range(90):
-        b.set_tf(tfs[k], stamps[k])
+        b.set_tf(tfs[k], stamp=stamps[k])
     assert same(a, b)
     # a chunk that starts at the newest stamp replaces it (not the appending path)
     a.set_tf_series(stamps[-1:], tfs[:1])
-    b.set_tf(tfs[0], stamps[-1])
+    b.set_tf(tfs[0], stamp=stamps[-1])
     assert same(a, b)
 
 
@@ -155,7 +155,7 @@ def test_set_tf_series_takes_integers_and_float32():
     a, b = frame(traits.Offset3), frame(traits.Offset3)
     a.set_tf_series(np.array([3, 1, 2]), np.arange(9, dtype=np.float32).reshape(3, 3))
     for k, t in enumerate([3, 1, 2]):
-        b.set_tf(np.arange(9, dtype=np.float32).reshape(3, 3)[k], t)
+        b.set_tf(np.arange(9, dtype=np.float32).reshape(3, 3)[k], stamp=t)
     assert same(a, b)
 
 

@@ -159,9 +159,9 @@ def test_history_summary():
     base = Coordsys(WCS, np.eye(4), name="base")
     cam = Coordsys(base, T.translation([0, 0, 2.0]), name="cam")
     for k in range(11):
-        cam.set_tf(T.translation([0, 0, 2.0]), 10.0 + 0.1 * k)
+        cam.set_tf(T.translation([0, 0, 2.0]), stamp=10.0 + 0.1 * k)
     one = Coordsys(base, np.eye(4), name="one")
-    one.set_tf(np.eye(4), 5.0)
+    one.set_tf(np.eye(4), stamp=5.0)
     static = Coordsys(base, np.eye(4), name="static")   # no samples: no mark
     lines = show_tree([cam, one, static]).split("\n")
     assert lines[2] == "    ├── cam [history: 11 samples from 10 s over 1 s, 10 Hz]"
@@ -175,7 +175,7 @@ def test_history_summary_of_epoch_stamps():
     """Bag stamps print as a UTC date, with the span and rate in seconds."""
     cam = Coordsys(WCS, np.eye(4), name="cam")
     for k in range(51):
-        cam.set_tf(np.eye(4), 1_700_000_000.25 + 0.02 * k)
+        cam.set_tf(np.eye(4), stamp=1_700_000_000.25 + 0.02 * k)
     line = show_tree([cam]).split("\n")[1]
     assert line == ("└── cam [history: 51 samples from 2023-11-14 22:13:20.250 UTC over "
                     "1 s, 50 Hz]"), line

@@ -291,12 +291,12 @@ def test_tf_series_equals_stamped_mapcs_on_every_path(level):
     for _ in range(4):
         cs = Coordsys(parent, rigid(rng))
         for t in np.concatenate([[0.0, 5.0], rng.uniform(0, 5, 10)]):
-            cs.set_tf(rigid(rng), t)
+            cs.set_tf(rigid(rng), stamp=t)
         nodes.append(cs)
         parent = cs
     other = Coordsys(nodes[1], rigid(rng))
-    other.set_tf(rigid(rng), 0.0)
-    other.set_tf(rigid(rng), 5.0)
+    other.set_tf(rigid(rng), stamp=0.0)
+    other.set_tf(rigid(rng), stamp=5.0)
     stamps = np.concatenate([np.sort(rng.uniform(0, 5, 150)), rng.uniform(0, 5, 70)])
     with simd("portable"):
         ref = tf_series(nodes[-1], other, stamps)

@@ -19,8 +19,8 @@ def _deep_chain(rng, depth, traits=None):
     make = affine if traits is Affine3 else rigid
     for _ in range(depth):
         cs = Coordsys(parent, make(rng), traits=traits)
-        cs.set_tf(make(rng), 0.0)
-        cs.set_tf(make(rng), 1.0)
+        cs.set_tf(make(rng), stamp=0.0)
+        cs.set_tf(make(rng), stamp=1.0)
         nodes.append(cs)
         parent = cs
     return nodes
@@ -63,9 +63,9 @@ def test_series_in_blocks_equals_stamped_mapcs(T):
     rng = np.random.default_rng(22 + T)
     nodes = _deep_chain(rng, 5)
     side = Coordsys(nodes[1], rigid(rng))
-    side.set_tf(rigid(rng), 0.0)
-    side.set_tf(rigid(rng), 1.0)
-    side.set_tf(rigid(rng), 0.5)
+    side.set_tf(rigid(rng), stamp=0.0)
+    side.set_tf(rigid(rng), stamp=1.0)
+    side.set_tf(rigid(rng), stamp=0.5)
     stamps = rng.uniform(0.0, 1.0, T)
     stamps[::3] = np.sort(stamps[::3])
     if T > 10:

@@ -233,15 +233,15 @@ def test_history_writer_under_stamped_readers():
     base = Coordsys(WCS, np.eye(4), name="base")
     arm = Coordsys(base, np.eye(4), name="arm")
     arm.cache_time = 0.05
-    arm.set_tf(_sample(0.0), 0.0)
+    arm.set_tf(_sample(0.0), stamp=0.0)
     step = 1e-3
 
     def writer(stop):
         k = 1
         while not stop.is_set():
-            arm.set_tf(_sample(k * step), k * step)
+            arm.set_tf(_sample(k * step), stamp=k * step)
             if k % 7 == 0:      # and an out-of-order one, inside the window
-                arm.set_tf(_sample((k - 2.5) * step), (k - 2.5) * step)
+                arm.set_tf(_sample((k - 2.5) * step), stamp=(k - 2.5) * step)
             k += 1
 
     def reader(stop):

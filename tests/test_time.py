@@ -67,12 +67,12 @@ def random_of(kind, rng):
 
 def test_set_tf_records_sorted_and_present_follows_newest():
     cs = Coordsys(WCS, np.eye(4), name="a")
-    assert cs.set_tf(trans(2.0), 2.0) is True
-    assert cs.set_tf(trans(1.0), 1.0) is True       # out of order
+    assert cs.set_tf(trans(2.0), stamp=2.0) is True
+    assert cs.set_tf(trans(1.0), stamp=1.0) is True       # out of order
     np.testing.assert_array_equal(cs.tf, trans(2.0))   # older: present unchanged
-    cs.set_tf(trans(3.0), 3.0)
+    cs.set_tf(trans(3.0), stamp=3.0)
     np.testing.assert_array_equal(cs.tf, trans(3.0))
-    cs.set_tf(trans(1.5), 1.5)
+    cs.set_tf(trans(1.5), stamp=1.5)
     stamps, tfs = cs.history()
     np.testing.assert_array_equal(stamps, [1.0, 1.5, 2.0, 3.0])
     np.testing.assert_array_equal(tfs[:, 0, 3], [1.0, 1.5, 2.0, 3.0])
@@ -85,13 +85,13 @@ def test_set_tf_records_sorted_and_present_follows_newest():
 
 def test_sample_at_existing_stamp_replaces_it():
     cs = Coordsys(WCS, np.eye(4))
-    cs.set_tf(trans(1.0), 1.0)
-    cs.set_tf(trans(2.0), 2.0)
-    cs.set_tf(trans(5.0), 1.0)
+    cs.set_tf(trans(1.0), stamp=1.0)
+    cs.set_tf(trans(2.0), stamp=2.0)
+    cs.set_tf(trans(5.0), stamp=1.0)
     stamps, tfs = cs.history()
     np.testing.assert_array_equal(stamps, [1.0, 2.0])
     np.testing.assert_array_equal(tfs[0], trans(5.0))
-    cs.set_tf(trans(7.0), 2.0)      # replacing the newest moves the present too
+    cs.set_tf(trans(7.0), stamp=2.0)      # replacing the newest moves the present too
     np.testing.assert_array_equal(cs.tf, trans(7.0))
     assert len(cs.history()[0]) == 2
 
@@ -99,40 +99,40 @@ def test_sample_at_existing_stamp_replaces_it():
 def test_cache_pruning_boundary():
     cs = Coordsys(WCS, np.eye(4))
     assert cs.cache_time == 10.0
-    cs.set_tf(trans(0.0), 0.5)
-    cs.set_tf(trans(1.0), 1.0)
-    cs.set_tf(trans(2.0), 10.5)     # 0.5 is exactly cache_time older: kept
+    cs.set_tf(trans(0.0), stamp=0.5)
+    cs.set_tf(trans(1.0), stamp=1.0)
+    cs.set_tf(trans(2.0), stamp=10.5)     # 0.5 is exactly cache_time older: kept
     np.testing.assert_array_equal(cs.history()[0], [0.5, 1.0, 10.5])
-    cs.set_tf(trans(3.0), 10.75)    # now 0.5 is older than newest - cache_time
+    cs.set_tf(trans(3.0), stamp=10.75)    # now 0.5 is older than newest - cache_time
     np.testing.assert_array_equal(cs.history()[0], [1.0, 10.5, 10.75])
     # older than newest - cache_time on arrival: not recorded, nothing changes
     before = cs.history()
-    assert cs.set_tf(trans(9.0), 0.5) is False
+    assert cs.set_tf(trans(9.0), stamp=0.5) is False
     np.testing.assert_array_equal(cs.history()[0], before[0])
     np.testing.assert_array_equal(cs.tf, trans(3.0))
     # exactly cache_time older on arrival: recorded
-    assert cs.set_tf(trans(9.0), 0.75) is True
+    assert cs.set_tf(trans(9.0), stamp=0.75) is True
 
 
 def test_cache_time_zero_and_inf():
     cs = Coordsys(WCS, np.eye(4))
     cs.cache_time = 0.0
     for t in (1.0, 2.0, 3.0):
-        cs.set_tf(trans(t), t)
+        cs.set_tf(trans(t), stamp=t)
     np.testing.assert_array_equal(cs.history()[0], [3.0])
-    assert cs.set_tf(trans(2.5), 2.5) is False
+    assert cs.set_tf(trans(2.5), stamp=2.5) is False
     cs.cache_time = float("inf")
     for t in range(100):
-        cs.set_tf(trans(t), float(t) + 10.0)
+        cs.set_tf(trans(t), stamp=float(t) + 10.0)
     assert len(cs.history()[0]) == 101
-    cs.set_tf(trans(0.0), -1e9)
+    cs.set_tf(trans(0.0), stamp=-1e9)
     assert cs.history()[0][0] == -1e9
 
 
 def test_cache_time_set_prunes_and_bad_values():
     cs = Coordsys(WCS, np.eye(4))
     for t in range(10):
-        cs.set_tf(trans(t), float(t))
+        cs.set_tf(trans(t), stamp=float(t))
     cs.cache_time = 2.0
     np.testing.assert_array_equal(cs.history()[0], [7.0, 8.0, 9.0])
     for bad in (float("nan"), -1.0):
@@ -149,7 +149,7 @@ def test_many_appends_with_pruning_keep_the_window():
     cs = Coordsys(WCS, np.eye(4))
     cs.cache_time = 1.0
     for k in range(5000):
-        cs.set_tf(trans(k), k * 0.01)
+        cs.set_tf(trans(k), stamp=k * 0.01)
     stamps, tfs = cs.history()
     np.testing.assert_allclose(stamps, np.arange(4899, 5000) * 0.01)
     np.testing.assert_array_equal(tfs[:, 0, 3], np.arange(4899, 5000))
@@ -158,9 +158,9 @@ def test_many_appends_with_pruning_keep_the_window():
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
 def test_bad_stamps_raise_and_change_nothing(bad):
     cs = Coordsys(WCS, trans(1.0))
-    cs.set_tf(trans(2.0), 2.0)
+    cs.set_tf(trans(2.0), stamp=2.0)
     with pytest.raises(ValueError, match="finite"):
-        cs.set_tf(trans(3.0), bad)
+        cs.set_tf(trans(3.0), stamp=bad)
     with pytest.raises(ValueError, match="finite"):
         cs.tf_at(bad)
     with pytest.raises(ValueError, match="finite"):
@@ -174,14 +174,14 @@ def test_bad_tf_or_stamp_type_changes_nothing():
     bad = trans(1.0)
     bad[0, 0] = 2.0
     with pytest.raises(ValueError):
-        cs.set_tf(bad, 1.0)
+        cs.set_tf(bad, stamp=1.0)
     with pytest.raises(TypeError):
-        cs.set_tf(trans(1.0), "1.0")
+        cs.set_tf(trans(1.0), stamp="1.0")
     with pytest.raises(TypeError):
-        cs.set_tf(trans(1.0), True)
+        cs.set_tf(trans(1.0), stamp=True)
     assert len(cs.history()[0]) == 0
     with pytest.raises(ValueError, match="WCS"):
-        WCS.set_tf(np.eye(4), 1.0)
+        WCS.set_tf(np.eye(4), stamp=1.0)
     with pytest.raises(ValueError, match="latest"):
         mapCS(cs, WCS, stamp="now")
 
@@ -189,7 +189,7 @@ def test_bad_tf_or_stamp_type_changes_nothing():
 def test_clear_history_keeps_tf_and_cache_time():
     cs = Coordsys(WCS, np.eye(4))
     cs.cache_time = 3.0
-    cs.set_tf(trans(1.0), 1.0)
+    cs.set_tf(trans(1.0), stamp=1.0)
     cs.clear_history()
     assert len(cs.history()[0]) == 0
     np.testing.assert_array_equal(cs.tf, trans(1.0))
@@ -203,7 +203,7 @@ def test_history_shape_per_traits(tr):
     cs = Coordsys(WCS, random_of(tr.name, rng), traits=tr)
     tfs = [random_of(tr.name, rng) for _ in range(3)]
     for k, tf in enumerate(tfs):
-        cs.set_tf(tf, float(k))
+        cs.set_tf(tf, stamp=float(k))
     stamps, got = cs.history()
     assert got.shape == (3,) + tr.tf_shape
     np.testing.assert_array_equal(got, np.array(tfs))
@@ -215,8 +215,8 @@ def test_pickle_deepcopy_and_copy_keep_histories():
     root.cache_time = float("inf")
     leaf.cache_time = 4.0
     for t in range(5):
-        root.set_tf(trans(t), float(t))
-        leaf.set_tf(trans(0.0, t), float(t) + 0.5)
+        root.set_tf(trans(t), stamp=float(t))
+        leaf.set_tf(trans(0.0, t), stamp=float(t) + 0.5)
     for clone in (pickle.loads(pickle.dumps(leaf)), copy.deepcopy(leaf)):
         assert clone.cache_time == 4.0 and clone.parent.cache_time == float("inf")
         for a, b in ((clone, leaf), (clone.parent, root)):
@@ -224,7 +224,7 @@ def test_pickle_deepcopy_and_copy_keep_histories():
             np.testing.assert_array_equal(a.history()[1], b.history()[1])
         np.testing.assert_array_equal(mapCS(clone, WCS, stamp=2.25).tf,
                                       mapCS(leaf, WCS, stamp=2.25).tf)
-        clone.set_tf(trans(9.0), 9.0)       # independent of the original
+        clone.set_tf(trans(9.0), stamp=9.0)       # independent of the original
         assert leaf.history()[0][-1] == 4.5
     np.testing.assert_array_equal(copy.copy(leaf).history()[0], leaf.history()[0])
 
@@ -248,7 +248,7 @@ def test_long_chain_with_histories_frees_iteratively():
     for k in range(100_000):
         parent = Coordsys(parent, np.eye(4))
         if k % 1000 == 0:
-            parent.set_tf(trans(1.0), 1.0)
+            parent.set_tf(trans(1.0), stamp=1.0)
     del parent      # must not overflow the C stack
 
 
@@ -262,7 +262,7 @@ def test_tf_at_matches_reference_interpolation(tr):
     stamps = np.sort(rng.uniform(0.0, 5.0, size=8))
     tfs = np.array([random_of(tr.name, rng) for _ in stamps])
     for t, tf in zip(stamps, tfs, strict=True):
-        cs.set_tf(tf, t)
+        cs.set_tf(tf, stamp=t)
     for t in np.concatenate([stamps, rng.uniform(stamps[0], stamps[-1], size=50)]):
         np.testing.assert_allclose(cs.tf_at(t), ref_interp(tr.name, stamps, tfs, t),
                                    rtol=0, atol=1e-12)
@@ -277,8 +277,8 @@ def test_slerp_takes_the_shorter_path():
     a[:3, :3] = Rotation.from_euler("z", 170, degrees=True).as_matrix()
     b[:3, :3] = Rotation.from_euler("z", -170, degrees=True).as_matrix()
     cs = Coordsys(WCS, np.eye(4))
-    cs.set_tf(a, 0.0)
-    cs.set_tf(b, 1.0)
+    cs.set_tf(a, stamp=0.0)
+    cs.set_tf(b, stamp=1.0)
     mid = Rotation.from_matrix(cs.tf_at(0.5)[:3, :3])
     assert abs(abs(mid.as_euler("xyz", degrees=True)[2]) - 180.0) < 1e-9
     # whatever sign the quaternions come in, the path is the short one
@@ -295,15 +295,15 @@ def test_rigid2_takes_the_shorter_angle():
         return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0],
                          [0.0, 0.0, 1.0]])
     cs = Coordsys(WCS, np.eye(3), traits=traits.Rigid2)
-    cs.set_tf(rot2(170.0), 0.0)
-    cs.set_tf(rot2(-170.0), 1.0)
+    cs.set_tf(rot2(170.0), stamp=0.0)
+    cs.set_tf(rot2(-170.0), stamp=1.0)
     np.testing.assert_allclose(cs.tf_at(0.5), rot2(180.0), atol=1e-12)
     np.testing.assert_allclose(cs.tf_at(0.25), rot2(175.0), atol=1e-12)
 
 
 def test_tf_at_extrapolation_names_frame_stamp_and_range():
     cs = Coordsys(WCS, np.eye(4), name="arm")
-    cs.set_tf(trans(1.0), 1.0)
+    cs.set_tf(trans(1.0), stamp=1.0)
     np.testing.assert_array_equal(cs.tf_at(1.0), trans(1.0))   # a single sample
     with pytest.raises(ExtrapolationError) as info:
         cs.tf_at(1.5)
@@ -312,7 +312,7 @@ def test_tf_at_extrapolation_names_frame_stamp_and_range():
     assert "'arm'" in msg and "1.5" in msg and "1.0" in msg
     assert (info.value.frame, info.value.stamp) == ("arm", 1.5)
     assert (info.value.oldest, info.value.newest) == (1.0, 1.0)
-    cs.set_tf(trans(3.0), 3.0)
+    cs.set_tf(trans(3.0), stamp=3.0)
     for t in (0.999, 3.001):
         with pytest.raises(ExtrapolationError, match="from 1.0 to 3.0"):
             cs.tf_at(t)
@@ -341,7 +341,7 @@ def make_tree(rng, samples=20, locked=True):
     static = Coordsys(e, rigid(rng), name="static")
     for cs in (a, b, c, d, e):
         for t in np.concatenate([[0.0, 10.0], rng.uniform(0, 10, size=samples - 2)]):
-            cs.set_tf(rigid(rng), t)
+            cs.set_tf(rigid(rng), stamp=t)
     if locked:
         b.lock()
         e.lock()
@@ -379,8 +379,8 @@ def test_stamped_walk_extrapolation_and_out_untouched():
     rng = np.random.default_rng(4)
     a, b, c, d, e, static = make_tree(rng, locked=False)
     out = np.full((4, 4), 7.0)
-    c.set_tf(rigid(rng), 11.0)
-    b.set_tf(rigid(rng), 11.0)       # only 'a' on the way lacks 10.5
+    c.set_tf(rigid(rng), stamp=11.0)
+    b.set_tf(rigid(rng), stamp=11.0)       # only 'a' on the way lacks 10.5
     with pytest.raises(ExtrapolationError, match="'a'") as info:
         c.tf_to_WCS(out=out, stamp=10.5)
     assert info.value.frame == "a" and info.value.newest == 10.0
@@ -397,9 +397,9 @@ def test_latest_is_newest_common_time():
     b = Coordsys(a, np.eye(4), name="b")
     s = Coordsys(b, trans(0.5), name="static")
     for t in (1.0, 2.0, 3.0, 4.0):
-        a.set_tf(trans(t), t)
+        a.set_tf(trans(t), stamp=t)
     for t in (0.0, 1.5, 2.5):
-        b.set_tf(trans(0.0, t), t)
+        b.set_tf(trans(0.0, t), stamp=t)
     got = mapCS(s, WCS, stamp="latest")
     assert got.stamp == 2.5            # min of the newest stamps (tf2's time 0)
     np.testing.assert_allclose(got.tf, mapCS(s, WCS, stamp=2.5).tf)
@@ -412,7 +412,7 @@ def test_latest_is_newest_common_time():
     np.testing.assert_array_equal(t.tf, trans(3.0))
     # no shared time
     b.clear_history()
-    b.set_tf(trans(0.0), 9.0)
+    b.set_tf(trans(0.0), stamp=9.0)
     with pytest.raises(ExtrapolationError, match="share no time"):
         mapCS(s, WCS, stamp="latest")
 
@@ -445,8 +445,8 @@ def test_stamped_walk_other_traits():
         a = Coordsys(WCS, random_of(tr.name, rng), traits=tr)
         b = Coordsys(a, random_of(tr.name, rng), traits=tr)
         for t in (0.0, 1.0, 2.0):
-            a.set_tf(random_of(tr.name, rng), t)
-            b.set_tf(random_of(tr.name, rng), t + 0.5)
+            a.set_tf(random_of(tr.name, rng), stamp=t)
+            b.set_tf(random_of(tr.name, rng), stamp=t + 0.5)
         got = mapCS(b, WCS, stamp=1.25).tf
         want = tr.compose(a.tf_at(1.25), b.tf_at(1.25))
         np.testing.assert_allclose(got, want, atol=1e-9)
@@ -472,8 +472,8 @@ def test_tf_series_equals_a_loop_of_stamped_mapcs():
 
 def test_tf_series_bad_stamps_and_out():
     a = Coordsys(WCS, np.eye(4))
-    a.set_tf(trans(0.0), 0.0)
-    a.set_tf(trans(1.0), 1.0)
+    a.set_tf(trans(0.0), stamp=0.0)
+    a.set_tf(trans(1.0), stamp=1.0)
     for bad in ([[0.5]], [0.5, float("nan")], [float("inf")], 0.5):
         with pytest.raises(ValueError, match="stamps"):
             tf_series(a, WCS, bad)
@@ -488,8 +488,8 @@ def test_tf_series_bad_stamps_and_out():
 
 def test_tf_series_extrapolation_leaves_out_untouched():
     a = Coordsys(WCS, np.eye(4), name="a")
-    a.set_tf(trans(0.0), 0.0)
-    a.set_tf(trans(1.0), 1.0)
+    a.set_tf(trans(0.0), stamp=0.0)
+    a.set_tf(trans(1.0), stamp=1.0)
     out = np.full((3, 4, 4), 7.0)
     with pytest.raises(ExtrapolationError, match="'a'") as info:
         tf_series(a, WCS, [0.5, 2.0, 0.2], out=out)
@@ -502,7 +502,7 @@ def test_tf_series_other_traits_shapes():
     for tr in (traits.Rigid2, traits.Offset3, traits.Affine3):
         a = Coordsys(WCS, random_of(tr.name, rng), traits=tr)
         for t in range(4):
-            a.set_tf(random_of(tr.name, rng), float(t))
+            a.set_tf(random_of(tr.name, rng), stamp=float(t))
         stamps = [0.5, 2.75, 3.0]
         got = tf_series(a, WCS, stamps)
         assert got.shape == (3,) + tr.tf_shape
@@ -519,7 +519,7 @@ def test_tf_series_other_traits_shapes():
 def test_stamped_values_map_at_their_stamp_and_keep_it():
     a = Coordsys(WCS, np.eye(4), name="a")
     for t in (0.0, 1.0, 2.0):
-        a.set_tf(trans(t), t)
+        a.set_tf(trans(t), stamp=t)
     p = a.point([0.0, 1.0, 0.0], stamp=1.5)
     assert p.stamp == 1.5
     w = p.to(WCS)
@@ -545,7 +545,7 @@ def test_stamped_values_map_at_their_stamp_and_keep_it():
 def test_stamped_values_refuse_to_mix_and_to_mismatched_transforms():
     a = Coordsys(WCS, np.eye(4), name="a")
     for t in (0.0, 1.0, 2.0):
-        a.set_tf(trans(t), t)
+        a.set_tf(trans(t), stamp=t)
     p = a.point([1.0, 0.0, 0.0], stamp=1.0)
     q = WCS.point([0.0, 0.0, 0.0], stamp=2.0)
     with pytest.raises(ValueError, match="stamped"):
@@ -588,7 +588,7 @@ def test_rotations_agree_with_pytransform3d_temporal_manager():
     b = Coordsys(a, np.eye(4))
     for cs, m in zip((a, b), tfs, strict=True):
         for t, tf in zip(stamps, m, strict=True):
-            cs.set_tf(tf, t)
+            cs.set_tf(tf, stamp=t)
     tm.add_transform("a", "world", tm_mod.NumpyTimeseriesTransform(
         stamps, trajectories.pqs_from_transforms(tfs[0])))
     tm.add_transform("b", "a", tm_mod.NumpyTimeseriesTransform(

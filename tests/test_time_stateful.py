@@ -107,7 +107,7 @@ class TimeTree(RuleBasedStateMachine):
     @rule(k=nodes, t=stamps, seed=seeds)
     def set_tf(self, k, t, seed):
         tf = rigid(seed)
-        assert self.cs[k].set_tf(tf, t) == self.model[k].record(t, tf)
+        assert self.cs[k].set_tf(tf, stamp=t) == self.model[k].record(t, tf)
 
     @rule(k=nodes, ts=st.lists(stamps, min_size=2, max_size=5), seed=seeds)
     def set_tf_burst(self, k, ts, seed):
