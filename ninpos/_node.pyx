@@ -480,7 +480,7 @@ cdef bytes _tf_bytes(const double* m):
     return (<const char*>m)[:16 * sizeof(double)]
 
 
-def _restore_node(int kind, bytes local, name, cache, hist=None):
+def _restore_node(int kind, bytes local, name, cache, hist):
     if kind < 0 or kind > 3 or len(local) != 16 * sizeof(double):
         raise ValueError("corrupt pickled ninpos node")
     if name is not None and not isinstance(name, str):

@@ -676,7 +676,7 @@ def _standin(Coordsys cs):
     return (cs.name, cs.tf_to_WCS(hop_limit=POS_NO_HOP_LIMIT))
 
 
-def _restore_coordtf(int kind, tf, src, dst, stamp=None, src_stamp=None):
+def _restore_coordtf(int kind, tf, src, dst, stamp, src_stamp):
     """Unpickle a snapshot: its matrix, its stamps, and detached ends.
 
     Each end comes back as a new coordinate system directly under the world,

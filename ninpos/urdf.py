@@ -544,7 +544,7 @@ class Model(Frames):
 
 
 def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
-                   q: npt.NDArray[np.float64], floating_base: bool = False) -> Model:
+                   q: npt.NDArray[np.float64], floating_base: bool) -> Model:
     m = Model.__new__(Model)
     m._restore(state)
     m._robot_name = name

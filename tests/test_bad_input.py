@@ -513,11 +513,11 @@ def test_corrupt_pickles_raise():
     with pytest.raises(TypeError):
         _restore_handle(Coordsys, 0, ["not a node"])
     with pytest.raises(ValueError, match="corrupt pickled ninpos node"):
-        _restore_node(0, b"short", None, None)
+        _restore_node(0, b"short", None, None, None)
     with pytest.raises(ValueError, match="bad lock cache"):
-        _restore_node(0, node_args[1], None, b"x")
+        _restore_node(0, node_args[1], None, b"x", None)
     with pytest.raises(TypeError, match="name is not a str"):
-        _restore_node(0, node_args[1], 5, None)
+        _restore_node(0, node_args[1], 5, None, None)
 
 
 def test_with_nesting_limit_is_an_error_not_a_corruption(tree):

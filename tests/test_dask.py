@@ -229,9 +229,9 @@ def test_corrupt_pickled_coordtf_raises():
 
     for kind in (-1, 4, 99):
         with pytest.raises(ValueError, match="corrupt pickled ninpos CoordTf"):
-            _restore_coordtf(kind, np.eye(4), None, None)
+            _restore_coordtf(kind, np.eye(4), None, None, None, None)
     with pytest.raises(ValueError):
-        _restore_coordtf(0, np.eye(3), None, None)
+        _restore_coordtf(0, np.eye(3), None, None, None, None)
 
 
 def test_threaded_scheduler_on_a_bigger_cloud(frames):
