@@ -247,6 +247,7 @@ def to_ros(tf, *, parent=None, child=None, stamp=None):
     Parameters
     ----------
     tf : array_like, shape (4, 4), or a Rigid3 CoordTf or Bridge
+        A rigid transform (a mapping gives its current matrix).
     parent, child : str, optional
         ``header.frame_id`` and ``child_frame_id`` (default ``""``).
     stamp : float, optional
@@ -334,8 +335,24 @@ def ros_stamp(sec, nanosec):
     a quarter of epoch-time stamps).  A stamp converted with it hits samples
     read from a bag exactly.
 
-    Raises ``TypeError`` for a value that is not an integer and
-    ``ValueError`` for ``nanosec`` outside ``[0, 1e9)``.
+    Parameters
+    ----------
+    sec : int
+        Whole seconds.
+    nanosec : int
+        Nanoseconds, in ``[0, 1e9)``.
+
+    Returns
+    -------
+    float
+        The stamp in float seconds.
+
+    Raises
+    ------
+    TypeError
+        A value that is not an integer.
+    ValueError
+        ``nanosec`` outside ``[0, 1e9)``.
 
     Examples
     --------

@@ -170,44 +170,131 @@ class Frames(_registry.Registry):
         return self._reg_get(name)
 
     def name_of(self, cs: Coordsys | WCS_t) -> str:
-        """The name under which ``cs`` (or a handle linked to it) is registered."""
+        """The name under which ``cs`` (or a handle linked to it) is registered.
+
+        Parameters
+        ----------
+        cs : Coordsys or WCS
+            A handle on a frame of this registry.
+
+        Returns
+        -------
+        str
+            The frame's name.
+
+        Raises
+        ------
+        KeyError
+            ``cs`` is not a frame of this registry.
+        """
         name = self._reg_name_of(cs)
         if name is None:
             raise KeyError(f"{cs!r} is not a frame of this registry")
         return name
 
     def parent_of(self, name: str) -> str | None:
-        """Name of the parent frame; None for the root (or a frame whose
-        parent is not registered)."""
+        """Name of the parent frame of ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A frame name.
+
+        Returns
+        -------
+        str or None
+            The parent's name; None for the root (or a frame whose parent is
+            not registered).
+
+        Raises
+        ------
+        KeyError
+            An unknown frame.
+        """
         return self._reg_parent_of(name)
 
     def children_of(self, name: str) -> list[str]:
-        """Names of the frames whose parent is ``name``, in ``iter`` order."""
+        """List the frames whose parent is ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A frame name.
+
+        Returns
+        -------
+        list of str
+            The children, in ``iter`` order (a new list).
+
+        Raises
+        ------
+        KeyError
+            An unknown frame.
+        """
         return self._reg_children_of(name)
 
     def is_connected(self, name: str) -> bool:
-        """False for a frame made by ``set`` as an unknown parent, until it is
-        itself ``set`` or ``add``-ed."""
+        """Whether ``name`` was set or added, not only named as a parent.
+
+        Parameters
+        ----------
+        name : str
+            A frame name.
+
+        Returns
+        -------
+        bool
+            False for a frame made by ``set`` as an unknown parent, until it
+            is itself ``set`` or ``add``-ed; True otherwise.
+
+        Raises
+        ------
+        KeyError
+            An unknown frame.
+        """
         return self._reg_is_connected(name)
 
     # -- changes ------------------------------------------------------------------------
 
     def add(self, name: str, parent: str, tf: Any = None) -> Coordsys:
-        """A new frame ``name`` under the frame ``parent`` with local transform
-        ``tf`` (identity when None); returns its ``Coordsys``.
+        """Add a new frame ``name`` under the frame ``parent``.
 
         A name already registered raises ``ValueError``, unless it is an
         unconnected frame (made by ``set``), which this connects: it is moved
-        under ``parent`` with ``tf``.  An unknown parent raises ``KeyError``.
+        under ``parent`` with ``tf``.
+
+        Parameters
+        ----------
+        name : str
+            The new frame's name.
+        parent : str
+            A registered frame.
+        tf : array_like, optional
+            The local transform, of the registry's traits; None: the
+            identity.
+
+        Returns
+        -------
+        Coordsys
+            The new frame.
+
+        Raises
+        ------
+        KeyError
+            An unknown ``parent``.
+        ValueError
+            ``name`` is registered already (and connected), or a bad ``tf``.
+        TypeError
+            A name that is not a str, or a non-numeric ``tf``.
         """
         if type(name) is not str or type(parent) is not str:
             name, parent = _check_name(name), _check_name(parent, "parent")
         return self._reg_add(name, parent, tf, self._cache_time)
 
     def set(self, child: str, parent: str, tf: Any, *, stamp: float | None = None) -> Coordsys:
-        """tf2's ``setTransform``: the frame ``child`` becomes ``parent``'s
-        child with local transform ``tf``, in one step; returns its
-        ``Coordsys``.
+        """Set the frame ``child`` under ``parent`` with local transform ``tf``.
+
+        tf2's ``setTransform``, in one step: ``child`` is created if new.
 
         Parameters
         ----------
@@ -228,6 +315,7 @@ class Frames(_registry.Registry):
         Returns
         -------
         Coordsys
+            The frame ``child``.
 
         Raises
         ------
@@ -253,16 +341,31 @@ class Frames(_registry.Registry):
         return self._root
 
     def set_msg(self, msg: Any, *, static: bool = False) -> Coordsys:
-        """``set`` from a ROS ``geometry_msgs/TransformStamped``: an object or
-        mapping with ``header.frame_id`` (the parent), ``child_frame_id``,
-        ``header.stamp`` (``sec`` or ROS 1 ``secs``, ``nanosec`` or ``nsecs``)
-        and ``transform``.
+        """Set a frame from a ROS ``geometry_msgs/TransformStamped``.
 
         It is ``set(child, parent, transforms.from_ros(msg),
         stamp=ninpos.io.ros_stamp(sec, nanosec))``, without a stamp when
-        ``static`` (a ``/tf_static`` message).  A leading ``/`` is stripped
-        from the frame ids (ROS 1 style).  A missing or bad field raises
-        ``ValueError`` naming it, and nothing changes.
+        ``static``.  A leading ``/`` is stripped from the frame ids (ROS 1
+        style).
+
+        Parameters
+        ----------
+        msg : object or mapping
+            With ``header.frame_id`` (the parent), ``child_frame_id``,
+            ``header.stamp`` (``sec`` or ROS 1 ``secs``, ``nanosec`` or
+            ``nsecs``) and ``transform``.
+        static : bool, optional
+            A ``/tf_static`` message: the transform is set without a stamp.
+
+        Returns
+        -------
+        Coordsys
+            The frame ``child_frame_id``.
+
+        Raises
+        ------
+        ValueError
+            A missing or bad field, named; nothing changes.
         """
         child, parent, tf, stamp = tf_stamped(msg, static)   # the rules of ninpos._ros
         if child == parent:                 # (frame ids are plain str: set's checks, short)
@@ -283,9 +386,11 @@ class Frames(_registry.Registry):
         Parameters
         ----------
         child, parent : str
+            Frame names.
         stamps : array_like, shape (T,)
             Finite float seconds, any order.
         tfs : array_like, shape (T,) + traits.tf_shape
+            The local transforms, each as ``set`` takes ``tf``.
 
         Returns
         -------
@@ -325,9 +430,22 @@ class Frames(_registry.Registry):
             cs.clear_history()
 
     def remove(self, name: str) -> None:
-        """Remove the frame ``name``, which must have no children
-        (``ValueError`` otherwise, and for the root).  Handles on it stay
-        valid.  O(1)."""
+        """Remove the frame ``name``, which must have no children.
+
+        Handles on it stay valid.  O(1).
+
+        Parameters
+        ----------
+        name : str
+            A registered frame.
+
+        Raises
+        ------
+        KeyError
+            An unknown frame.
+        ValueError
+            The frame has children, or is the root.
+        """
         self._reg_remove(name)
 
     # -- queries ------------------------------------------------------------------------
@@ -335,9 +453,10 @@ class Frames(_registry.Registry):
     def lookup(self, target: str, source: str, *, stamp: float | Literal["latest"] | None = None,
                src_stamp: float | None = None, fixed: str | None = None,
                hop_limit: int | None = None) -> CoordTf:
-        """``mapCS(fr[source], fr[target], stamp=stamp)``: the transform from
-        ``source`` to ``target`` (tf2's ``lookupTransform(target, source,
-        time)`` order).
+        """Look up the transform from ``source`` to ``target``.
+
+        ``mapCS(fr[source], fr[target], stamp=stamp)``, in tf2's
+        ``lookupTransform(target, source, time)`` order.
 
         Parameters
         ----------
@@ -350,6 +469,8 @@ class Frames(_registry.Registry):
             With ``fixed`` (a frame name), tf2's time travel: ``source`` at
             ``src_stamp``, through ``fixed``, to ``target`` at ``stamp``.
         fixed : str, optional
+            The frame that does not move between ``src_stamp`` and
+            ``stamp`` (given with ``src_stamp``).
         hop_limit : int, optional
             Hops allowed to each walk (default
             ``ninpos.pos_offset_default_hop_limit``).
@@ -357,6 +478,7 @@ class Frames(_registry.Registry):
         Returns
         -------
         CoordTf
+            Maps coordinates in ``source`` to coordinates in ``target``.
 
         Raises
         ------
@@ -393,6 +515,7 @@ class Frames(_registry.Registry):
         Parameters
         ----------
         target, source : str
+            Frame names.
         stamps : array_like, shape (T,)
             Finite float seconds, any order.
         out : ndarray, optional
@@ -444,6 +567,7 @@ class Frames(_registry.Registry):
         Parameters
         ----------
         target, source : str
+            Frame names.
         stamps : array_like, shape (T,)
             Finite float seconds, any order, within the data of the path.
         dt : float, optional
@@ -492,11 +616,34 @@ class Frames(_registry.Registry):
     def lookup_twist(self, target: str, source: str, *, stamp: float,
                      dt: float = 0.01) -> tuple[npt.NDArray[np.float64],
                                                 npt.NDArray[np.float64]]:
-        """The velocity ``(v, w)`` of ``source`` in ``target`` at ``stamp``:
+        """Velocity ``(v, w)`` of ``source`` in ``target`` at ``stamp``.
+
         ``twist_series(target, source, [stamp], dt=dt)`` split into the
-        linear velocity ``v`` and the angular velocity ``w`` (``(3,)`` each,
-        in ``target``'s axes); the same rules and errors (a ``stamp`` that
-        is not a finite number: ``TypeError`` or ``ValueError``)."""
+        linear and the angular velocity, with the same rules and errors.
+
+        Parameters
+        ----------
+        target, source : str
+            Frame names.
+        stamp : float
+            Seconds (keyword only).
+        dt : float, optional
+            The step of the finite difference, as in ``twist_series``.
+
+        Returns
+        -------
+        v : ndarray
+            Linear velocity ``(3,)``, in ``target``'s axes.
+        w : ndarray
+            Angular velocity ``(3,)``, in ``target``'s axes.
+
+        Raises
+        ------
+        TypeError
+            A ``stamp`` that is not one number.
+        ValueError
+            A NaN or infinite ``stamp``, or a bad ``dt``.
+        """
         t = _check_stamp(stamp)
         tw = self.twist_series(target, source, [t], dt=dt)[0]
         return tw[:3].copy(), tw[3:].copy()
@@ -504,12 +651,30 @@ class Frames(_registry.Registry):
     def can_lookup(self, target: str, source: str, *,
                    stamp: float | Literal["latest"] | None = None,
                    hop_limit: int | None = None) -> bool:
-        """True when ``lookup(target, source, stamp=stamp,
-        hop_limit=hop_limit)`` would succeed (tf2's ``canTransform``).
+        """Whether ``lookup(target, source, ...)`` would succeed.
 
-        It never raises a ``LookupError``: an unknown name, an unconnected
-        path, a walk beyond the hop limit or an extrapolation give False.  A
-        NaN or infinite ``stamp`` still raises ``ValueError``.
+        tf2's ``canTransform``.  It never raises a ``LookupError``: an
+        unknown name, an unconnected path, a walk beyond the hop limit or an
+        extrapolation give False.
+
+        Parameters
+        ----------
+        target, source : str
+            Frame names.
+        stamp : float or "latest", optional
+            As for ``lookup``.
+        hop_limit : int, optional
+            As for ``lookup``.
+
+        Returns
+        -------
+        bool
+            True when the look-up would succeed.
+
+        Raises
+        ------
+        ValueError
+            A NaN or infinite ``stamp``.
         """
         from ninpos.errors import HopLimitExceededError
 
@@ -530,8 +695,7 @@ class Frames(_registry.Registry):
               out: npt.NDArray[np.float64] | None = None,
               stamp: float | Literal["latest"] | None = None,
               hop_limit: int | None = None) -> npt.NDArray[np.float64]:
-        """World poses of the frames ``names`` (default: all, in ``iter``
-        order), an array ``(n,) + traits.tf_shape``.
+        """World poses of the frames ``names`` (default: all, in ``iter`` order).
 
         One pass over the tree, in one step for the other threads: each
         frame is composed once from its parent's pose, in C, under the
@@ -558,6 +722,8 @@ class Frames(_registry.Registry):
         Returns
         -------
         ndarray
+            ``(n,) + traits.tf_shape``, one pose a frame (``out`` when
+            given).
 
         Raises
         ------
@@ -567,6 +733,11 @@ class Frames(_registry.Registry):
             A frame's walk needs more than ``hop_limit`` hops.
         KeyError
             An unknown name in ``names``.
+        TypeError
+            ``names`` is a str, or ``out`` is not an ndarray.
+        ValueError
+            ``out`` has another shape or dtype, is read-only or not
+            C-contiguous.
         """
         if isinstance(names, str):
             raise TypeError("names must be an iterable of frame names, not a str")

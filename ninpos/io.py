@@ -115,6 +115,7 @@ def read_tf_bag(path: str | os.PathLike[str], *, topics: Iterable[str] = ("/tf",
     Returns
     -------
     Frames
+        ``frames``, or the new registry, with the bag's transforms.
 
     Raises
     ------
@@ -258,7 +259,7 @@ def _record(fr: Frames, decoded: tuple[Any, ...], static_of: list[bool],
 class JointStatesRead:
     """What ``read_joint_states`` read.
 
-    Attributes
+    Parameters
     ----------
     messages : int
         ``JointState`` messages read.
@@ -269,6 +270,10 @@ class JointStatesRead:
         mimic or fixed joints (their motion comes from elsewhere).
     skipped_names : tuple of str
         Those names, sorted.
+
+    Notes
+    -----
+    A frozen dataclass: each parameter is the attribute of that name.
     """
 
     messages: int
@@ -301,6 +306,7 @@ def read_joint_states(path: str | os.PathLike[str], model: Any, *,
     path : str or os.PathLike
         A ROS 1 ``.bag`` file or a ROS 2 bag directory.
     model : Model
+        The robot to record the joint states into.
     topic : str, optional
         Default ``"/joint_states"``.
 

@@ -22,7 +22,19 @@ __all__ = ["MAX_INDENT", "main", "plot_frames", "show_tree", "to_dot"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m ninpos.show``; returns the exit status."""
+    """Entry point of ``python -m ninpos.show``.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The command-line arguments (default ``sys.argv[1:]``): a URDF file,
+        and ``--dot OUT`` to render the tree with Graphviz.
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 1 when the URDF cannot be loaded.
+    """
     ap = argparse.ArgumentParser(prog="python -m ninpos.show",
                                  description="Print a URDF robot's frame tree; optionally "
                                              "render it with Graphviz.")

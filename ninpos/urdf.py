@@ -164,6 +164,16 @@ class Model(Frames):
     the root link.  With ``floating_base``, ``set_q`` writes the root link's
     transform under that parent (as for every moving link, a ``tf`` set by
     hand holds until the next ``set_q``).
+
+    Parameters
+    ----------
+    root : str
+        As for ``Frames``: a model is made by ``load_urdf``, which fills an
+        empty registry with the robot's links and joints.
+    traits : Traits
+        As for ``Frames`` (a model is ``Rigid3``).
+    cache_time : float
+        As for ``Frames``.
     """
 
     #: The root link may be given a parent (``model.set(model.root, ...)``).
@@ -274,8 +284,24 @@ class Model(Frames):
         return self._nv
 
     def q_slice(self, name: str) -> slice:
-        """The entries of ``q`` that joint ``name`` holds (``KeyError`` for a
-        joint with no values of its own)."""
+        """The entries of ``q`` that joint ``name`` holds.
+
+        Parameters
+        ----------
+        name : str
+            An actuated joint.
+
+        Returns
+        -------
+        slice
+            Its entries of ``q`` (one for a revolute, continuous or
+            prismatic joint; 7, 3 or 4 for a free, planar or ball joint).
+
+        Raises
+        ------
+        KeyError
+            A joint with no values of its own (unknown, fixed or a mimic).
+        """
         if not isinstance(name, str) or name not in self._q_of:
             raise KeyError(f"joint {name!r} has no values in q")
         return self._q_of[name][1]
@@ -352,20 +378,53 @@ class Model(Frames):
         return self._q_of[j.name]
 
     def set_joint(self, name: str, value: Any, *, stamp: float | None = None) -> None:
-        """Set one actuated joint by name: a number, or for a free, planar
-        or ball joint its values (7, 3 or 4: see the class docstring).
-        ``KeyError`` if unknown, ``ValueError`` for a mimic or fixed joint, a
-        non-finite value, a wrong number of values or a zero quaternion,
-        ``TypeError`` for a value that is not real numbers; ``stamp`` as for
-        ``set_q``, for this joint's link and its mimics only."""
+        """Set one actuated joint by name.
+
+        Parameters
+        ----------
+        name : str
+            An actuated joint.
+        value : float or array_like
+            A number, or for a free, planar or ball joint its values (7, 3
+            or 4: see the class docstring).
+        stamp : float, optional
+            As for ``set_q``, for this joint's link and its mimics only.
+
+        Raises
+        ------
+        KeyError
+            An unknown joint.
+        ValueError
+            A mimic or fixed joint, a non-finite value, a wrong number of
+            values or a zero quaternion; nothing changes.
+        TypeError
+            A value that is not real numbers.
+        """
         self.set_joints({name: value}, stamp=stamp)
 
     def set_joints(self, mapping: Mapping[str, float], *, stamp: float | None = None) -> None:
-        """Set actuated joints by name, in one step; all are checked before
-        any is set.  With ``stamp``, samples are recorded for the named
-        joints' links and the mimic links that follow them only (as a
-        partial ``JointState`` message); the other joints keep their own
-        histories."""
+        """Set actuated joints by name, in one step.
+
+        All are checked before any is set.
+
+        Parameters
+        ----------
+        mapping : mapping of str to float or array_like
+            Joint names to values, as ``set_joint`` takes them.
+        stamp : float, optional
+            Samples are recorded for the named joints' links and the mimic
+            links that follow them only (as a partial ``JointState``
+            message); the other joints keep their own histories.
+
+        Raises
+        ------
+        TypeError
+            ``mapping`` is not a mapping, or a value is not real numbers.
+        KeyError
+            An unknown joint.
+        ValueError
+            As for ``set_joint``; nothing changes.
+        """
         if not isinstance(mapping, Mapping):
             raise TypeError(f"set_joints takes a mapping of joint names to values, got "
                             f"{type(mapping).__name__}")
@@ -389,12 +448,24 @@ class Model(Frames):
         return [self._row_links[r] for r in sorted(rows)]
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
-        """Random joint values: uniform within the limits (within [-pi, pi]
-        on a side whose limit is infinite: a planar joint's angle too);
-        translations of free and planar joints uniform in [-1, 1] (metres)
-        per coordinate; quaternions of free and ball joints uniform on the
-        unit sphere (a normalised 4-vector of normal draws, drawn after the
-        rest).  ``rng``: a NumPy ``Generator`` or a seed."""
+        """Random joint values, uniform within the limits.
+
+        Within [-pi, pi] on a side whose limit is infinite (a planar joint's
+        angle too); translations of free and planar joints uniform in
+        [-1, 1] (metres) per coordinate; quaternions of free and ball joints
+        uniform on the unit sphere (a normalised 4-vector of normal draws,
+        drawn after the rest).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int, optional
+            The generator, or a seed for ``numpy.random.default_rng``.
+
+        Returns
+        -------
+        ndarray
+            ``(nq,)`` joint values.
+        """
         gen = np.random.default_rng(rng)
         lo = np.where(np.isfinite(self._lower), self._lower, -np.pi)
         hi = np.where(np.isfinite(self._upper), self._upper, np.pi)
@@ -432,6 +503,38 @@ class Model(Frames):
         (fixed, frames added by hand) contribute their present local
         transforms, and the root the product of its ancestors' local
         transforms (locks ignored there too).
+
+        Parameters
+        ----------
+        q : array_like, optional
+            ``(nq,)`` or ``(B, nq)`` joint values; None: the present poses.
+        names : iterable of str, optional
+            The frames; default all, in ``iter`` order.
+        out : ndarray, optional
+            C-contiguous writeable float64 array of the result's shape.
+        stamp : float or "latest", optional
+            The stamped poses, as ``Frames.poses`` (``q`` None only).
+        hop_limit : int, optional
+            As for ``Frames.poses`` (``q`` None only).
+
+        Returns
+        -------
+        ndarray
+            ``(n, 4, 4)``, or ``(B, n, 4, 4)`` for ``(B, nq)`` values
+            (``out`` when given).
+
+        Raises
+        ------
+        TypeError
+            ``q`` is not real numbers or is a mapping, ``names`` is a str,
+            or ``out`` is not an ndarray.
+        ValueError
+            ``q`` and ``stamp`` together, a ``q`` of the wrong shape or not
+            finite, or an unsuitable ``out``.
+        KeyError
+            An unknown name in ``names``.
+        ExtrapolationError
+            A frame has no data at ``stamp``.
         """
         if q is None:
             if names is None and out is None and stamp is None and hop_limit is None:
@@ -529,7 +632,20 @@ class Model(Frames):
     # -- registry rules specific to a model ---------------------------------------------
 
     def remove(self, name: str) -> None:
-        """As ``Frames.remove``; a URDF link cannot be removed (``ValueError``)."""
+        """Remove a frame added to the model, as ``Frames.remove``.
+
+        Parameters
+        ----------
+        name : str
+            A frame added by hand (not a link).
+
+        Raises
+        ------
+        ValueError
+            ``name`` is a link of the URDF model, or has children.
+        KeyError
+            An unknown frame.
+        """
         if name in self._links:
             raise ValueError(f"{name!r} is a link of the URDF model {self._robot_name!r}")
         super().remove(name)
@@ -789,6 +905,11 @@ def example_robots() -> Path | None:
     It holds real URDFs to try ``load_urdf`` on: the UR5, Panda, Talos, PR2,
     Solo and more.
 
+    Returns
+    -------
+    pathlib.Path or None
+        The folder, or None.
+
     Examples
     --------
     >>> from ninpos.urdf import example_robots, load_urdf
@@ -811,6 +932,9 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
               xacro_args: Mapping[str, str] | None = None) -> Model:
     """Load the kinematics of a URDF robot as a ``Model``.
 
+    Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
+    mimic); meshes, inertias and everything else are ignored.
+
     Parameters
     ----------
     source : str or os.PathLike
@@ -831,8 +955,10 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
         expressions of the file and reads the files it includes: expand
         only files you trust.
 
-    Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
-    mimic); meshes, inertias and everything else are ignored.
+    Returns
+    -------
+    Model
+        The robot at ``q = 0``, its root link under ``parent``.
 
     Raises
     ------

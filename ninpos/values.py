@@ -167,12 +167,42 @@ class CoordValue(_InCs):
         return CoordValue._make(t.dst, t(self._q, vector=self._vector), self._vector, stamp)
 
     def to(self, other):
-        """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed),
-        mapped at its stamp, which it keeps."""
+        """The same value as a ``CoordValue`` in ``other``.
+
+        Mapped at its stamp, which it keeps.
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+            The coordinate system to express the value in.
+
+        Returns
+        -------
+        CoordValue
+            The value in ``other``.
+
+        Raises
+        ------
+        TypeError
+            ``other`` has other traits or is not a coordinate system.
+        ExtrapolationError
+            A frame on the path holds no data at the value's stamp.
+        """
         return self._map_to(other)(self)
 
     def q_in(self, other):
-        """The raw quantity expressed in ``other``."""
+        """The raw quantity expressed in ``other``: ``self.to(other).q``.
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+            The coordinate system to express the value in.
+
+        Returns
+        -------
+        ndarray
+            The quantity, of the traits' ``quantity_shape``.
+        """
         return self.to(other)._q
 
     # -- frame-safe algebra ------------------------------------------------------------
@@ -332,7 +362,7 @@ class CoordCloud(_InCs):
 
     @property
     def dtype(self):
-        """float32 or float64."""
+        """The dtype of the quantities: float32 or float64."""
         return self._array.dtype
 
     def __len__(self):
@@ -357,23 +387,50 @@ class CoordCloud(_InCs):
     def to(self, other, *, out=None):
         """The same quantities as a ``CoordCloud`` in ``other`` (``WCS`` allowed).
 
+        A cloud holding a dask array maps lazily: the result holds a dask
+        array of the same chunks and dtype (``out=`` raises ``ValueError``);
+        see ``ninpos._dask``.
+
         Parameters
         ----------
         other : Coordsys or WCS
+            The coordinate system to express the cloud in.
         out : ndarray, optional
             Writeable ``(N, d)`` array of this cloud's dtype to fill (any
             strides; it may be ``self.array`` itself, for an in-place map).
             A map interrupted by Ctrl-C (``KeyboardInterrupt``, checked
             every ``2**20`` points) leaves it partly written.
 
-        A cloud holding a dask array maps lazily: the result holds a dask
-        array of the same chunks and dtype (``out=`` raises ``ValueError``);
-        see ``ninpos._dask``.
+        Returns
+        -------
+        CoordCloud
+            The cloud in ``other``, its array ``out`` when given.
+
+        Raises
+        ------
+        TypeError
+            ``other`` has other traits, or ``out`` is not an ndarray.
+        ValueError
+            ``out`` of another shape or dtype, read-only, or partly
+            overlapping the cloud.
         """
         return self._map_to(other)(self, out=out)
 
     def array_in(self, other, *, out=None):
-        """The raw ``(N, d)`` array expressed in ``other`` (same dtype); see ``to``."""
+        """The raw ``(N, d)`` array expressed in ``other`` (same dtype).
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+            The coordinate system to express the cloud in.
+        out : ndarray, optional
+            As for ``to``.
+
+        Returns
+        -------
+        ndarray
+            ``self.to(other, out=out).array``.
+        """
         return self._map_to(other)(self, out=out)._array
 
     def __array__(self, dtype=None, copy=None):
