@@ -51,6 +51,7 @@ import numpy as np
 
 from ninpos._kernels cimport POS_RIGID2
 from ninpos._node cimport pos_simd_level
+from ninpos.traits cimport real_dtype
 
 cnp.import_array()
 
@@ -207,17 +208,15 @@ cdef cnp.ndarray cloud_input(object x, int qdim, str what):
         except TypeError as exc:
             raise TypeError(f"{what} must be a real numeric (N, {qdim}) array: {exc}") from None
     dt = a.dtype
+    if not real_dtype(dt):      # the dtypes of every array input (traits.as_real_f64)
+        raise TypeError(f"{what} must be a real numeric array, got dtype {dt} (integer, "
+                        f"float32 or float64 expected)")
     if dt.kind == "f":
-        if dt.itemsize != 4 and dt.itemsize != 8:
-            raise TypeError(f"{what} must be float32 or float64, got dtype {dt} "
-                            f"(convert it with .astype(np.float64))")
         if not dt.isnative:
             raise TypeError(f"{what} has non-native byte order (dtype {dt.str}); convert it "
                             f"with .astype({dt.newbyteorder('=').name})")
-    elif dt.kind in "iu":
-        a = a.astype(np.float64)    # documented: integers become float64 (a copy)
     else:
-        raise TypeError(f"{what} must be a real float32 or float64 array, got dtype {dt}")
+        a = a.astype(np.float64)    # documented: integers become float64 (a copy)
     if a.ndim != 2 or a.shape[1] != qdim:
         raise ValueError(f"{what} must have shape (N, {qdim}), got {(<object>a).shape}")
     return a

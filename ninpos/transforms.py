@@ -121,6 +121,8 @@ def interpolate(tf0: Any, tf1: Any, s: Any) -> Any:
     ValueError
         Not rigid transforms, non-finite fractions, or lengths that do not
         broadcast.
+    TypeError
+        Arrays that are not real numbers (the rule of every array input).
 
     Notes
     -----
@@ -141,10 +143,12 @@ def interpolate(tf0: Any, tf1: Any, s: Any) -> Any:
     import numpy as np
 
     from ninpos._interop import _rigid_stack
+    from ninpos.traits import as_real_f64
 
     a, b = _rigid_stack(tf0, "tf0"), _rigid_stack(tf1, "tf1")
-    single = np.ndim(tf0) == 2 and np.ndim(tf1) == 2 and np.ndim(s) == 0
-    f = np.atleast_1d(np.asarray(s, dtype=np.float64))
+    f = as_real_f64(s, "s")
+    single = np.ndim(tf0) == 2 and np.ndim(tf1) == 2 and f.ndim == 0
+    f = np.atleast_1d(f)
     if f.ndim != 1 or not np.isfinite(f).all():
         raise ValueError("interpolate: s must be finite fractions, a number or (M,)")
     try:

@@ -119,8 +119,9 @@ class Joint:
 
     def __post_init__(self) -> None:
         # Frozen: the conversions are set through object.__setattr__.
-        object.__setattr__(self, "origin", _readonly(np.array(self.origin, dtype=np.float64)))
-        object.__setattr__(self, "axis", _readonly(np.array(self.axis, dtype=np.float64)))
+        for field in ("origin", "axis"):    # a read-only copy, by the rule of array inputs
+            a = as_real_f64(getattr(self, field), field)
+            object.__setattr__(self, field, _readonly(a.copy()))
         object.__setattr__(self, "lower", float(self.lower))
         object.__setattr__(self, "upper", float(self.upper))
 

@@ -132,7 +132,7 @@ BAD_ARRAYS = [
      r"must be a rectangular numeric array"),
 ]
 
-# (id, make the object, call(obj, x), a good x, the name in messages)
+# (id, make the object, call(obj, x), a good x (None: a model's q), the name in messages)
 ARRAY_CALLS = [
     ("Traits.validate", lambda: ninpos.Rigid3, lambda t, x: t.validate(x), np.eye(4), "tf"),
     ("Coordsys.tf", world, lambda fr, x: setattr(fr["b"], "tf", x), np.eye(4), "tf"),
@@ -157,8 +157,17 @@ ARRAY_CALLS = [
      "tf"),
     ("transforms.interpolate", lambda: None,
      lambda _, x: transforms.interpolate(x, np.eye(4), 0.5), np.eye(4), "tf0"),
-    ("Model.set_q", lambda: load_urdf(ARM), lambda m, x: m.set_q(x), np.zeros(3), "q"),
-    ("Model.poses", lambda: load_urdf(ARM), lambda m, x: m.poses(x), np.zeros(3), "q"),
+    ("transforms.interpolate-s", lambda: None,
+     lambda _, x: transforms.interpolate(np.eye(4), np.eye(4), x), [0.25, 0.5], "s"),
+    ("Coordsys.point", world, lambda fr, x: fr["b"].point(x), [1.0, 2.0, 3.0], "q"),
+    ("CoordTf-quantity", world, lambda fr, x: mapCS(fr["b"], WCS)(x), [1.0, 2.0, 3.0], "x"),
+    ("CoordTf-array", world, lambda fr, x: mapCS(fr["b"], WCS)(x), np.zeros((2, 3)), "x"),
+    ("Coordsys.cloud", world, lambda fr, x: fr["b"].cloud(x), np.zeros((2, 3)), "array"),
+    ("Joint-origin", lambda: None,
+     lambda _, x: ninpos.Joint("j", "fixed", "a", "b", x, [1, 0, 0], 0, 0, None), np.eye(4),
+     "origin"),
+    ("Model.set_q", lambda: load_urdf(ARM), lambda m, x: m.set_q(x), None, "q"),
+    ("Model.poses", lambda: load_urdf(ARM), lambda m, x: m.poses(x), None, "q"),
 ]
 
 
@@ -168,7 +177,7 @@ ARRAY_CALLS = [
                          ids=[b[0] for b in BAD_ARRAYS])
 def test_every_array_argument_follows_one_rule(make, call, good, name, bad, exc, match):
     obj = make()
-    if name == "q":
+    if good is None:
         good = np.zeros(obj.nq)
     if bad is BAD_ARRAYS[1][1] and np.dtype(np.longdouble) == np.dtype(np.float64):
         pytest.skip("longdouble is float64 on this platform: nothing to refuse")

@@ -165,11 +165,11 @@ def test_empty_cloud_and_nan():
 
 
 @pytest.mark.parametrize("bad, match", [
-    (np.zeros((4, 3), np.float16), "float32 or float64"),
-    (np.zeros((4, 3), np.complex128), "real float32 or float64"),
-    (np.zeros((4, 3), object), "real float32 or float64"),
-    (np.zeros((4, 3), bool), "real float32 or float64"),
-    (np.zeros((4, 3), np.longdouble), "float32 or float64"),
+    (np.zeros((4, 3), np.float16), "real numeric array, got dtype float16"),
+    (np.zeros((4, 3), np.complex128), "real numeric array, got dtype complex128"),
+    (np.zeros((4, 3), object), "real numeric array, got dtype object"),
+    (np.zeros((4, 3), bool), "real numeric array, got dtype bool"),
+    (np.zeros((4, 3), np.longdouble), "real numeric array, got dtype float128"),
     (np.zeros((4, 3), ">f8" if np.little_endian else "<f8"), "non-native byte order"),
 ])
 def test_cloud_rejects_dtypes(bad, match):
