@@ -42,11 +42,11 @@ from ninpos._coordsys cimport (
     Coordsys,
     as_end,
     coordsys_map,
-    coordsys_traits,
 )
 from ninpos._node cimport node_depth, pos_common_ancestor, pos_epoch, pos_node
 from ninpos._status cimport POS_OFFSET_DEFAULT_HOP_LIMIT, as_hop_limit
 from ninpos._transform cimport Mapping, coordtf_new
+from ninpos.traits cimport check_same_traits
 
 from copy import deepcopy
 
@@ -134,13 +134,11 @@ cdef class Bridge(Mapping):
         PyMem_Free(self._path)
         self._path = NULL
 
-    def __init__(self, a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def __init__(self, a, b, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         cdef Coordsys src = as_end(a, b, "a")
         cdef Coordsys dst = as_end(b, a, "b")
         cdef long limit = as_hop_limit(hop_limit)
-        if src._kind != dst._kind:
-            raise TypeError(f"cannot bridge traits {coordsys_traits(src).name} and "
-                            f"{coordsys_traits(dst).name}")
+        check_same_traits(src._kind, dst._kind, "cannot bridge")
         self.set_ends(src, dst)
         self._hop_limit = limit
         self._valid = False
@@ -297,7 +295,7 @@ cdef class Bridge(Mapping):
 
     def inverse(self):
         """A ``Bridge`` from ``dst`` to ``src`` with the same hop limit."""
-        return Bridge(self.dst_handle(), self.src_handle(), self._hop_limit)
+        return Bridge(self.dst_handle(), self.src_handle(), hop_limit=self._hop_limit)
 
     def __reduce__(self):
         # A pickled bridge is its snapshot: a CoordTf of the current matrix,
@@ -306,12 +304,12 @@ cdef class Bridge(Mapping):
         return self.snapshot().__reduce__()
 
     def __copy__(self):
-        return Bridge(self.src_handle(), self.dst_handle(), self._hop_limit)
+        return Bridge(self.src_handle(), self.dst_handle(), hop_limit=self._hop_limit)
 
     def __deepcopy__(self, memo):
         # A live bridge on the cloned trees (memo-aware: cloned with them).
         return Bridge(deepcopy(self.src_handle(), memo), deepcopy(self.dst_handle(), memo),
-                      self._hop_limit)
+                      hop_limit=self._hop_limit)
 
     def __repr__(self):
         return (f"<Bridge {self.src_handle()!r} -> {self.dst_handle()!r} "

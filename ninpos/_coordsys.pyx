@@ -68,7 +68,7 @@ from ninpos._status cimport (
 import numpy as np
 
 from ninpos.errors import ExtrapolationError
-from ninpos.traits cimport Traits, real_dtype, traits_of_kind
+from ninpos.traits cimport Traits, as_real_f64, check_same_traits, traits_of_kind
 
 from ninpos.traits import Rigid3
 
@@ -167,10 +167,7 @@ cdef int coordsys_walk(Coordsys cs, long hop_limit, double* out) except -1:
 
 cdef int coordsys_check_kinds(Coordsys src, Coordsys dst) except -1:
     """``TypeError`` unless ``src`` and ``dst`` share traits (every map checks)."""
-    if src._kind != dst._kind:
-        raise TypeError(f"cannot map between traits {coordsys_traits(src).name} and "
-                        f"{coordsys_traits(dst).name}")
-    return 0
+    return check_same_traits(src._kind, dst._kind, "cannot map")
 
 
 cdef int coordsys_map(Coordsys src, Coordsys dst, long hop_limit, double* out) except -1:
@@ -291,12 +288,12 @@ cdef object _series_arrays(Traits tr, object stamps, object tfs):
     """``(stamps, tfs)`` of a series as C-contiguous float64 arrays, ``(T,)``
     and the 4x4 embeddings ``(T, 16)``; None for an empty series.  Shapes
     and dtypes checked, values not yet (``_series_check``)."""
-    st = _series_array(stamps, "stamps")
+    st = as_real_f64(stamps, "set_tf_series: stamps")
     if st.ndim != 1:
         raise ValueError(f"set_tf_series: stamps must be 1-D, got shape {st.shape}")
     cdef Py_ssize_t T = st.shape[0]
     cdef tuple shape = (T,) + tr.tf_shape
-    m = _series_array(tfs, "tfs")
+    m = as_real_f64(tfs, "set_tf_series: tfs")
     if m.shape != shape:
         if T == 0 and m.size == 0:
             return None
@@ -353,18 +350,6 @@ def _check_tf_series(Traits traits, stamps, tfs):
                   <const double*>cnp.PyArray_DATA(<cnp.ndarray>full),
                   (<cnp.ndarray>st).shape[0], NULL, NULL, NULL)
     return (<cnp.ndarray>st).shape[0]
-
-
-cdef object _series_array(object x, str what):
-    """``x`` as a C-contiguous float64 array (integers and floats only)."""
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"set_tf_series: {what} must be a real numeric array: {exc}") from None
-    if not real_dtype(a.dtype):
-        raise TypeError(f"set_tf_series: {what} must be a real numeric array (integer, "
-                        f"float32 or float64), got dtype {a.dtype}")
-    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 cdef cnp.ndarray _series_embed(object m, int kind, Py_ssize_t T):
@@ -560,7 +545,7 @@ cdef class Coordsys:
 
     # -- traversal ---------------------------------------------------------------------
 
-    def tf_to_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None, stamp=None):
+    def tf_to_WCS(self, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, out=None, stamp=None):
         """Transform from this coordinate system to the world.
 
         Walks the tree up to the world, or to the first locked node (whose
@@ -572,8 +557,8 @@ cdef class Coordsys:
         Parameters
         ----------
         hop_limit : int, optional
-            Most hops allowed (one per node multiplied in); default
-            ``pos_offset_default_hop_limit``.
+            Most hops allowed (one per node multiplied in; keyword only);
+            default ``pos_offset_default_hop_limit``.
         out : ndarray, optional
             C-contiguous float64 array of ``tf_shape`` to write into.
         stamp : float or "latest", optional
@@ -600,11 +585,42 @@ cdef class Coordsys:
                             "tf_to_WCS", m)
         return coordsys_traits(self).tf_from_c(m, out)
 
-    def tf_from_WCS(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, out=None):
+    def tf_from_WCS(self, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, out=None, stamp=None):
         """Transform from the world to this coordinate system:
-        ``traits.invert_tf(self.tf_to_WCS(hop_limit))``."""
+        ``traits.invert_tf(self.tf_to_WCS(hop_limit=hop_limit, stamp=stamp))``.
+
+        Parameters
+        ----------
+        hop_limit : int, optional
+            Most hops allowed (keyword only); default
+            ``pos_offset_default_hop_limit``.
+        out : ndarray, optional
+            C-contiguous float64 array of ``tf_shape`` to write into.
+        stamp : float or "latest", optional
+            The time of a stamped walk, as for ``tf_to_WCS``; None: the
+            present.
+
+        Returns
+        -------
+        ndarray
+            The traits' ``tf_data_type`` (``out`` if given).
+
+        Raises
+        ------
+        HopLimitExceededError
+            The walk needed more than ``hop_limit`` hops.
+        ExtrapolationError
+            A node on the way holds no data at ``stamp`` (``out`` untouched).
+        ValueError
+            The world pose is singular (an Affine3 tree).
+        """
         cdef double m[16]
-        coordsys_walk(self, as_hop_limit(hop_limit), m)
+        cdef long limit = as_hop_limit(hop_limit)
+        if stamp is None:
+            coordsys_walk(self, limit, m)
+        else:
+            coordsys_map_at(self, coordsys_from_node(None, self._kind), limit, stamp,
+                            "tf_from_WCS", m)
         if tf_invert(m, m, self._kind) != POS_OK:
             raise ValueError("tf_from_WCS: the world pose is singular (not invertible)")
         return coordsys_traits(self).tf_from_c(m, out)
@@ -613,7 +629,7 @@ cdef class Coordsys:
         """The origin of this coordinate system, as a ``CoordValue`` in it."""
         return _value_classes[0](self)
 
-    def origin_to(self, in_cs, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def origin_to(self, in_cs, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """The origin of this coordinate system expressed in ``in_cs``, as a raw
         quantity: ``mapCS(self, in_cs)(traits.zero())``."""
         cdef double m[16]
@@ -626,7 +642,7 @@ cdef class Coordsys:
 
     # -- locking -----------------------------------------------------------------------
 
-    def lock(self, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
+    def lock(self, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT):
         """Cache ``tf_to_WCS()`` in the backend.
 
         While locked, every walk that reaches this node (its own, its
@@ -735,18 +751,16 @@ cdef class Coordsys:
         cdef Coordsys p = as_coordsys(parent, "parent", self._kind)
         if self.node is None:
             raise ValueError("a WCS handle has no parent to set")
-        if p._kind != self._kind:
-            raise TypeError(f"cannot re-parent a {coordsys_traits(self).name} coordinate "
-                            f"system under {coordsys_traits(p).name}")
+        check_same_traits(self._kind, p._kind, "cannot re-parent")
         node_set_parent(self.node, p.node, keep_world)
 
     # -- time ------------------------------------------------------------------------
 
-    def set_tf(self, tf, stamp):
+    def set_tf(self, tf, *, stamp):
         """Record the sample ``(stamp, tf)`` of the local transform.
 
-        ``tf`` is validated like ``cs.tf = tf``; ``stamp`` is a finite number
-        of seconds.  Samples may arrive in any order; a sample at a stamp held
+        ``tf`` is validated like ``cs.tf = tf``; ``stamp`` (keyword only) is
+        a finite number of seconds.  Samples may arrive in any order; a sample at a stamp held
         already replaces it.  When ``stamp`` is the newest so far, ``cs.tf``
         becomes ``tf`` too.  Samples more than ``cache_time`` older than the
         newest are dropped when a newer one arrives, and a sample that old on
@@ -779,7 +793,7 @@ cdef class Coordsys:
     def set_tf_series(self, stamps, tfs):
         """Record the samples ``(stamps[k], tfs[k])``, ``k < T``, in one call.
 
-        The same as ``T`` calls of ``set_tf(tfs[k], stamps[k])`` in that
+        The same as ``T`` calls of ``set_tf(tfs[k], stamp=stamps[k])`` in that
         order: samples may come in any order, a later one at a stamp held
         replaces it, a sample more than ``cache_time`` older than the newest
         is not recorded, and ``cs.tf`` follows the newest.  Everything is

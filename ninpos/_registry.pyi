@@ -15,6 +15,8 @@ _F64 = npt.NDArray[np.float64]
 
 DEFAULT_CACHE_TIME: float
 
+def parents_first(parents: list[int]) -> list[int]: ...
+
 @disjoint_base
 class Registry:
     def _reg_len(self) -> int: ...
@@ -54,6 +56,8 @@ class Registry:
     def _reg_jacobian_fast(self, name: object, q: object, frame: object) -> _F64 | None: ...
 
 JACOBIAN_FRAMES: dict[str, int]
+JOINT_CODES: dict[str, int]
+JOINT_NQ: dict[str, int]
 
 def all_finite(a: _F64) -> bool: ...
 def relink(nodes: list[Any], parents: list[Any]) -> None: ...

@@ -53,7 +53,7 @@ from ninpos._status cimport (
     as_hop_limit,
     raise_status,
 )
-from ninpos.traits cimport Traits, real_dtype, traits_of_kind
+from ninpos.traits cimport Traits, as_real_f64, check_out_f64, check_same_traits, traits_of_kind
 
 from copy import deepcopy
 
@@ -72,7 +72,7 @@ cdef object _matmul_error(object other):
                      "values or clouds, or t.tf for the matrix (np.asarray(t) also gives it)")
 
 
-def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp=None,
+def mapCS(a, b, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, stamp=None, src_stamp=None,
           fixed=None):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
@@ -87,7 +87,8 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp
     a, b : Coordsys or WCS
         Source and destination; they must share traits.
     hop_limit : int, optional
-        Most hops allowed on each side.
+        Most hops allowed on each side (keyword only, as every
+        ``hop_limit``).
     stamp : float or "latest", optional
         None (default): the present.  A time in float seconds: each node on
         the path contributes its transform at that time (``cs.tf_at``) and
@@ -162,7 +163,7 @@ cdef int _time_travel(CoordTf t, Coordsys src, Coordsys dst, long limit, object 
 cdef object _stamps_array(object stamps):
     """``stamps`` as a new C-contiguous 1-D float64 array of finite values.
 
-    The dtype rule is the one of transforms (``traits.real_dtype``):
+    The dtype rule is the one of every array input (``traits.as_real_f64``):
     integers, float32 and float64; float16, long double, complex, bool,
     object, strings and datetimes raise ``TypeError``, as does a masked
     array (its mask would be dropped: a masked stamp is no time).  Not 1-D,
@@ -171,17 +172,12 @@ cdef object _stamps_array(object stamps):
     if isinstance(stamps, np.ma.MaskedArray):
         raise TypeError("stamps must be a plain array, got a masked array (its mask would "
                         "be ignored): pass stamps.compressed() or the stamps to use")
-    try:
-        arr = np.asarray(stamps)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"stamps must be a 1-D array of finite floats: {exc}") from None
-    if not real_dtype(arr.dtype):
-        raise TypeError(f"stamps must be real numbers (integer, float32 or float64), got "
-                        f"dtype {arr.dtype}")
+    arr = as_real_f64(stamps, "stamps")
     if arr.ndim != 1:
         raise ValueError(f"stamps must be a 1-D array of finite floats, got "
                          f"{arr.ndim}-D {arr.dtype}")
-    arr = np.array(arr, dtype=np.float64, order="C")   # a copy: read without the GIL
+    if arr is stamps:
+        arr = arr.copy()   # a copy of its own: read without the GIL
     if not np.isfinite(arr).all():
         raise ValueError("stamps must be finite (no NaN or inf)")
     return arr
@@ -331,11 +327,12 @@ def tf_series(a, b, stamps, *, out=None, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT)
     Raises
     ------
     ValueError
-        ``stamps`` is not a 1-D array of finite numbers, or ``out`` is
-        unsuitable.
+        ``stamps`` is not a 1-D array of finite numbers, or ``out`` has
+        another shape or dtype, is read-only or not C-contiguous.
     TypeError
         ``stamps`` of a dtype transforms refuse (float16, longdouble,
-        complex, object, ...) or a masked array.
+        complex, object, ...) or a masked array, or ``out`` is not an
+        ndarray.
     ExtrapolationError
         A stamp is outside the samples of a node on the path; nothing is
         written into ``out``.
@@ -353,11 +350,7 @@ def tf_series(a, b, stamps, *, out=None, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT)
     cdef Py_ssize_t T = ts.shape[0]
     cdef tuple shape = (T,) + coordsys_traits(src).tf_shape
     if out is not None:
-        if (not isinstance(out, np.ndarray) or out.dtype != np.float64
-                or out.shape != shape or not out.flags.c_contiguous
-                or not out.flags.writeable):
-            raise ValueError(f"out must be a writeable C-contiguous float64 array of "
-                             f"shape {shape}")
+        check_out_f64(out, shape, "out")
     cdef pos_node* pa = &src.node.c if src.node is not None else NULL
     cdef pos_node* pb = &dst.node.c if dst.node is not None else NULL
     cdef const double* t = <const double*>cnp.PyArray_DATA(ts)
@@ -643,8 +636,7 @@ cdef class CoordTf(Mapping):
         if ab._dst_node is not self._src_node:
             raise ValueError(f"cannot compose: the right operand maps to {ab.dst_handle()!r}, "
                              f"the left one maps from {self.src_handle()!r}")
-        if ab._kind != self._kind:
-            raise TypeError("cannot compose transforms of different traits")
+        check_same_traits(self._kind, ab._kind, "cannot compose")
         cdef double m[16]
         tf_compose(m, self.m, ab.m)
         cdef CoordTf r = coordtf_new(ab.src_handle(), self.dst_handle(), m)
@@ -684,7 +676,7 @@ def _standin(Coordsys cs):
     return (cs.name, cs.tf_to_WCS(hop_limit=POS_NO_HOP_LIMIT))
 
 
-def _restore_coordtf(int kind, tf, src, dst, stamp=None, src_stamp=None):
+def _restore_coordtf(int kind, tf, src, dst, stamp, src_stamp):
     """Unpickle a snapshot: its matrix, its stamps, and detached ends.
 
     Each end comes back as a new coordinate system directly under the world,

@@ -31,6 +31,7 @@ import sysconfig
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -39,17 +40,16 @@ import numpy.typing as npt
 
 from ninpos import _registry, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t
-from ninpos.frames import Frames, _check_out
-from ninpos.traits import Rigid3
+from ninpos.frames import Frames
+from ninpos.traits import Rigid3, as_real_f64, check_out_f64
 
 __all__ = ["Joint", "Model", "example_robots", "load_urdf"]
 
 JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
-# The joints that move, by their C row type (POS_JOINT_* in
-# ninpos/src/pos_registry.h); "ball" comes from other formats than URDF.
-_MOVING = {"revolute": 0, "continuous": 0, "prismatic": 1, "floating": 2, "planar": 3,
-           "ball": 4}
-_NQ = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 7, "planar": 3, "ball": 4}
+# The joints that move, by their C row type, and the values of q they read:
+# one declaration, in ninpos/src/pos_registry.h, mapped by the registry.
+_MOVING = _registry.JOINT_CODES
+_NQ = _registry.JOINT_NQ
 _NV = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 6, "planar": 3, "ball": 3}
 _ONE_DOF = ("revolute", "continuous", "prismatic")      # one value, an axis; may mimic
 _NO_MIMIC_TARGET = ("fixed", "floating", "planar", "ball")
@@ -67,93 +67,71 @@ _EYE4 = _readonly(np.eye(4))                          # defaults, copied by Join
 _X_AXIS = _readonly(np.array([1.0, 0.0, 0.0]))
 
 
+@dataclass(frozen=True, eq=False, repr=False)
 class Joint:
-    """A URDF joint (read-only).
+    """A URDF joint (read-only: a frozen dataclass with read-only arrays).
 
-    Attributes
+    Parameters
     ----------
-    name, type : str
-        ``type`` is one of ``fixed``, ``revolute``, ``continuous``,
-        ``prismatic``, ``floating``, ``planar`` (and ``ball``, from formats
-        other than URDF).
+    name : str
+        Joint name.
+    type : str
+        One of ``fixed``, ``revolute``, ``continuous``, ``prismatic``,
+        ``floating``, ``planar`` (and ``ball``, from formats other than
+        URDF).
     parent, child : str
         Link names.
-    origin : ndarray (4, 4)
-        Pose of the joint frame in the parent link (URDF ``xyz`` and fixed-axis
-        ``rpy``: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``).
-    axis : ndarray (3,)
-        Unit axis in the joint frame (default x, as in URDF).
+    origin : array_like, shape (4, 4)
+        Pose of the joint frame in the parent link (URDF ``xyz`` and
+        fixed-axis ``rpy``: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``); kept as
+        a read-only float64 copy.
+    axis : array_like, shape (3,)
+        Unit axis in the joint frame (default x, as in URDF); a read-only
+        float64 copy.
     lower, upper : float
         Limits; ``-inf``/``inf`` when absent and for continuous joints.
     mimic : tuple or None
         ``(joint_name, multiplier, offset)``: the value is
         ``multiplier * value(joint_name) + offset``.
+
+    Notes
+    -----
+    Equality is identity (the arrays have no single truth value); pickling
+    makes the arrays read-only again.
     """
 
-    __slots__ = ("_name", "_type", "_parent", "_child", "_origin", "_axis", "_lower",
-                 "_upper", "_mimic")
+    # Slots written out rather than ``slots=True``: the class that option
+    # rebuilds breaks the frozen ``__setattr__`` for names that are not
+    # fields (a TypeError from ``super()`` instead of FrozenInstanceError,
+    # CPython 3.10-3.13).
+    __slots__ = ("name", "type", "parent", "child", "origin", "axis", "lower", "upper",
+                 "mimic")
 
-    def __init__(self, name: str, type: str, parent: str, child: str,
-                 origin: npt.NDArray[np.float64], axis: npt.NDArray[np.float64],
-                 lower: float, upper: float,
-                 mimic: tuple[str, float, float] | None) -> None:
-        self._name, self._type, self._parent, self._child = name, type, parent, child
-        self._origin = _readonly(np.array(origin, dtype=np.float64))
-        self._axis = _readonly(np.array(axis, dtype=np.float64))
-        self._lower, self._upper, self._mimic = float(lower), float(upper), mimic
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: npt.NDArray[np.float64]
+    axis: npt.NDArray[np.float64]
+    lower: float
+    upper: float
+    mimic: tuple[str, float, float] | None
 
-    @property
-    def name(self) -> str:
-        """Joint name."""
-        return self._name
-
-    @property
-    def type(self) -> str:
-        """Joint type."""
-        return self._type
-
-    @property
-    def parent(self) -> str:
-        """Parent link name."""
-        return self._parent
-
-    @property
-    def child(self) -> str:
-        """Child link name."""
-        return self._child
-
-    @property
-    def origin(self) -> npt.NDArray[np.float64]:
-        """Origin (4, 4), read-only."""
-        return self._origin
-
-    @property
-    def axis(self) -> npt.NDArray[np.float64]:
-        """Unit axis (3,), read-only."""
-        return self._axis
-
-    @property
-    def lower(self) -> float:
-        """Lower limit."""
-        return self._lower
-
-    @property
-    def upper(self) -> float:
-        """Upper limit."""
-        return self._upper
-
-    @property
-    def mimic(self) -> tuple[str, float, float] | None:
-        """``(joint, multiplier, offset)`` or None."""
-        return self._mimic
+    def __post_init__(self) -> None:
+        # Frozen: the conversions are set through object.__setattr__.
+        for field in ("origin", "axis"):    # a read-only copy, by the rule of array inputs
+            a = as_real_f64(getattr(self, field), field)
+            object.__setattr__(self, field, _readonly(a.copy()))
+        object.__setattr__(self, "lower", float(self.lower))
+        object.__setattr__(self, "upper", float(self.upper))
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (Joint, (self._name, self._type, self._parent, self._child, self._origin,
-                        self._axis, self._lower, self._upper, self._mimic))
+        return (Joint, (self.name, self.type, self.parent, self.child, self.origin,
+                        self.axis, self.lower, self.upper, self.mimic))
 
     def __repr__(self) -> str:
-        return (f"<Joint {self._name!r} {self._type} {self._parent!r} -> {self._child!r}"
-                + (f" mimic={self._mimic[0]!r}>" if self._mimic else ">"))
+        return (f"<Joint {self.name!r} {self.type} {self.parent!r} -> {self.child!r}"
+                + (f" mimic={self.mimic[0]!r}>" if self.mimic else ">"))
 
 
 class Model(Frames):
@@ -187,6 +165,16 @@ class Model(Frames):
     the root link.  With ``floating_base``, ``set_q`` writes the root link's
     transform under that parent (as for every moving link, a ``tf`` set by
     hand holds until the next ``set_q``).
+
+    Parameters
+    ----------
+    root : str
+        As for ``Frames``: a model is made by ``load_urdf``, which fills an
+        empty registry with the robot's links and joints.
+    traits : Traits
+        As for ``Frames`` (a model is ``Rigid3``).
+    cache_time : float
+        As for ``Frames``.
     """
 
     #: The root link may be given a parent (``model.set(model.root, ...)``).
@@ -297,8 +285,24 @@ class Model(Frames):
         return self._nv
 
     def q_slice(self, name: str) -> slice:
-        """The entries of ``q`` that joint ``name`` holds (``KeyError`` for a
-        joint with no values of its own)."""
+        """The entries of ``q`` that joint ``name`` holds.
+
+        Parameters
+        ----------
+        name : str
+            An actuated joint.
+
+        Returns
+        -------
+        slice
+            Its entries of ``q`` (one for a revolute, continuous or
+            prismatic joint; 7, 3 or 4 for a free, planar or ball joint).
+
+        Raises
+        ------
+        KeyError
+            A joint with no values of its own (unknown, fixed or a mimic).
+        """
         if not isinstance(name, str) or name not in self._q_of:
             raise KeyError(f"joint {name!r} has no values in q")
         return self._q_of[name][1]
@@ -328,7 +332,7 @@ class Model(Frames):
         if isinstance(q, Mapping):
             raise TypeError(f"{what} must be an array of nq joint values; to set joints by "
                             f"name, use set_joints({{name: value, ...}})")
-        a = _real_f64(q, what)
+        a = as_real_f64(q, what)
         if a.ndim not in ndim or a.shape[-1] != self.nq:
             want = "(nq,)" if ndim == (1,) else "(nq,) or (B, nq)"
             raise ValueError(f"{what} must have shape {want} with nq={self.nq}, got {a.shape}")
@@ -376,20 +380,53 @@ class Model(Frames):
         return self._q_of[j.name]
 
     def set_joint(self, name: str, value: Any, *, stamp: float | None = None) -> None:
-        """Set one actuated joint by name: a number, or for a free, planar
-        or ball joint its values (7, 3 or 4: see the class docstring).
-        ``KeyError`` if unknown, ``ValueError`` for a mimic or fixed joint, a
-        non-finite value, a wrong number of values or a zero quaternion,
-        ``TypeError`` for a value that is not real numbers; ``stamp`` as for
-        ``set_q``, for this joint's link and its mimics only."""
+        """Set one actuated joint by name.
+
+        Parameters
+        ----------
+        name : str
+            An actuated joint.
+        value : float or array_like
+            A number, or for a free, planar or ball joint its values (7, 3
+            or 4: see the class docstring).
+        stamp : float, optional
+            As for ``set_q``, for this joint's link and its mimics only.
+
+        Raises
+        ------
+        KeyError
+            An unknown joint.
+        ValueError
+            A mimic or fixed joint, a non-finite value, a wrong number of
+            values or a zero quaternion; nothing changes.
+        TypeError
+            A value that is not real numbers.
+        """
         self.set_joints({name: value}, stamp=stamp)
 
     def set_joints(self, mapping: Mapping[str, float], *, stamp: float | None = None) -> None:
-        """Set actuated joints by name, in one step; all are checked before
-        any is set.  With ``stamp``, samples are recorded for the named
-        joints' links and the mimic links that follow them only (as a
-        partial ``JointState`` message); the other joints keep their own
-        histories."""
+        """Set actuated joints by name, in one step.
+
+        All are checked before any is set.
+
+        Parameters
+        ----------
+        mapping : mapping of str to float or array_like
+            Joint names to values, as ``set_joint`` takes them.
+        stamp : float, optional
+            Samples are recorded for the named joints' links and the mimic
+            links that follow them only (as a partial ``JointState``
+            message); the other joints keep their own histories.
+
+        Raises
+        ------
+        TypeError
+            ``mapping`` is not a mapping, or a value is not real numbers.
+        KeyError
+            An unknown joint.
+        ValueError
+            As for ``set_joint``; nothing changes.
+        """
         if not isinstance(mapping, Mapping):
             raise TypeError(f"set_joints takes a mapping of joint names to values, got "
                             f"{type(mapping).__name__}")
@@ -413,12 +450,24 @@ class Model(Frames):
         return [self._row_links[r] for r in sorted(rows)]
 
     def random_q(self, rng: Any = None) -> npt.NDArray[np.float64]:
-        """Random joint values: uniform within the limits (within [-pi, pi]
-        on a side whose limit is infinite: a planar joint's angle too);
-        translations of free and planar joints uniform in [-1, 1] (metres)
-        per coordinate; quaternions of free and ball joints uniform on the
-        unit sphere (a normalised 4-vector of normal draws, drawn after the
-        rest).  ``rng``: a NumPy ``Generator`` or a seed."""
+        """Random joint values, uniform within the limits.
+
+        Within [-pi, pi] on a side whose limit is infinite (a planar joint's
+        angle too); translations of free and planar joints uniform in
+        [-1, 1] (metres) per coordinate; quaternions of free and ball joints
+        uniform on the unit sphere (a normalised 4-vector of normal draws,
+        drawn after the rest).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int, optional
+            The generator, or a seed for ``numpy.random.default_rng``.
+
+        Returns
+        -------
+        ndarray
+            ``(nq,)`` joint values.
+        """
         gen = np.random.default_rng(rng)
         lo = np.where(np.isfinite(self._lower), self._lower, -np.pi)
         hi = np.where(np.isfinite(self._upper), self._upper, np.pi)
@@ -456,6 +505,38 @@ class Model(Frames):
         (fixed, frames added by hand) contribute their present local
         transforms, and the root the product of its ancestors' local
         transforms (locks ignored there too).
+
+        Parameters
+        ----------
+        q : array_like, optional
+            ``(nq,)`` or ``(B, nq)`` joint values; None: the present poses.
+        names : iterable of str, optional
+            The frames; default all, in ``iter`` order.
+        out : ndarray, optional
+            C-contiguous writeable float64 array of the result's shape.
+        stamp : float or "latest", optional
+            The stamped poses, as ``Frames.poses`` (``q`` None only).
+        hop_limit : int, optional
+            As for ``Frames.poses`` (``q`` None only).
+
+        Returns
+        -------
+        ndarray
+            ``(n, 4, 4)``, or ``(B, n, 4, 4)`` for ``(B, nq)`` values
+            (``out`` when given).
+
+        Raises
+        ------
+        TypeError
+            ``q`` is not real numbers or is a mapping, ``names`` is a str,
+            or ``out`` is not an ndarray.
+        ValueError
+            ``q`` and ``stamp`` together, a ``q`` of the wrong shape or not
+            finite, or an unsuitable ``out``.
+        KeyError
+            An unknown name in ``names``.
+        ExtrapolationError
+            A frame has no data at ``stamp``.
         """
         if q is None:
             if names is None and out is None and stamp is None and hop_limit is None:
@@ -469,7 +550,7 @@ class Model(Frames):
         into = None
         if out is not None and names is None and self._every_motion(a):
             # written in place, not copied: no configuration can be refused
-            _check_out(out, (*a.shape[:-1], len(self), 4, 4))
+            check_out_f64(out, (*a.shape[:-1], len(self), 4, 4), "out")
             into = out.reshape(-1, len(self), 4, 4)
         buf, sel = self._reg_poses_q(a[None, :] if a.ndim == 1 else a, names, into)
         if out is not None and buf is into:
@@ -479,7 +560,7 @@ class Model(Frames):
             res = res[0]
         if out is None:
             return res if sel is None else np.ascontiguousarray(res)
-        _check_out(out, res.shape)
+        check_out_f64(out, res.shape)
         out[...] = res
         return out
 
@@ -570,7 +651,7 @@ class Model(Frames):
         if out is None:
             res = np.empty(shape)
         else:
-            _check_out(out, shape)
+            check_out_f64(out, shape)
             res = out
         self._reg_jacobian(name, None if a is None else a.reshape(-1, self.nq), code, res)
         return res
@@ -578,7 +659,20 @@ class Model(Frames):
     # -- registry rules specific to a model ---------------------------------------------
 
     def remove(self, name: str) -> None:
-        """As ``Frames.remove``; a URDF link cannot be removed (``ValueError``)."""
+        """Remove a frame added to the model, as ``Frames.remove``.
+
+        Parameters
+        ----------
+        name : str
+            A frame added by hand (not a link).
+
+        Raises
+        ------
+        ValueError
+            ``name`` is a link of the URDF model, or has children.
+        KeyError
+            An unknown frame.
+        """
         if name in self._links:
             raise ValueError(f"{name!r} is a link of the URDF model {self._robot_name!r}")
         super().remove(name)
@@ -593,7 +687,7 @@ class Model(Frames):
 
 
 def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
-                   q: npt.NDArray[np.float64], floating_base: bool = False) -> Model:
+                   q: npt.NDArray[np.float64], floating_base: bool) -> Model:
     m = Model.__new__(Model)
     m._restore(state)
     m._robot_name = name
@@ -604,31 +698,6 @@ def _restore_model(state: tuple[Any, ...], name: str, joints: tuple[Joint, ...],
     m._joints_in_c([m._root] + [j.child for j in m._joints])
     m._reg_restore_q(np.array(q, dtype=np.float64))
     return m
-
-
-def _check_real_dtype(dtype: np.dtype[Any], what: str) -> None:
-    """Joint values are real numbers: NumPy ints and floats (not bool,
-    complex, datetime64, str, bytes or objects)."""
-    if dtype.kind not in "iuf" or dtype == np.longdouble:
-        raise TypeError(f"{what} must be real numbers, got dtype {dtype}")
-
-
-def _real_f64(q: Any, what: str) -> npt.NDArray[np.float64]:
-    """``q`` as a C-contiguous float64 array, refusing what is not real numbers."""
-    if isinstance(q, (str, bytes, bool)):
-        raise TypeError(f"{what} must be real numbers, got {type(q).__name__}")
-    if isinstance(q, np.ndarray):
-        _check_real_dtype(q.dtype, what)
-        return np.ascontiguousarray(q, dtype=np.float64)
-    try:
-        a = np.asarray(q)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be an array of real numbers, got "
-                         f"{type(q).__name__}") from None
-    if a.dtype == object and a.ndim and all(isinstance(v, (list, tuple)) for v in a.flat):
-        raise ValueError(f"{what} is ragged: rows of different lengths")
-    _check_real_dtype(a.dtype, what)
-    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _joint_value(value: Any, name: str) -> float:
@@ -647,7 +716,7 @@ def _joint_value(value: Any, name: str) -> float:
 def _joint_values(value: Any, name: str, n: int) -> npt.NDArray[np.float64]:
     """The ``n`` values of a free, planar or ball joint: finite real numbers
     (``TypeError``, ``ValueError``)."""
-    a = _real_f64(value, f"values of joint {name!r}")
+    a = as_real_f64(value, f"values of joint {name!r}")
     if a.shape != (n,):
         raise ValueError(f"joint {name!r} takes {n} values, got shape {a.shape}")
     if not _registry.all_finite(a):
@@ -872,6 +941,11 @@ def example_robots() -> Path | None:
     It holds real URDFs to try ``load_urdf`` on: the UR5, Panda, Talos, PR2,
     Solo and more.
 
+    Returns
+    -------
+    pathlib.Path or None
+        The folder, or None.
+
     Examples
     --------
     >>> from ninpos.urdf import example_robots, load_urdf
@@ -894,6 +968,9 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
               xacro_args: Mapping[str, str] | None = None) -> Model:
     """Load the kinematics of a URDF robot as a ``Model``.
 
+    Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
+    mimic); meshes, inertias and everything else are ignored.
+
     Parameters
     ----------
     source : str or os.PathLike
@@ -914,8 +991,10 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
         expressions of the file and reads the files it includes: expand
         only files you trust.
 
-    Kinematics only: links, joints (origins with URDF ``rpy``, axes, limits,
-    mimic); meshes, inertias and everything else are ignored.
+    Returns
+    -------
+    Model
+        The robot at ``q = 0``, its root link under ``parent``.
 
     Raises
     ------
@@ -1063,18 +1142,8 @@ def _resolve_mimics(joints: list[Joint], where: str) -> list[Joint]:
 
 def _parents_first(links: list[str], root: str, parent_joint: dict[str, Joint]) -> list[str]:
     """Links with the root first and every link after its parent, otherwise
-    in document order (the earliest link whose parent is placed comes next)."""
-    import heapq
-
+    in document order: the registry's own order (``_registry.parents_first``)."""
     pos = {name: i for i, name in enumerate(links)}
-    kids: dict[str, list[str]] = {}
-    for child, j in parent_joint.items():
-        kids.setdefault(j.parent, []).append(child)
-    ready = [pos[root]]
-    out: list[str] = []
-    while ready:
-        name = links[heapq.heappop(ready)]
-        out.append(name)
-        for c in kids.get(name, ()):
-            heapq.heappush(ready, pos[c])
-    return out
+    parents = [pos[parent_joint[name].parent] if name in parent_joint else -1
+               for name in links]
+    return [links[i] for i in _registry.parents_first(parents)]

@@ -16,6 +16,7 @@ from ninpos._coordsys import Coordsys, _register_value_classes
 from ninpos._dask import check_rows, is_dask
 from ninpos._status import _check_stamp
 from ninpos._transform import mapCS
+from ninpos.traits import check_same_traits
 
 __all__ = ["CoordCloud", "CoordValue"]
 
@@ -166,21 +167,49 @@ class CoordValue(_InCs):
         return CoordValue._make(t.dst, t(self._q, vector=self._vector), self._vector, stamp)
 
     def to(self, other):
-        """The same value as a ``CoordValue`` in ``other`` (``WCS`` allowed),
-        mapped at its stamp, which it keeps."""
+        """The same value as a ``CoordValue`` in ``other``.
+
+        Mapped at its stamp, which it keeps.
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+            The coordinate system to express the value in.
+
+        Returns
+        -------
+        CoordValue
+            The value in ``other``.
+
+        Raises
+        ------
+        TypeError
+            ``other`` has other traits or is not a coordinate system.
+        ExtrapolationError
+            A frame on the path holds no data at the value's stamp.
+        """
         return self._map_to(other)(self)
 
     def q_in(self, other):
-        """The raw quantity expressed in ``other``."""
+        """The raw quantity expressed in ``other``: ``self.to(other).q``.
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+            The coordinate system to express the value in.
+
+        Returns
+        -------
+        ndarray
+            The quantity, of the traits' ``quantity_shape``.
+        """
         return self.to(other)._q
 
     # -- frame-safe algebra ------------------------------------------------------------
 
     def _in_my_cs(self, other):
         # ``other``'s quantity in this value's frame, and the stamp they share.
-        if other._cs.traits is not self._cs.traits:
-            raise TypeError(f"cannot combine values of traits {self._cs.traits.name} and "
-                            f"{other._cs.traits.name}")
+        check_same_traits(self._cs.traits.kind, other._cs.traits.kind, "cannot combine values")
         if self._stamp is not None and other._stamp is not None \
                 and self._stamp != other._stamp:
             raise ValueError(f"cannot combine values stamped {self._stamp!r} and "
@@ -333,7 +362,7 @@ class CoordCloud(_InCs):
 
     @property
     def dtype(self):
-        """float32 or float64."""
+        """The dtype of the quantities: float32 or float64."""
         return self._array.dtype
 
     def __len__(self):
@@ -358,23 +387,50 @@ class CoordCloud(_InCs):
     def to(self, other, *, out=None):
         """The same quantities as a ``CoordCloud`` in ``other`` (``WCS`` allowed).
 
+        A cloud holding a dask array maps lazily: the result holds a dask
+        array of the same chunks and dtype (``out=`` raises ``ValueError``);
+        see ``ninpos._dask``.
+
         Parameters
         ----------
         other : Coordsys or WCS
+            The coordinate system to express the cloud in.
         out : ndarray, optional
             Writeable ``(N, d)`` array of this cloud's dtype to fill (any
             strides; it may be ``self.array`` itself, for an in-place map).
             A map interrupted by Ctrl-C (``KeyboardInterrupt``, checked
             every ``2**20`` points) leaves it partly written.
 
-        A cloud holding a dask array maps lazily: the result holds a dask
-        array of the same chunks and dtype (``out=`` raises ``ValueError``);
-        see ``ninpos._dask``.
+        Returns
+        -------
+        CoordCloud
+            The cloud in ``other``, its array ``out`` when given.
+
+        Raises
+        ------
+        TypeError
+            ``other`` has other traits, or ``out`` is not an ndarray.
+        ValueError
+            ``out`` of another shape or dtype, read-only, or partly
+            overlapping the cloud.
         """
         return self._map_to(other)(self, out=out)
 
     def array_in(self, other, *, out=None):
-        """The raw ``(N, d)`` array expressed in ``other`` (same dtype); see ``to``."""
+        """The raw ``(N, d)`` array expressed in ``other`` (same dtype).
+
+        Parameters
+        ----------
+        other : Coordsys or WCS
+            The coordinate system to express the cloud in.
+        out : ndarray, optional
+            As for ``to``.
+
+        Returns
+        -------
+        ndarray
+            ``self.to(other, out=out).array``.
+        """
         return self._map_to(other)(self, out=out)._array
 
     def __array__(self, dtype=None, copy=None):

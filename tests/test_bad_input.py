@@ -26,12 +26,14 @@ import pytest
 
 from ninpos import (
     WCS,
+    Bridge,
     Coordsys,
     CoordTf,
     CoordValue,
     HopLimitExceededError,
     Traits,
     mapCS,
+    tf_series,
     traits,
 )
 
@@ -79,13 +81,13 @@ def bad_tfs(tr):
         (5.0, ValueError, r"must have shape"),
         (ok.astype(complex), TypeError, r"real numeric array.*complex"),
         (ok.astype(object), TypeError, r"real numeric array.*object"),
-        (ok.astype(np.longdouble), TypeError, r"integer, float32 or float64.*float128"),
+        (ok.astype(np.longdouble), TypeError, r"got dtype float128 \(integer, float32 or float64"),
         (ok.astype(bool), TypeError, r"real numeric array.*bool"),
-        (ok.astype(np.float16), TypeError, r"integer, float32 or float64.*float16"),
+        (ok.astype(np.float16), TypeError, r"got dtype float16 \(integer, float32 or float64"),
         (None, TypeError, r"real numeric array"),
         ("abc", TypeError, r"real numeric array"),
         (np.full(shape, "x").tolist(), TypeError, r"real numeric array"),
-        ([[1.0, 2.0], [3.0]], TypeError, r"real numeric array"),
+        ([[1.0, 2.0], [3.0]], ValueError, r"rectangular numeric array"),
         ({"a": 1}, TypeError, r"real numeric array"),
     ]
     for bad in (np.nan, np.inf, -np.inf):
@@ -259,14 +261,14 @@ BAD_HOPS = [
 
 def _hop_calls(t, h):
     return [
-        lambda: t.leaf.tf_to_WCS(h),
         lambda: t.leaf.tf_to_WCS(hop_limit=h),
-        lambda: t.leaf.tf_from_WCS(h),
-        lambda: t.leaf.origin_to(t.side, h),
-        lambda: mapCS(t.leaf, t.side, h),
+        lambda: t.leaf.tf_to_WCS(hop_limit=h, stamp=0.0),
+        lambda: t.leaf.tf_from_WCS(hop_limit=h),
+        lambda: t.leaf.origin_to(t.side, hop_limit=h),
+        lambda: mapCS(t.leaf, t.side, hop_limit=h),
         lambda: mapCS(t.leaf, WCS, hop_limit=h),
-        lambda: t.mid.lock(h),
-        lambda: Coordsys().tf_to_WCS(h),
+        lambda: t.mid.lock(hop_limit=h),
+        lambda: Coordsys().tf_to_WCS(hop_limit=h),
     ]
 
 
@@ -278,18 +280,32 @@ def test_bad_hop_limit(tree, h, exc, match):
     assert not tree.mid.locked
 
 
+def test_hop_limit_is_keyword_only(tree):
+    """Every call that walks takes ``hop_limit`` by keyword only (as SciPy's
+    options): a positional one raises ``TypeError`` and changes nothing."""
+    calls = [lambda: tree.leaf.tf_to_WCS(5), lambda: tree.leaf.tf_from_WCS(5),
+             lambda: tree.leaf.origin_to(tree.side, 5), lambda: tree.mid.lock(5),
+             lambda: mapCS(tree.leaf, tree.side, 5), lambda: Bridge(tree.leaf, tree.side, 5),
+             lambda: tf_series(tree.leaf, WCS, [0.0], None, 5)]
+    for call in calls:
+        with pytest.raises(TypeError, match="positional argument"):
+            call()
+    assert not tree.mid.locked
+
+
 def test_hop_limit_zero_and_exact(tree):
     assert tree.leaf.depth == 3
     for h in (0, 1, 2):
         with pytest.raises(HopLimitExceededError, match=f"hop_limit={h}"):
-            tree.leaf.tf_to_WCS(h)
+            tree.leaf.tf_to_WCS(hop_limit=h)
         with pytest.raises(HopLimitExceededError, match=f"hop_limit={h}"):
-            tree.mid.lock(h) if h < 2 else tree.leaf.lock(h)
+            tree.mid.lock(hop_limit=h) if h < 2 else tree.leaf.lock(hop_limit=h)
     assert not tree.mid.locked and not tree.leaf.locked
-    np.testing.assert_array_equal(tree.leaf.tf_to_WCS(np.int64(3)), tree.leaf.tf_to_WCS())
+    np.testing.assert_array_equal(tree.leaf.tf_to_WCS(hop_limit=np.int64(3)), tree.leaf.tf_to_WCS())
     # hop_limit 0: a WCS handle and a locked node succeed.
-    np.testing.assert_array_equal(Coordsys(traits=tree.tr).tf_to_WCS(0), tree.tr.identity())
-    np.testing.assert_array_equal(tree.side.tf_to_WCS(0), tree.side.tf_to_WCS())
+    np.testing.assert_array_equal(Coordsys(traits=tree.tr).tf_to_WCS(hop_limit=0),
+                                  tree.tr.identity())
+    np.testing.assert_array_equal(tree.side.tf_to_WCS(hop_limit=0), tree.side.tf_to_WCS())
 
 
 # -- re-parenting ---------------------------------------------------------------------
@@ -369,9 +385,9 @@ def test_mapcs_wrong_types(tree, bad):
 def test_mapcs_across_traits(tree):
     other = next(t for t in TRAITS if t is not tree.tr)
     foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
-    with pytest.raises(TypeError, match="cannot map between traits"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits"):
         mapCS(tree.leaf, foreign)
-    with pytest.raises(TypeError, match="cannot map between traits"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits"):
         mapCS(Coordsys(traits=other), tree.leaf)
 
 
@@ -382,7 +398,7 @@ def bad_quantities(tr):
         (np.zeros((2, d, 1)), ValueError, r"shape"),
         (np.zeros(d, complex), TypeError, r"real numeric"),
         (np.zeros(d, object), TypeError, r"real numeric"),
-        (np.zeros(d, np.longdouble), TypeError, r"integer, float32 or float64.*float128"),
+        (np.zeros(d, np.longdouble), TypeError, r"got dtype float128 \(integer"),
         (["a"] * d, TypeError, r"real numeric"),
         (None, TypeError, r"real numeric"),
         ("xyz", TypeError, r"real numeric"),
@@ -432,7 +448,7 @@ def test_coordtf_misuse(tree):
     # World handles of two traits are equal to each other, but not composable.
     other = next(t for t in TRAITS if t is not tree.tr)
     foreign = Coordsys(WCS, random_tf(other, 0), traits=other)
-    with pytest.raises(TypeError, match="different traits"):
+    with pytest.raises(TypeError, match="cannot compose: mismatched traits"):
         mapCS(Coordsys(traits=tree.tr), tree.leaf) @ mapCS(foreign, WCS)
 
 
@@ -446,9 +462,9 @@ def test_coordvalue_misuse(tree):
         CoordValue(None)
     with pytest.raises(TypeError, match="point \\+ point"):
         p + tree.side.point()
-    with pytest.raises(TypeError, match="cannot combine values of traits"):
+    with pytest.raises(TypeError, match="cannot combine values: mismatched traits"):
         p - foreign.point()
-    with pytest.raises(TypeError, match="cannot map between traits"):
+    with pytest.raises(TypeError, match="cannot map: mismatched traits"):
         p.to(foreign)
     with pytest.raises(TypeError, match="-point"):
         p.__neg__()
@@ -497,11 +513,11 @@ def test_corrupt_pickles_raise():
     with pytest.raises(TypeError):
         _restore_handle(Coordsys, 0, ["not a node"])
     with pytest.raises(ValueError, match="corrupt pickled ninpos node"):
-        _restore_node(0, b"short", None, None)
+        _restore_node(0, b"short", None, None, None)
     with pytest.raises(ValueError, match="bad lock cache"):
-        _restore_node(0, node_args[1], None, b"x")
+        _restore_node(0, node_args[1], None, b"x", None)
     with pytest.raises(TypeError, match="name is not a str"):
-        _restore_node(0, node_args[1], 5, None)
+        _restore_node(0, node_args[1], 5, None, None)
 
 
 def test_with_nesting_limit_is_an_error_not_a_corruption(tree):

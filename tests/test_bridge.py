@@ -122,14 +122,14 @@ def test_bridge_rigid2():
 def test_bridge_bad_input():
     a = Coordsys(WCS, np.eye(4))
     p = Coordsys(WCS, np.eye(3), traits=Rigid2)
-    with pytest.raises(TypeError, match="cannot bridge traits"):
+    with pytest.raises(TypeError, match="cannot bridge: mismatched traits"):
         Bridge(a, p)
     with pytest.raises(TypeError, match="must be a Coordsys or WCS"):
         Bridge(a, "world")
     with pytest.raises(ValueError, match="hop_limit must be >= 0"):
-        Bridge(a, WCS, -1)
+        Bridge(a, WCS, hop_limit=-1)
     with pytest.raises(TypeError):
-        Bridge(a, WCS, "many")
+        Bridge(a, WCS, hop_limit="many")
 
 
 def test_bridge_hop_limit():
