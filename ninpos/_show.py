@@ -11,6 +11,7 @@ drawn as ``WCS``).  Nothing here recurses, so chains of any depth are drawn.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from typing import Any, NamedTuple
 
@@ -309,7 +310,113 @@ def _world_poses(f: _Forest) -> npt.NDArray[np.float64]:
     return out
 
 
-def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: bool = True) -> Any:
+#: The ``labels=`` modes of `plot_frames`.
+_LABEL_MODES = ("leaves", "all", "none")
+#: Origins closer than this fraction of the drawing's size coincide: one text.
+COINCIDE = 1e-9
+#: With ``labels="leaves"``, texts closer than this fraction of the drawing's
+#: size are merged into one (a gripper's fingertips, a camera's frames).
+NEAR = 0.08
+
+
+def _coinciding(origins: npt.NDArray[np.float64], tol: float) -> list[list[int]]:
+    """Groups of points linked by steps of at most ``tol`` (per coordinate):
+    single linkage, each group in index order, groups in the order of their
+    first point.  A grid of cells of side ``tol`` finds the neighbours."""
+    n = len(origins)
+    root = list(range(n))
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    cells: dict[tuple[int, ...], list[int]] = {}
+    near = [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)]
+    for m, o in enumerate(origins):
+        key = tuple(int(c) for c in np.floor(o / tol))
+        for d in near:
+            for other in cells.get((key[0] + d[0], key[1] + d[1], key[2] + d[2]), ()):
+                if np.abs(origins[other] - o).max() <= tol:
+                    root[find(m)] = find(other)
+        cells.setdefault(key, []).append(m)
+    groups: dict[int, list[int]] = {}
+    for m in range(n):
+        groups.setdefault(find(m), []).append(m)
+    return sorted(groups.values())
+
+
+def _label_texts(f: _Forest, origins: npt.NDArray[np.float64], size: float,
+                 labels: Any) -> list[tuple[int, str]]:
+    """(frame the text sits at, text) for each text `plot_frames` writes:
+    ``labels`` as it takes it, checked before anything is drawn; ``size`` is
+    the drawing's."""
+    groups = _coinciding(origins, COINCIDE * size)
+    near = NEAR * size
+    if labels is True:
+        labels = "all"
+    elif labels is False:
+        labels = "none"
+    if isinstance(labels, str):
+        if labels not in _LABEL_MODES:
+            raise ValueError(f"labels must be one of {', '.join(map(repr, _LABEL_MODES))} "
+                             f"or an iterable of frame labels, got {labels!r}")
+        if labels == "none":
+            return []
+        if labels == "all":
+            chosen = set(range(len(f.labels)))
+        else:
+            roots, kids = _children(f.parent)
+            chosen = set(roots) | {i for i, k in enumerate(kids) if not k}
+        keep = None             # a chosen group shows all its frames
+    elif isinstance(labels, Iterable):
+        wanted = list(labels)
+        bad = [w for w in wanted if not isinstance(w, str)]
+        if bad:
+            raise TypeError(f"labels: frame labels are str, got {type(bad[0]).__name__}")
+        known = set(f.labels)
+        unknown = [w for w in wanted if w not in known]
+        if unknown:
+            raise ValueError(f"labels: no frame labelled {', '.join(map(repr, unknown))}")
+        asked = set(wanted)
+        chosen = {i for i, name in enumerate(f.labels) if name in asked}
+        keep = chosen           # only the frames asked for
+    else:
+        raise TypeError(f"labels must be a str or an iterable of frame labels, "
+                        f"got {type(labels).__name__}")
+    out = []
+    for g in groups:
+        if chosen.isdisjoint(g):
+            continue
+        shown = [i for i in g if keep is None or i in keep]
+        out.append((g[0], [f.labels[i] for i in shown]))
+    if labels == "leaves":
+        out = _merge_near(out, origins, near)
+    return [(i, ", ".join(names)) for i, names in out]
+
+
+def _merge_near(texts: list[tuple[int, list[str]]], origins: npt.NDArray[np.float64],
+                near: float) -> list[tuple[int, list[str]]]:
+    """Texts whose frames lie within ``near`` of each other become one, which
+    names the common start of their labels and how many frames it stands for
+    (``gripper_left_* (6 frames)``); a text alone keeps its labels."""
+    at = [i for i, _ in texts]
+    out = []
+    for cluster in _coinciding(origins[at], near):
+        if len(cluster) == 1:
+            out.append(texts[cluster[0]])
+            continue
+        names = [n for c in cluster for n in texts[c][1]]
+        stem = os.path.commonprefix(names)
+        if len(stem) < 3:
+            stem = names[0] + ", "
+        out.append((texts[cluster[0]][0], [f"{stem}* ({len(names)} frames)"]))
+    return out
+
+
+def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: Any = "leaves",
+                legend: bool = True) -> Any:
     """Draw each frame's axes and a line to its parent on a matplotlib 3-D axes.
 
     Parameters
@@ -321,8 +428,18 @@ def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: bool = T
         Axes to draw on; a new figure with 3-D axes when None.
     length : float
         Length of each drawn axis, in world units.
-    labels : bool
-        Write each frame's label at its origin.
+    labels : {"leaves", "all", "none"} or iterable of str
+        Which frames get their label written at their origin.  ``"leaves"``
+        (the default): the roots and the leaves of the tree (a robot's base,
+        tool, feet, sensors), which keeps a drawing of many frames readable;
+        ``"all"``: every frame; ``"none"``: no text; an iterable of labels:
+        those frames only.  Frames whose origins coincide (within ``1e-9``
+        times the drawing's size) share one text, their labels joined in
+        tree order (``"world, base_link, base"``); an iterable lists only
+        the frames it names.  ``True`` and ``False`` mean ``"all"`` and
+        ``"none"``.
+    legend : bool
+        Add a legend saying which colour is which axis.
 
     Returns
     -------
@@ -332,28 +449,53 @@ def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: bool = T
         ``"_x <frame>"``, ``"_y <frame>"``, ``"_z <frame>"``), and a frame
         with a parent adds a grey line from the parent's origin to its own
         (label ``"_link <frame>"``).  The limits make a cube around the
-        frames so the drawing keeps its proportions.
+        frames so the drawing keeps its proportions, with at most five ticks
+        an axis.
 
     Raises
     ------
     ImportError
         matplotlib is missing: install the ``plot`` extra (``pip install
         "ninpos[plot]"``).
+    ValueError
+        ``length`` is not a positive finite number, ``ax`` is not a 3-D
+        axes, ``labels`` is an unknown mode or names a frame not drawn.
+    TypeError
+        ``labels`` is neither a str nor an iterable of str.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from ninpos import Frames, plot_frames, transforms
+    >>> fr = Frames()
+    >>> _ = fr.add("base", "world")                  # at the world's origin
+    >>> _ = fr.add("tool", "base", transforms.translation([0.0, 0.0, 0.5]))
+    >>> ax = plot_frames(fr)
+    >>> [t.get_text().strip() for t in ax.texts]
+    ['world, base', 'tool']
     """
     try:
         import matplotlib.pyplot as plt
+        from matplotlib.lines import Line2D
+        from matplotlib.ticker import MaxNLocator
     except ImportError as e:
         raise ImportError('plot_frames needs matplotlib: pip install "ninpos[plot]"') from e
     if not (isinstance(length, (int, float)) and np.isfinite(length) and length > 0):
         raise ValueError(f"length must be a positive finite number, got {length!r}")
+    if ax is not None and getattr(ax, "name", None) != "3d":
+        raise ValueError("ax must be a matplotlib 3-D axes (projection='3d')")
     f = _forest(x)
     poses = _world_poses(f)
+    origins = poses[:, :3, 3]
+    lo = origins.min(axis=0) - length
+    hi = origins.max(axis=0) + length
+    size = float((hi - lo).max())
+    texts = _label_texts(f, origins, size, labels)
     if ax is None:
         fig = plt.figure()
         ax = fig.add_subplot(projection="3d")
-    elif getattr(ax, "name", None) != "3d":
-        raise ValueError("ax must be a matplotlib 3-D axes (projection='3d')")
-    origins = poses[:, :3, 3]
+    colours = ("red", "green", "blue")
     for i, label in enumerate(f.labels):
         o = origins[i]
         p = f.parent[i]
@@ -361,20 +503,26 @@ def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: bool = T
             q = origins[p]
             ax.plot([q[0], o[0]], [q[1], o[1]], [q[2], o[2]], color="0.5", lw=1.0,
                     label=f"_link {label}")
-        for k, (axis, colour) in enumerate(zip("xyz", ("red", "green", "blue"), strict=True)):
+        for k, (axis, colour) in enumerate(zip("xyz", colours, strict=True)):
             tip = o + length * poses[i, :3, k]
             ax.plot([o[0], tip[0]], [o[1], tip[1]], [o[2], tip[2]], color=colour, lw=2.0,
                     label=f"_{axis} {label}")
-        if labels:
-            ax.text(o[0], o[1], o[2], " " + label, fontsize=7)
-    lo = origins.min(axis=0) - length
-    hi = origins.max(axis=0) + length
-    mid, half = (lo + hi) / 2, (hi - lo).max() / 2
+    for i, text in texts:
+        o = origins[i]
+        ax.text(o[0], o[1], o[2], " " + text, fontsize=7,
+                bbox={"boxstyle": "square,pad=0.1", "facecolor": "white", "alpha": 0.6,
+                      "edgecolor": "none"})
+    mid, half = (lo + hi) / 2, size / 2
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_zlim(mid[2] - half, mid[2] + half)
     ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
+    for name, a in zip("xyz", (ax.xaxis, ax.yaxis, ax.zaxis), strict=True):
+        a.set_major_locator(MaxNLocator(nbins=4))
+        a.set_label_text(name)
+    ax.tick_params(labelsize=7)
+    if legend:
+        ax.legend(handles=[Line2D([], [], color=c, lw=2.0, label=f"{a} axis")
+                           for a, c in zip("xyz", colours, strict=True)],
+                  loc="upper left", fontsize=7, frameon=False)
     return ax

@@ -290,6 +290,10 @@ def _segments(ax):
     return out
 
 
+def _texts(ax):
+    return [t.get_text().strip() for t in ax.texts]
+
+
 def test_plot_frames_segments(plt):
     from matplotlib.colors import to_rgba
 
@@ -313,7 +317,8 @@ def test_plot_frames_segments(plt):
             np.testing.assert_allclose(xyz, [o, np.add(o, 0.5 * R[:, k])], atol=1e-12)
     np.testing.assert_allclose(seg["_link base"][1], [[0, 0, 0], [1, 2, 3]])
     np.testing.assert_allclose(seg["_link tip"][1], [[1, 2, 3], [1, 2, 4]])
-    assert [t.get_text() for t in ax.texts] == [" WCS", " base", " tip"]
+    assert _texts(ax) == ["WCS", "tip"]                 # the root and the leaf
+    assert _texts(plot_frames([tip], labels="all")) == ["WCS", "base", "tip"]
     assert list(plot_frames([tip], labels=False).texts) == []
 
 
@@ -346,6 +351,96 @@ def test_plot_frames_2d(plt):
     seg = _segments(plot_frames([c], length=1.0))
     np.testing.assert_allclose(seg["_x p"][1], [[2, 3, 0], [2, 4, 0]])
     np.testing.assert_allclose(seg["_z p"][1], [[2, 3, 0], [2, 3, 1]])
+
+
+def _chain_with_twins():
+    """world -> base (at the world's origin) -> base_link (there too) -> arm ->
+    tool, and a camera beside the world: coinciding frames and two leaves."""
+    fr = Frames()
+    fr.add("base", "world")
+    fr.add("base_link", "base")
+    fr.add("arm", "base_link", T.translation([0.0, 0.0, 1.0]))
+    fr.add("tool", "arm", T.translation([1.0, 0.0, 0.0]))
+    fr.add("cam", "world", T.translation([0.0, 1.0, 0.0]))
+    return fr
+
+
+def test_plot_frames_groups_coinciding_frames_under_one_label(plt):
+    fr = _chain_with_twins()
+    ax = plot_frames(fr, labels="all")
+    assert _texts(ax) == ["world, base, base_link", "arm", "tool", "cam"]
+    where = {t.get_text().strip(): np.array(t.get_position_3d()) for t in ax.texts}
+    for text in _texts(ax):
+        first = text.split(", ")[0]
+        np.testing.assert_allclose(where[text], fr[first].tf_to_WCS()[:3, 3], atol=1e-12)
+    # Names asked for: only those, still one text where they coincide.
+    assert _texts(plot_frames(fr, labels=["base_link", "world", "tool"])) == \
+        ["world, base_link", "tool"]
+    assert _texts(plot_frames(fr, labels=("arm",))) == ["arm"]
+    # Frames apart by a little more than the tolerance are not one text.
+    fr2 = Frames()
+    fr2.add("a", "world", T.translation([0.0, 0.0, 1e-6]))
+    assert _texts(plot_frames(fr2, labels="all")) == ["world", "a"]
+
+
+def test_plot_frames_labels_leaves_by_default(plt):
+    fr = _chain_with_twins()
+    ax = plot_frames(fr)
+    # The root's group (which holds the leaf-less base and base_link too) and
+    # the two leaves; arm, inside the chain, has no text.
+    assert _texts(ax) == ["world, base, base_link", "tool", "cam"]
+    assert _texts(plot_frames(fr, labels="none")) == []
+    # Leaves close together (a gripper's fingers) share one text.
+    fr.add("grip_left", "tool", T.translation([0.0, 0.02, 0.0]))
+    fr.add("grip_right", "tool", T.translation([0.0, -0.02, 0.0]))
+    assert sorted(_texts(plot_frames(fr))) == ["cam", "grip_* (2 frames)",
+                                                "world, base, base_link"]
+    assert {"grip_left", "grip_right"} < set(_texts(plot_frames(fr, labels="all")))
+
+
+def test_plot_frames_legend_and_ticks(plt):
+    from matplotlib.colors import to_rgba
+
+    ax = plot_frames(_chain_with_twins())
+    leg = ax.get_legend()
+    assert [t.get_text() for t in leg.get_texts()] == ["x axis", "y axis", "z axis"]
+    assert [to_rgba(h.get_color()) for h in leg.legend_handles] == \
+        [to_rgba(c) for c in ("red", "green", "blue")]
+    for get_ticks, get_lim in ((ax.get_xticks, ax.get_xlim), (ax.get_yticks, ax.get_ylim),
+                               (ax.get_zticks, ax.get_zlim)):
+        lo, hi = get_lim()
+        assert 2 <= sum(lo <= t <= hi for t in get_ticks()) <= 5
+    assert plot_frames(_chain_with_twins(), legend=False).get_legend() is None
+
+
+def test_plot_frames_bad_labels_draw_nothing(plt):
+    fr = _chain_with_twins()
+    fig = plt.figure()
+    ax = fig.add_subplot(projection="3d")
+    figures = plt.get_fignums()
+    for bad, err, match in (("some", ValueError, "labels must be one of"),
+                            (["tool", "nope"], ValueError, "no frame labelled 'nope'"),
+                            (3, TypeError, "labels must be a str"),
+                            ([1], TypeError, "frame labels are str")):
+        with pytest.raises(err, match=match):
+            plot_frames(fr, ax, labels=bad)
+        with pytest.raises(err, match=match):
+            plot_frames(fr, labels=bad)
+    assert ax.get_lines() == [] and list(ax.texts) == [] and ax.get_legend() is None
+    assert plt.get_fignums() == figures                 # no figure made either
+
+
+def test_plot_frames_ur5_labels(plt):
+    from ninpos.urdf import example_robots
+
+    robots = example_robots()
+    if robots is None:
+        pytest.skip("needs example-robot-data (pip install 'ninpos[test-peers]')")
+    ur5 = load_urdf(robots / "ur_description" / "urdf" / "ur5_robot.urdf")
+    ur5.set_q([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
+    # world, base_link and base sit at one point, and so do ee_link and tool0.
+    assert _texts(plot_frames(ur5)) == ["world, base_link, base", "ee_link, tool0"]
+    assert len(_texts(plot_frames(ur5, labels="all"))) == len(ur5) - 3
 
 
 def test_plot_frames_without_matplotlib():
