@@ -396,22 +396,31 @@ def _label_texts(f: _Forest, origins: npt.NDArray[np.float64], size: float,
     return [(i, ", ".join(names)) for i, names in out]
 
 
+#: A merged text longer than this many characters is shortened.
+_MERGED_CHARS = 40
+
+
 def _merge_near(texts: list[tuple[int, list[str]]], origins: npt.NDArray[np.float64],
                 near: float) -> list[tuple[int, list[str]]]:
-    """Texts whose frames lie within ``near`` of each other become one, which
-    names the common start of their labels and how many frames it stands for
-    (``gripper_left_* (6 frames)``); a text alone keeps its labels."""
+    """Texts whose frames lie within ``near`` of each other become one: their
+    labels joined when short (``finger_left, finger_right, tool``), else the
+    common start of the labels, up to a separator, and how many frames it
+    stands for (``gripper_left_* (5 frames)``), else the first label and a
+    count (``wrist + 3 more``)."""
     at = [i for i, _ in texts]
     out = []
     for cluster in _coinciding(origins[at], near):
-        if len(cluster) == 1:
-            out.append(texts[cluster[0]])
-            continue
         names = [n for c in cluster for n in texts[c][1]]
+        joined = ", ".join(names)
+        if len(cluster) == 1 or len(joined) <= _MERGED_CHARS:
+            out.append((texts[cluster[0]][0], names))
+            continue
         stem = os.path.commonprefix(names)
-        if len(stem) < 3:
-            stem = names[0] + ", "
-        out.append((texts[cluster[0]][0], [f"{stem}* ({len(names)} frames)"]))
+        cut = max(stem.rfind(c) for c in "_-./ ")
+        stem = stem[:cut + 1] if cut >= 0 else stem
+        text = (f"{stem}* ({len(names)} frames)" if len(stem) >= 3
+                else f"{names[0]} + {len(names) - 1} more")
+        out.append((texts[cluster[0]][0], [text]))
     return out
 
 
@@ -431,7 +440,9 @@ def plot_frames(x: Any, ax: Any = None, *, length: float = 0.1, labels: Any = "l
     labels : {"leaves", "all", "none"} or iterable of str
         Which frames get their label written at their origin.  ``"leaves"``
         (the default): the roots and the leaves of the tree (a robot's base,
-        tool, feet, sensors), which keeps a drawing of many frames readable;
+        tool, feet, sensors), which keeps a drawing of many frames readable,
+        and leaves within 8 % of the drawing's size of each other share one
+        text (joined if short, else ``"gripper_left_* (5 frames)"``);
         ``"all"``: every frame; ``"none"``: no text; an iterable of labels:
         those frames only.  Frames whose origins coincide (within ``1e-9``
         times the drawing's size) share one text, their labels joined in

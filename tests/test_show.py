@@ -390,12 +390,18 @@ def test_plot_frames_labels_leaves_by_default(plt):
     # the two leaves; arm, inside the chain, has no text.
     assert _texts(ax) == ["world, base, base_link", "tool", "cam"]
     assert _texts(plot_frames(fr, labels="none")) == []
-    # Leaves close together (a gripper's fingers) share one text.
+    # Leaves close together (a gripper's fingers) share one text: joined
+    # while short, else their common start and a count.
     fr.add("grip_left", "tool", T.translation([0.0, 0.02, 0.0]))
     fr.add("grip_right", "tool", T.translation([0.0, -0.02, 0.0]))
-    assert sorted(_texts(plot_frames(fr))) == ["cam", "grip_* (2 frames)",
+    assert sorted(_texts(plot_frames(fr))) == ["cam", "grip_left, grip_right",
                                                 "world, base, base_link"]
     assert {"grip_left", "grip_right"} < set(_texts(plot_frames(fr, labels="all")))
+    fr.add("grip_left_fingertip_link", "grip_left", T.translation([0.0, 0.0, 0.02]))
+    fr.add("grip_left_nail_link", "grip_left", T.translation([0.0, 0.0, -0.02]))
+    assert "grip_* (3 frames)" in _texts(plot_frames(fr))     # and grip_right
+    fr.add("nail", "grip_right", T.translation([0.0, 0.0, 0.02]))
+    assert "grip_left_fingertip_link + 2 more" in _texts(plot_frames(fr))
 
 
 def test_plot_frames_legend_and_ticks(plt):
