@@ -41,7 +41,7 @@ def _need_rosbags(what: str) -> None:
     """``ImportError`` naming the extra when rosbags is not installed."""
     try:
         import rosbags  # noqa: F401
-    except ImportError as e:        # pragma: no cover - rosbags is in the test extra
+    except ImportError as e:        # pragma: no cover - rosbags is in the test-peers extra
         raise ImportError(f"ninpos.io.{what} needs the rosbags package: "
                           f"pip install 'ninpos[ros]'") from e
 

@@ -13,12 +13,85 @@ from ``helpers.random_tf``.  ``consumer_build`` builds the Cython consumers of
 ``consumer`` (the public C API) and ``internal_consumer`` (the internal
 ``_node`` / ``_kernels`` interface) are its two modules, shared by
 ``test_cython_api.py``, ``test_headers.py`` and the benchmark smoke test.
+
+Peers: the cross-checks import their reference (Pinocchio, pytransform3d,
+rosbags, ...) with ``pytest.importorskip`` and skip, naming the
+``test-peers`` extra, where it is not installed.  With
+``NINPOS_REQUIRE_PEERS=1`` (as CI runs) a missing peer is a failure instead:
+the run stops at once if any module of the ``test-peers`` extra does not
+import, and an ``importorskip`` that would skip fails its test (or module).
+Skips for other reasons (a SciPy without ``RigidTransform``, a URDF
+Pinocchio refuses) stay skips.
 """
 
+import importlib
+import importlib.metadata
+import os
+import re
 import zlib
 
 import numpy as np
 import pytest
+
+#: Distributions of the test-peers extra imported under another name.
+_IMPORT_NAME = {"pin": "pinocchio", "example-robot-data": "example_robot_data"}
+
+
+def _peer_modules(rootpath):
+    """Import names of the ``test-peers`` extra: from the pyproject.toml
+    beside the tests where Python reads TOML (3.11+), else from ninpos's
+    installed metadata."""
+    try:
+        import tomllib
+
+        with open(rootpath / "pyproject.toml", "rb") as f:
+            dists = tomllib.load(f)["project"]["optional-dependencies"]["test-peers"]
+    except (ImportError, OSError, KeyError):
+        try:
+            requires = importlib.metadata.requires("ninpos") or []
+        except importlib.metadata.PackageNotFoundError:
+            requires = []
+        dists = [r for r in requires
+                 if re.search(r"""extra\s*==\s*['"]test-peers['"]""", r)]
+    mods = []
+    for req in dists:
+        dist = re.match(r"[A-Za-z0-9_.-]+", req).group(0).lower()
+        mods.append(_IMPORT_NAME.get(dist, dist.replace("-", "_")))
+    return mods
+
+
+def pytest_configure(config):
+    if os.environ.get("NINPOS_REQUIRE_PEERS") != "1":
+        return
+    mods = _peer_modules(config.rootpath)
+    if not mods:
+        raise pytest.UsageError("NINPOS_REQUIRE_PEERS=1, but neither pyproject.toml nor "
+                                "ninpos's installed metadata names a test-peers extra")
+    missing = []
+    for mod in mods:
+        if mod == "example_robot_data":     # data, no module: the URDF folder
+            from ninpos.urdf import example_robots
+
+            if example_robots() is None:
+                missing.append("example-robot-data (its robots folder is not found)")
+            continue
+        try:
+            importlib.import_module(mod)
+        except ImportError as exc:
+            missing.append(f"{mod} ({exc})")
+    if missing:
+        raise pytest.UsageError("NINPOS_REQUIRE_PEERS=1, but these peers do not import: "
+                                + "; ".join(missing)
+                                + " (pip install 'ninpos[test-peers]')")
+    skip_if_missing = pytest.importorskip
+
+    def importorskip_or_fail(modname, *args, **kwargs):
+        try:
+            return skip_if_missing(modname, *args, **kwargs)
+        except pytest.skip.Exception as exc:
+            pytest.fail(f"NINPOS_REQUIRE_PEERS=1: {modname} is required: {exc}", pytrace=False)
+
+    pytest.importorskip = importorskip_or_fail
 
 
 def pytest_collection_modifyitems(config, items):

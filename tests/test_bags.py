@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from ninpos import Frames
 from ninpos.io import read_tf_bag, ros_stamp
 
-rosbags = pytest.importorskip("rosbags")
+rosbags = pytest.importorskip("rosbags", reason="needs rosbags (pip install 'ninpos[test-peers]')")
 from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
 from rosbags.rosbag2 import Writer as Writer2  # noqa: E402
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402

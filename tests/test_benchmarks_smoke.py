@@ -25,9 +25,9 @@ if ROOT not in sys.path:
 #: peer -> (the module it needs, how to install it, its implementations' prefix)
 PEERS = {
     "numpy": ("numpy", "a dependency of ninpos", "numpy"),
-    "pytransform3d": ("pytransform3d", "pip install -e '.[bench]'", "pytransform3d"),
-    "pinocchio": ("pinocchio", "package pin: pip install -e '.[bench]'", "pinocchio"),
-    "scipy": ("scipy", "pip install -e '.[bench]'", "scipy"),
+    "pytransform3d": ("pytransform3d", "pip install 'ninpos[test-peers]'", "pytransform3d"),
+    "pinocchio": ("pinocchio", "package pin: pip install 'ninpos[test-peers]'", "pinocchio"),
+    "scipy": ("scipy", "pip install 'ninpos[test]'", "scipy"),
 }
 
 

@@ -425,8 +425,11 @@ def test_no_temporary_of_size_n():
 
 @pytest.mark.parametrize("seed", range(3))
 def test_cloud_mapping_against_pytransform3d(seed):
-    from pytransform3d.transform_manager import TransformManager
+    tm_mod = pytest.importorskip("pytransform3d.transform_manager",
+                                 reason="needs pytransform3d (pip install 'ninpos[test-peers]')")
     from pytransform3d.transformations import transform, vectors_to_points
+
+    TransformManager = tm_mod.TransformManager
 
     rng = np.random.default_rng(seed)
     tm = TransformManager()

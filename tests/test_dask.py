@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-WHY = "the dask extra: pip install 'ninpos[dask]' (the test extra has it)"
+WHY = "needs the dask extra (pip install 'ninpos[test-peers]' has it)"
 dask = pytest.importorskip("dask", reason=WHY)
 da = pytest.importorskip("dask.array", reason=WHY)
 distributed = pytest.importorskip("distributed", reason=WHY)

@@ -1,8 +1,10 @@
 """The docstring examples run, and the demo of the README runs."""
 
 import doctest
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -40,13 +42,20 @@ def test_demo_runs():
     assert "[2.5 0.  0.5]" in out and "[1.  1.5 0.5]" in out
 
 
-def test_readme_python_blocks_run():
-    """Every ```python block of the README runs as written."""
-    import pathlib
-    import re
+README = Path(__file__).resolve().parent.parent / "README.md"
+README_BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
 
-    readme = pathlib.Path(__file__).resolve().parent.parent / "README.md"
-    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), re.S)
-    assert blocks
-    for block in blocks:
-        exec(compile(block, str(readme), "exec"), {})
+
+@pytest.mark.parametrize("block", README_BLOCKS,
+                         ids=[f"block{i}" for i in range(len(README_BLOCKS))])
+def test_readme_python_blocks_run(block):
+    """Every ```python block of the README runs as written (a block that
+    imports an optional package, such as dask, where it is installed)."""
+    for mod in re.findall(r"^(?:import|from) (\w+)", block, re.M):
+        pytest.importorskip(mod, reason=f"the block imports {mod} "
+                            "(pip install 'ninpos[test-peers]')")
+    exec(compile(block, str(README), "exec"), {})
+
+
+def test_readme_has_python_blocks():
+    assert len(README_BLOCKS) >= 3

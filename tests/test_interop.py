@@ -8,23 +8,29 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import pytransform3d.rotations as pr
 import scipy
 import scipy.spatial.transform as sst
-from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
 from ninpos import WCS, Bridge, Coordsys, Offset3, mapCS, transforms
 
 from helpers import rigid
 
-TYPES = get_typestore(Stores.ROS2_HUMBLE).types
-RosTransform = TYPES["geometry_msgs/msg/Transform"]
-RosStamped = TYPES["geometry_msgs/msg/TransformStamped"]
-Vector3 = TYPES["geometry_msgs/msg/Vector3"]
-Quaternion = TYPES["geometry_msgs/msg/Quaternion"]
-Header = TYPES["std_msgs/msg/Header"]
-Time = TYPES["builtin_interfaces/msg/Time"]
+PEERS = "pip install 'ninpos[test-peers]'"
+
+
+@pytest.fixture(scope="module")
+def ros():
+    """rosbags' ROS 2 message classes, the reference messages."""
+    typesys = pytest.importorskip("rosbags.typesys", reason=f"needs rosbags ({PEERS})")
+    types = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE).types
+    return SimpleNamespace(
+        Transform=types["geometry_msgs/msg/Transform"],
+        Stamped=types["geometry_msgs/msg/TransformStamped"],
+        Vector3=types["geometry_msgs/msg/Vector3"],
+        Quaternion=types["geometry_msgs/msg/Quaternion"],
+        Header=types["std_msgs/msg/Header"],
+        Time=types["builtin_interfaces/msg/Time"])
 
 
 #: RigidTransform appeared in SciPy 1.16 (1.15 is the newest for Python 3.10):
@@ -45,6 +51,7 @@ def _embed(r, t=(0.0, 0.0, 0.0)):
 
 @needs_rigid_transform
 def test_from_scipy_one_and_many():
+    pr = pytest.importorskip("pytransform3d.rotations", reason=f"needs pytransform3d ({PEERS})")
     r = Rotation.random(5, rng=1)
     t = np.random.default_rng(1).normal(size=(5, 3))
     one = transforms.from_scipy(r[2])
@@ -126,26 +133,27 @@ def _msg_dict(t, q):
             "rotation": dict(zip("xyzw", q, strict=True))}
 
 
-def _ros_msg(t, q):
-    return RosTransform(translation=Vector3(*t), rotation=Quaternion(*q))
+def _ros_msg(ros, t, q):
+    return ros.Transform(translation=ros.Vector3(*t), rotation=ros.Quaternion(*q))
 
 
 def _scipy_ref(t, q):
     return _embed(Rotation.from_quat(q).as_matrix(), t)
 
 
-def test_from_ros_reads_dicts_attributes_and_stamped():
+def test_from_ros_reads_dicts_attributes_and_stamped(ros):
     rng = np.random.default_rng(4)
     for _ in range(20):
         q = Rotation.random(rng=rng).as_quat()
         t = rng.normal(size=3)
         ref = _scipy_ref(t, q)
-        stamped = RosStamped(header=Header(stamp=Time(sec=1, nanosec=2), frame_id="map"),
-                             child_frame_id="base", transform=_ros_msg(t, q))
+        stamped = ros.Stamped(header=ros.Header(stamp=ros.Time(sec=1, nanosec=2),
+                                                frame_id="map"),
+                              child_frame_id="base", transform=_ros_msg(ros, t, q))
         ns = SimpleNamespace(translation=SimpleNamespace(x=t[0], y=t[1], z=t[2]),
                              rotation=SimpleNamespace(x=q[0], y=q[1], z=q[2], w=q[3]))
         for msg in (_msg_dict(t, q), {"header": {}, "transform": _msg_dict(t, q)},
-                    _ros_msg(t, q), stamped, ns, SimpleNamespace(transform=ns)):
+                    _ros_msg(ros, t, q), stamped, ns, SimpleNamespace(transform=ns)):
             got = transforms.from_ros(msg)
             assert got.shape == (4, 4) and got.dtype == np.float64
             np.testing.assert_allclose(got, ref, atol=1e-12)
@@ -159,7 +167,7 @@ def test_from_ros_reads_dicts_attributes_and_stamped():
                                _scipy_ref([0, 0, 0], q), atol=1e-6)
 
 
-def test_to_ros_is_a_plain_dict_that_reads_back():
+def test_to_ros_is_a_plain_dict_that_reads_back(ros):
     rng = np.random.default_rng(5)
     for _ in range(20):
         tf = rigid(rng)
@@ -174,8 +182,8 @@ def test_to_ros_is_a_plain_dict_that_reads_back():
         np.testing.assert_allclose(q, ref if q @ ref > 0 else -ref, atol=1e-12)
         np.testing.assert_allclose(list(d["translation"].values()), tf[:3, 3], atol=0)
         np.testing.assert_allclose(transforms.from_ros(d), tf, atol=1e-12)
-        msg = RosTransform(translation=Vector3(**d["translation"]),
-                           rotation=Quaternion(**d["rotation"]))
+        msg = ros.Transform(translation=ros.Vector3(**d["translation"]),
+                            rotation=ros.Quaternion(**d["rotation"]))
         np.testing.assert_allclose(transforms.from_ros(msg), tf, atol=1e-12)
     a = Coordsys(WCS, rigid(rng))
     np.testing.assert_allclose(transforms.from_ros(transforms.to_ros(mapCS(a, WCS))), a.tf,

@@ -16,7 +16,7 @@ from ninpos import load_urdf
 from ninpos.errors import ExtrapolationError
 from ninpos.io import read_joint_states, read_tf_bag, ros_stamp
 
-pytest.importorskip("rosbags", reason="needs rosbags (pip install 'ninpos[test]')")
+pytest.importorskip("rosbags", reason="needs rosbags (pip install 'ninpos[test-peers]')")
 from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
 from rosbags.rosbag2 import Writer as Writer2  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402

@@ -37,8 +37,8 @@ class PinocchioRef:
     Pinocchio's ``q`` and from Pinocchio's ``v`` columns to ninpos's."""
 
     def __init__(self, model, path):
-        self.pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is "
-                                       "the reference")
+        self.pin = pytest.importorskip("pinocchio", reason="Pinocchio is the reference "
+                                       "(pip install 'ninpos[test-peers]')")
         self.model = model
         self.pm = self.pin.buildModelFromUrdf(str(path))
         self.pd = self.pm.createData()
@@ -106,7 +106,8 @@ def test_jacobians_against_pinocchio(robot):
 
 @needs_robots
 def test_jacobian_of_a_frame_added_under_a_link_against_pinocchio():
-    pin = pytest.importorskip("pinocchio")
+    pin = pytest.importorskip("pinocchio", reason="Pinocchio is the reference "
+                                                  "(pip install 'ninpos[test-peers]')")
     path = ROBOTS_DIR / ROBOTS["ur5"]
     model = load_urdf(path)
     ref = PinocchioRef(model, path)

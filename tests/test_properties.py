@@ -5,13 +5,19 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pytransform3d.transform_manager import TransformManager
 
 from ninpos import WCS, Coordsys, mapCS
 
 from helpers import rigid, world_of
 
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
+
+
+def _transform_manager():
+    """A new pytransform3d TransformManager, the reference tree."""
+    mod = pytest.importorskip("pytransform3d.transform_manager",
+                              reason="needs pytransform3d (pip install 'ninpos[test-peers]')")
+    return mod.TransformManager()
 
 
 def random_tree(seed, size):
@@ -81,8 +87,8 @@ def test_lock_changes_nothing_until_an_ancestor_moves(seed, size, data):
 @settings(max_examples=40, deadline=None)
 @given(seeds, st.integers(2, 30))
 def test_against_pytransform3d(seed, size):
+    tm = _transform_manager()
     rng, nodes = random_tree(seed, size)
-    tm = TransformManager()
     for cs in nodes:
         # pytransform3d's A2B maps coordinates in A to coordinates in B, the
         # same convention as a local transform (child -> parent).
@@ -116,7 +122,7 @@ def test_reparent_keep_world_against_pytransform3d(seed, size, data):
         assert p == cs
         return
     np.testing.assert_allclose(cs.tf_to_WCS(), world, atol=1e-9)
-    tm = TransformManager()
+    tm = _transform_manager()
     tm.add_transform("target", "world", target.tf_to_WCS())
     tm.add_transform("cs", "target", cs.tf)
     np.testing.assert_allclose(tm.get_transform("cs", "world"), world, atol=1e-9)

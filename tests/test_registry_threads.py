@@ -276,7 +276,7 @@ def test_registry_scenario(scenario, optimize):
 
 
 @pytest.mark.skipif(example_robots() is None, reason="needs example-robot-data "
-                    "(pip install 'ninpos[test]')")
+                    "(pip install 'ninpos[test-peers]')")
 def test_model_set_q_vs_poses_on_a_real_robot():
     code = PRELUDE + textwrap.dedent('''
         ur5 = load_urdf(example_robots() / "ur_description/urdf/ur5_robot.urdf")

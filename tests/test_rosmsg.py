@@ -24,7 +24,7 @@ from ninpos import Frames, transforms
 from ninpos._ros import RosMsgError, decode_tf_messages, from_ros
 from ninpos.io import read_tf_bag, ros_stamp
 
-rosbags = pytest.importorskip("rosbags")
+rosbags = pytest.importorskip("rosbags", reason="needs rosbags (pip install 'ninpos[test-peers]')")
 from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin  # noqa: E402

@@ -150,9 +150,6 @@ def test_bad_input():
             show_tree(bad)
     with pytest.raises(TypeError, match="item 1 is a int"):
         to_dot([Coordsys(WCS, np.eye(4)), 3])
-    with pytest.raises(TypeError, match="not Offset3"):
-        pytest.importorskip("matplotlib")
-        plot_frames([Coordsys(None, np.zeros(3), traits=ninpos.Offset3)])
 
 
 def test_history_summary():
@@ -183,14 +180,29 @@ def test_history_summary_of_epoch_stamps():
 
 
 def test_docstring_examples():
-    result = doctest.testmod(ninpos._show, optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    for test in doctest.DocTestFinder().find(ninpos._show):
+        if test.name.endswith(".plot_frames"):
+            continue                    # draws: test_plot_frames_docstring_example
+        runner.run(test)
+    result = runner.summarize(verbose=False)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_plot_frames_docstring_example(plt):
+    (test,) = [t for t in doctest.DocTestFinder().find(ninpos._show)
+               if t.name.endswith(".plot_frames")]
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    result = runner.summarize(verbose=False)
     assert result.attempted > 0 and result.failed == 0
 
 
 # -- to_dot -------------------------------------------------------------------------------
 
 def _pydot_graph(src):
-    pydot = pytest.importorskip("pydot")
+    pydot = pytest.importorskip("pydot", reason="pydot parses the DOT back "
+                                                "(pip install 'ninpos[test-peers]')")
     (g,) = pydot.graph_from_dot_data(src)
     return g
 
@@ -274,7 +286,8 @@ def test_cli_without_dot_and_bad_file(tmp_path):
 
 @pytest.fixture
 def plt():
-    mpl = pytest.importorskip("matplotlib")
+    mpl = pytest.importorskip("matplotlib", reason="needs matplotlib "
+                                                   "(pip install 'ninpos[test-peers]')")
     mpl.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -343,6 +356,13 @@ def test_plot_frames_model_on_given_axes(plt):
     for bad in (0, -1.0, float("nan"), "1"):
         with pytest.raises(ValueError, match="length must be"):
             plot_frames(m, length=bad)
+
+
+def test_plot_frames_refuses_frames_without_a_matrix_pose(plt):
+    figures = plt.get_fignums()
+    with pytest.raises(TypeError, match="not Offset3"):
+        plot_frames([Coordsys(None, np.zeros(3), traits=ninpos.Offset3)])
+    assert plt.get_fignums() == figures
 
 
 def test_plot_frames_2d(plt):

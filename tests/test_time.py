@@ -578,8 +578,9 @@ def test_rotations_agree_with_pytransform3d_temporal_manager():
     # pytransform3d interpolates by ScLERP: its rotation is the slerp (the
     # same thing), its translation follows the screw (not the same between
     # samples, the same at them).
-    tm_mod = pytest.importorskip("pytransform3d.transform_manager")
-    trajectories = pytest.importorskip("pytransform3d.trajectories")
+    why = "needs pytransform3d (pip install 'ninpos[test-peers]')"
+    tm_mod = pytest.importorskip("pytransform3d.transform_manager", reason=why)
+    trajectories = pytest.importorskip("pytransform3d.trajectories", reason=why)
     rng = np.random.default_rng(11)
     stamps = np.linspace(0.0, 1.0, 6)
     tfs = [np.array([rigid(rng) for _ in stamps]) for _ in range(2)]

@@ -28,8 +28,9 @@ MOVING = ("revolute", "continuous", "prismatic")
 TOL = 1e-10
 ROBOTS_DIR = example_robots()
 needs_robots = pytest.mark.skipif(
-    ROBOTS_DIR is None, reason="example-robot-data is not installed (pip install "
-    "example-robot-data): it ships the UR5, Panda, Talos and PR2 URDFs")
+    ROBOTS_DIR is None, reason="example-robot-data is not installed "
+                               "(pip install 'ninpos[test-peers]'): "
+    "it ships the UR5, Panda, Talos and PR2 URDFs")
 
 
 def _path(robot):
@@ -51,7 +52,8 @@ def joint_values(model, q):
 @needs_robots
 @pytest.mark.parametrize("robot", list(ROBOTS))
 def test_against_pinocchio(robot):
-    pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is the reference")
+    pin = pytest.importorskip("pinocchio", reason="Pinocchio is the reference "
+                                                  "(pip install 'ninpos[test-peers]')")
     model = load_urdf(_path(robot))
     pm = pin.buildModelFromUrdf(str(_path(robot)))
     pd = pm.createData()
@@ -81,7 +83,8 @@ def test_against_pinocchio(robot):
 @needs_robots
 @pytest.mark.parametrize("robot", list(ROBOTS))
 def test_against_pytransform3d(robot):
-    urdf_mod = pytest.importorskip("pytransform3d.urdf")
+    urdf_mod = pytest.importorskip("pytransform3d.urdf",
+                                   reason="needs pytransform3d (pip install 'ninpos[test-peers]')")
     model = load_urdf(_path(robot))
     tm = urdf_mod.UrdfTransformManager()
     tm.load_urdf(_path(robot).read_text())
@@ -138,8 +141,8 @@ def pinocchio_q(model, pm, q):
 
 
 def pin_module():
-    return pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is the "
-                               "reference")
+    return pytest.importorskip("pinocchio", reason="Pinocchio is the reference "
+                                                   "(pip install 'ninpos[test-peers]')")
 
 
 @needs_robots

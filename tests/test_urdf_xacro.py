@@ -13,8 +13,8 @@ import pytest
 
 from ninpos import load_urdf
 
-xacro = pytest.importorskip("xacro", reason='the xacro package (pip install '
-                            '"ninpos[xacro]") is the expander')
+xacro = pytest.importorskip("xacro", reason="the xacro package is the expander "
+                            "(pip install 'ninpos[test-peers]')")
 
 ROBOT = """<?xml version="1.0"?>
 <robot name="xarm" xmlns:xacro="http://www.ros.org/wiki/xacro">

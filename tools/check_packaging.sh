@@ -84,7 +84,7 @@ step "fresh virtual environment with the wheel"
 "$py" -m venv "$work/venv"
 vpy="$work/venv/bin/python"
 "$vpy" -m pip install --quiet --upgrade pip
-"$vpy" -m pip install --quiet "$wheel[test]"
+"$vpy" -m pip install --quiet "$wheel[test,test-peers]" "mypy>=1.18"   # mypy: stubtest below
 cd "$work"     # not the source tree: everything below uses the installed wheel
 "$vpy" - <<'PY'
 import os, sys, ninpos
