@@ -41,8 +41,12 @@ exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py",
                     "generated/*.md5"]
 html_theme = "alabaster"
 html_static_path = ["_static"]
+# page_width and body_max_width: room for a 100-column code line (the
+# project's line length, in _static/custom.css's font size) beside the
+# sidebar in a 1280-pixel window; longer lines scroll.
 html_theme_options = {"description": "Fast, correct coordinate-frame trees for Python",
-                      "fixed_sidebar": True}
+                      "fixed_sidebar": True, "page_width": "1200px",
+                      "body_max_width": "920px"}
 
 # MyST: the hand-written pages are Markdown; headings get anchors for links.
 myst_enable_extensions = ["colon_fence"]
@@ -70,6 +74,9 @@ sphinx_gallery_conf = {
     "abort_on_example_error": True,
     "image_scrapers": ("matplotlib",),
     "show_memory": False,
+    # No sg_execution_times page: its table loads jQuery and DataTables from
+    # CDNs, which an offline reader cannot reach.
+    "write_computation_times": False,
     "plot_gallery": "True",
 }
 

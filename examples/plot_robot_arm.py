@@ -5,10 +5,12 @@ A robot arm from URDF: load, move, plot
 Load the small arm shipped with ninpos (``ninpos/data/arm.urdf``), look at
 its link tree, move its joints, read a link's pose, and draw every link's
 axes with :func:`ninpos.plot_frames` (x red, y green, z blue; grey lines join
-each link to its parent).  Then the same for a real robot, the UR5 of
-``example-robot-data``, when that package is installed.
+each link to its parent).  Then the same for real robots of
+``example-robot-data``, when that package is installed: the UR5 arm and the
+Talos humanoid.
 """
 
+import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -60,3 +62,23 @@ else:
     plot_frames(ur5, ax, length=0.07)
     ax.set_title("UR5, shoulder lifted, elbow bent")
     ax.view_init(elev=20, azim=-60)
+
+
+# %%
+# A humanoid: Talos
+# -----------------
+# 60 links.  By default ``plot_frames`` writes the labels of the roots and
+# the leaves only (``labels="all"`` writes every one, ``labels=[...]`` the
+# frames named); frames at one point share one text, and so do leaves close
+# together, such as a gripper's fingers or a camera's frames.
+if robots is not None:
+    with warnings.catch_warnings():
+        # The gripper's mimic joints are fixed in this file: load_urdf says so.
+        warnings.simplefilter("ignore", UserWarning)
+        talos = load_urdf(robots / "talos_data" / "robots" / "talos_reduced.urdf")
+    print(len(talos), "links")
+    fig = plt.figure(figsize=(6, 6))
+    ax = fig.add_subplot(projection="3d")
+    plot_frames(talos, ax, length=0.08)
+    ax.set_title("Talos at q = 0: the roots' and leaves' labels")
+    ax.view_init(elev=20, azim=-70)

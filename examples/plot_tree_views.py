@@ -25,5 +25,5 @@ print(fr)                                    # str(fr) is show_tree(fr)
 print(to_dot(fr))
 
 # %%
-ax = plot_frames(fr, length=0.2)
+ax = plot_frames(fr, length=0.2, labels="all")   # by default, only roots and leaves
 ax.view_init(elev=25, azim=-70)

@@ -297,13 +297,16 @@ def _run(args, cwd):
                           text=True, timeout=300)
 
 
-def test_example_runs_small(tmp_path):
+@pytest.mark.parametrize("quiet", [False, True], ids=["progress", "no-progress"])
+def test_example_runs_small(tmp_path, quiet):
     # The gallery example, on a 2-process cluster, with its own spot check;
-    # the stores it leaves hold the mapped cloud.
+    # the stores it leaves hold the mapped cloud.  The gallery's page runs it
+    # with --no-progress: no progress bar in its output.
     r = _run([str(REPO / "examples" / "chunked_cloud.py"), "--points", "20000",
-              "--chunk", "3001", "--store", str(tmp_path)], REPO)
+              "--chunk", "3001", "--store", str(tmp_path)] + ["--no-progress"] * quiet, REPO)
     assert r.returncode == 0, r.stderr
     assert "identical to the in-memory map" in r.stdout
+    assert ("Completed" in r.stdout) is not quiet
     src, dst = zarr.open_array(str(tmp_path / "lidar.zarr"), mode="r"), zarr.open_array(
         str(tmp_path / "map.zarr"), mode="r")
     assert src.shape == dst.shape == (20000, 3) and dst.dtype == np.float32
