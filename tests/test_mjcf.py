@@ -26,7 +26,7 @@ def _mujoco_log_in_tmp(tmp_path, monkeypatch):
 
 @pytest.fixture(scope="module")
 def mujoco():
-    return pytest.importorskip("mujoco", reason="MuJoCo (pip install mujoco) is the reference")
+    return pytest.importorskip("mujoco", reason="MuJoCo is the reference: pip install 'ninpos[test-peers]'")
 
 
 def doc(body, head=""):

@@ -150,9 +150,6 @@ def test_bad_input():
             show_tree(bad)
     with pytest.raises(TypeError, match="item 1 is a int"):
         to_dot([Coordsys(WCS, np.eye(4)), 3])
-    with pytest.raises(TypeError, match="not Offset3"):
-        pytest.importorskip("matplotlib")
-        plot_frames([Coordsys(None, np.zeros(3), traits=ninpos.Offset3)])
 
 
 def test_history_summary():
@@ -183,14 +180,29 @@ def test_history_summary_of_epoch_stamps():
 
 
 def test_docstring_examples():
-    result = doctest.testmod(ninpos._show, optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    for test in doctest.DocTestFinder().find(ninpos._show):
+        if test.name.endswith(".plot_frames"):
+            continue                    # draws: test_plot_frames_docstring_example
+        runner.run(test)
+    result = runner.summarize(verbose=False)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_plot_frames_docstring_example(plt):
+    (test,) = [t for t in doctest.DocTestFinder().find(ninpos._show)
+               if t.name.endswith(".plot_frames")]
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    result = runner.summarize(verbose=False)
     assert result.attempted > 0 and result.failed == 0
 
 
 # -- to_dot -------------------------------------------------------------------------------
 
 def _pydot_graph(src):
-    pydot = pytest.importorskip("pydot")
+    pydot = pytest.importorskip("pydot", reason="pydot parses the DOT back "
+                                                "(pip install 'ninpos[test-peers]')")
     (g,) = pydot.graph_from_dot_data(src)
     return g
 
@@ -274,7 +286,8 @@ def test_cli_without_dot_and_bad_file(tmp_path):
 
 @pytest.fixture
 def plt():
-    mpl = pytest.importorskip("matplotlib")
+    mpl = pytest.importorskip("matplotlib", reason="needs matplotlib "
+                                                   "(pip install 'ninpos[test-peers]')")
     mpl.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -288,6 +301,10 @@ def _segments(ax):
         xs, ys, zs = line.get_data_3d()
         out[line.get_label()] = (line.get_color(), np.array([xs, ys, zs]).T)
     return out
+
+
+def _texts(ax):
+    return [t.get_text().strip() for t in ax.texts]
 
 
 def test_plot_frames_segments(plt):
@@ -313,7 +330,8 @@ def test_plot_frames_segments(plt):
             np.testing.assert_allclose(xyz, [o, np.add(o, 0.5 * R[:, k])], atol=1e-12)
     np.testing.assert_allclose(seg["_link base"][1], [[0, 0, 0], [1, 2, 3]])
     np.testing.assert_allclose(seg["_link tip"][1], [[1, 2, 3], [1, 2, 4]])
-    assert [t.get_text() for t in ax.texts] == [" WCS", " base", " tip"]
+    assert _texts(ax) == ["WCS", "tip"]                 # the root and the leaf
+    assert _texts(plot_frames([tip], labels="all")) == ["WCS", "base", "tip"]
     assert list(plot_frames([tip], labels=False).texts) == []
 
 
@@ -340,12 +358,115 @@ def test_plot_frames_model_on_given_axes(plt):
             plot_frames(m, length=bad)
 
 
+def test_plot_frames_refuses_frames_without_a_matrix_pose(plt):
+    figures = plt.get_fignums()
+    with pytest.raises(TypeError, match="not Offset3"):
+        plot_frames([Coordsys(None, np.zeros(3), traits=ninpos.Offset3)])
+    assert plt.get_fignums() == figures
+
+
 def test_plot_frames_2d(plt):
     c = Coordsys(None, np.array([[0, -1, 2.0], [1, 0, 3.0], [0, 0, 1]]), name="p",
                  traits=ninpos.Rigid2)
     seg = _segments(plot_frames([c], length=1.0))
     np.testing.assert_allclose(seg["_x p"][1], [[2, 3, 0], [2, 4, 0]])
     np.testing.assert_allclose(seg["_z p"][1], [[2, 3, 0], [2, 3, 1]])
+
+
+def _chain_with_twins():
+    """world -> base (at the world's origin) -> base_link (there too) -> arm ->
+    tool, and a camera beside the world: coinciding frames and two leaves."""
+    fr = Frames()
+    fr.add("base", "world")
+    fr.add("base_link", "base")
+    fr.add("arm", "base_link", T.translation([0.0, 0.0, 1.0]))
+    fr.add("tool", "arm", T.translation([1.0, 0.0, 0.0]))
+    fr.add("cam", "world", T.translation([0.0, 1.0, 0.0]))
+    return fr
+
+
+def test_plot_frames_groups_coinciding_frames_under_one_label(plt):
+    fr = _chain_with_twins()
+    ax = plot_frames(fr, labels="all")
+    assert _texts(ax) == ["world, base, base_link", "arm", "tool", "cam"]
+    where = {t.get_text().strip(): np.array(t.get_position_3d()) for t in ax.texts}
+    for text in _texts(ax):
+        first = text.split(", ")[0]
+        np.testing.assert_allclose(where[text], fr[first].tf_to_WCS()[:3, 3], atol=1e-12)
+    # Names asked for: only those, still one text where they coincide.
+    assert _texts(plot_frames(fr, labels=["base_link", "world", "tool"])) == \
+        ["world, base_link", "tool"]
+    assert _texts(plot_frames(fr, labels=("arm",))) == ["arm"]
+    # Frames apart by a little more than the tolerance are not one text.
+    fr2 = Frames()
+    fr2.add("a", "world", T.translation([0.0, 0.0, 1e-6]))
+    assert _texts(plot_frames(fr2, labels="all")) == ["world", "a"]
+
+
+def test_plot_frames_labels_leaves_by_default(plt):
+    fr = _chain_with_twins()
+    ax = plot_frames(fr)
+    # The root's group (which holds the leaf-less base and base_link too) and
+    # the two leaves; arm, inside the chain, has no text.
+    assert _texts(ax) == ["world, base, base_link", "tool", "cam"]
+    assert _texts(plot_frames(fr, labels="none")) == []
+    # Leaves close together (a gripper's fingers) share one text: joined
+    # while short, else their common start and a count.
+    fr.add("grip_left", "tool", T.translation([0.0, 0.02, 0.0]))
+    fr.add("grip_right", "tool", T.translation([0.0, -0.02, 0.0]))
+    assert sorted(_texts(plot_frames(fr))) == ["cam", "grip_left, grip_right",
+                                                "world, base, base_link"]
+    assert {"grip_left", "grip_right"} < set(_texts(plot_frames(fr, labels="all")))
+    fr.add("grip_left_fingertip_link", "grip_left", T.translation([0.0, 0.0, 0.02]))
+    fr.add("grip_left_nail_link", "grip_left", T.translation([0.0, 0.0, -0.02]))
+    assert "grip_* (3 frames)" in _texts(plot_frames(fr))     # and grip_right
+    fr.add("nail", "grip_right", T.translation([0.0, 0.0, 0.02]))
+    assert "grip_left_fingertip_link + 2 more" in _texts(plot_frames(fr))
+
+
+def test_plot_frames_legend_and_ticks(plt):
+    from matplotlib.colors import to_rgba
+
+    ax = plot_frames(_chain_with_twins())
+    leg = ax.get_legend()
+    assert [t.get_text() for t in leg.get_texts()] == ["x axis", "y axis", "z axis"]
+    assert [to_rgba(h.get_color()) for h in leg.legend_handles] == \
+        [to_rgba(c) for c in ("red", "green", "blue")]
+    for get_ticks, get_lim in ((ax.get_xticks, ax.get_xlim), (ax.get_yticks, ax.get_ylim),
+                               (ax.get_zticks, ax.get_zlim)):
+        lo, hi = get_lim()
+        assert 2 <= sum(lo <= t <= hi for t in get_ticks()) <= 5
+    assert plot_frames(_chain_with_twins(), legend=False).get_legend() is None
+
+
+def test_plot_frames_bad_labels_draw_nothing(plt):
+    fr = _chain_with_twins()
+    fig = plt.figure()
+    ax = fig.add_subplot(projection="3d")
+    figures = plt.get_fignums()
+    for bad, err, match in (("some", ValueError, "labels must be one of"),
+                            (["tool", "nope"], ValueError, "no frame labelled 'nope'"),
+                            (3, TypeError, "labels must be a str"),
+                            ([1], TypeError, "frame labels are str")):
+        with pytest.raises(err, match=match):
+            plot_frames(fr, ax, labels=bad)
+        with pytest.raises(err, match=match):
+            plot_frames(fr, labels=bad)
+    assert ax.get_lines() == [] and list(ax.texts) == [] and ax.get_legend() is None
+    assert plt.get_fignums() == figures                 # no figure made either
+
+
+def test_plot_frames_ur5_labels(plt):
+    from ninpos.urdf import example_robots
+
+    robots = example_robots()
+    if robots is None:
+        pytest.skip("needs example-robot-data (pip install 'ninpos[test-peers]')")
+    ur5 = load_urdf(robots / "ur_description" / "urdf" / "ur5_robot.urdf")
+    ur5.set_q([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
+    # world, base_link and base sit at one point, and so do ee_link and tool0.
+    assert _texts(plot_frames(ur5)) == ["world, base_link, base", "ee_link, tool0"]
+    assert len(_texts(plot_frames(ur5, labels="all"))) == len(ur5) - 3
 
 
 def test_plot_frames_without_matplotlib():
