@@ -38,6 +38,8 @@ cdef extern from "ninpos/src/pos_registry.h":
         double offset
         Py_ssize_t qi           # first entry of q read
         Py_ssize_t nqv          # entries read from qi (1; free 7, planar 3, ball 4)
+        Py_ssize_t vi           # first velocity coordinate (Jacobian column)
+        Py_ssize_t nvv          # velocity coordinates from vi (1; free 6, planar 3, ball 3)
         Py_ssize_t slot         # slot of the child link moved
         int type                # POS_JOINT_*
         int actuated            # 1: q[qi] is its own value (not a mimic's)
@@ -77,6 +79,7 @@ cdef class Registry:
     cdef pos_joint* joints          # nj rows, fixed after construction
     cdef Py_ssize_t nj
     cdef Py_ssize_t nq              # entries of q
+    cdef Py_ssize_t nv              # velocity coordinates: Jacobian columns
     cdef double* q                  # the present joint values (nq; NULL: not a model)
     cdef PyThread_type_lock lock    # held by every call for its critical section
 
@@ -120,5 +123,6 @@ cdef class Registry:
     cdef Py_ssize_t _jac_copy(self, Py_ssize_t k, Py_ssize_t m, Py_ssize_t* path, double* F,
                               pos_joint* rows) except -1
     cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept
+    cdef int _refuse_path_row(self, const pos_joint* r, str where) except -1
     cdef int jacobian_c(self, object name, Py_ssize_t k, const double* Q, Py_ssize_t B,
                         int frame, double* out) except -1

@@ -192,6 +192,16 @@ cdef inline Py_ssize_t _joint_nqv(int jtype) noexcept nogil:
     return -1
 
 
+cdef inline Py_ssize_t _joint_nvv(int jtype) noexcept nogil:
+    """Velocity coordinates of a joint of type ``jtype`` (Pinocchio's nv:
+    free 6, planar 3, ball 3, else 1)."""
+    if jtype == POS_JOINT_FREE:
+        return 6
+    if jtype == POS_JOINT_PLANAR or jtype == POS_JOINT_BALL:
+        return 3
+    return 1
+
+
 cdef inline void _own_q(double* dst, const pos_joint* j, const double* q) noexcept nogil:
     """``dst[j.qi ..]`` = the row's own values of ``q``, quaternions
     normalised (checked by ``_joint_local`` first)."""
@@ -1119,26 +1129,28 @@ cdef class Registry:
 
     # -- joints ------------------------------------------------------------------------------
 
-    def _reg_set_joints(self, list child_names, jtype, origin, axis, qi, mult, offset,
-                        actuated, Py_ssize_t nq):
+    def _reg_set_joints(self, list child_names, jtype, origin, axis, qi, vi, mult, offset,
+                        actuated, Py_ssize_t nq, Py_ssize_t nv):
         """The joint rows of a model (once, at construction): row j moves the
         frame ``child_names[j]`` by ``value_j = mult[j] * q[qi[j]] + offset[j]``
         (revolute, prismatic), or by the values ``q[qi[j] .. qi[j] + n]`` of
         a free (n = 7), planar (3) or ball (4) joint, which are actuated and
-        mimicked by none.  The present q starts at zero, with identity
-        quaternions."""
+        mimicked by none; its velocity coordinates (Jacobian columns) start
+        at ``vi[j]`` (a mimic: its driver's), ``nv`` in all.  The present q
+        starts at zero, with identity quaternions."""
         cdef Py_ssize_t nj = len(child_names), j, s, i, w
         jt = np.ascontiguousarray(jtype, dtype=np.intc).reshape(nj)
         org = np.ascontiguousarray(origin, dtype=np.float64).reshape(nj, 16)
         ax = np.ascontiguousarray(axis, dtype=np.float64).reshape(nj, 3)
         qix = np.ascontiguousarray(qi, dtype=np.intp).reshape(nj)
+        vix = np.ascontiguousarray(vi, dtype=np.intp).reshape(nj)
         mu = np.ascontiguousarray(mult, dtype=np.float64).reshape(nj)
         of = np.ascontiguousarray(offset, dtype=np.float64).reshape(nj)
         act = np.ascontiguousarray(actuated, dtype=np.intc).reshape(nj)
         for j in range(nj):
             w = _joint_nqv(jt[j])
-            if w < 0 or not 0 <= qix[j] <= nq - w or (w > 1 and not (act[j] and mu[j] == 1.0
-                                                                     and of[j] == 0.0)):
+            if w < 0 or not 0 <= qix[j] <= nq - w or not 0 <= vix[j] <= nv - _joint_nvv(jt[j]) \
+                    or (w > 1 and not (act[j] and mu[j] == 1.0 and of[j] == 0.0)):
                 raise ValueError("bad joint table row")
         cdef pos_joint* rows = <pos_joint*>PyMem_Malloc(max(nj, 1) * sizeof(pos_joint))
         cdef double* q = <double*>PyMem_Malloc(max(nq, 1) * sizeof(double))
@@ -1159,6 +1171,8 @@ cdef class Registry:
                 rows[j].offset = of[j]
                 rows[j].qi = qix[j]
                 rows[j].nqv = _joint_nqv(jt[j])
+                rows[j].vi = vix[j]
+                rows[j].nvv = _joint_nvv(jt[j])
                 rows[j].slot = s
                 rows[j].type = jt[j]
                 rows[j].actuated = act[j]
@@ -1171,6 +1185,7 @@ cdef class Registry:
             self.q = q
             self.nj = nj
             self.nq = nq
+            self.nv = nv
         except BaseException:
             PyMem_Free(rows)
             PyMem_Free(q)
@@ -1432,13 +1447,6 @@ cdef class Registry:
             nd = self.plan[kk].node
             j = self.slots[self.plan[kk].slot].jrow
             if j >= 0:
-                # Joint types beyond one value about or along an axis need
-                # their own columns: refused until they have them.
-                if self.joints[j].type != POS_JOINT_REVOLUTE and \
-                        self.joints[j].type != POS_JOINT_PRISMATIC:
-                    raise ValueError(
-                        f"jacobian: joint type {self.joints[j].type} (of link "
-                        f"{self.slot_names[self.joints[j].slot]!r}) not supported yet")
                 rows[nk] = self.joints[j]
                 nk += 1
                 tf_identity(F + 16 * nk)
@@ -1456,20 +1464,19 @@ cdef class Registry:
 
     cdef int jacobian_c(self, object name, Py_ssize_t k, const double* Q, Py_ssize_t B,
                         int frame, double* out) except -1:
-        """The Jacobians ``(B, 6, nq)`` of the frame ``name`` (or, for a None
+        """The Jacobians ``(B, 6, nv)`` of the frame ``name`` (or, for a None
         ``name``, of position ``k`` in iteration order) for the ``B`` rows of
         ``Q`` (``B * nq`` finite doubles; NULL: the present ``q``, ``B`` 1)
         into ``out``, in ``frame`` (JAC_WORLD, JAC_LOCAL, JAC_ALIGNED).  The
         path is copied under the lock; the columns are computed after it,
         without the GIL for many configurations, answering Ctrl-C between
         chunks of them."""
-        # Columns: nv == nq while every joint has one value.
-        cdef Py_ssize_t nq = self.nq, nv = self.nq
-        cdef Py_ssize_t m, nk = 0, b, b1
+        cdef Py_ssize_t nq = self.nq, nv = self.nv
+        cdef Py_ssize_t m, nk = 0, b, b1, bad
         # A path of up to _JAC_SMALL positions and q of up to _SMALL_JOINTS
         # values live on the stack (a control loop's call allocates nothing).
         cdef double F_s[16 * (_JAC_SMALL + 1)]
-        cdef double work_s[6 * _JAC_SMALL]
+        cdef double work_s[12 * _JAC_SMALL]
         cdef pos_joint rows_s[_JAC_SMALL]
         cdef Py_ssize_t path_s[_JAC_SMALL]
         cdef double q_s[_SMALL_JOINTS]
@@ -1494,7 +1501,7 @@ cdef class Registry:
                 m = self._jac_depth(k)
                 if m > _JAC_SMALL:
                     F = <double*>PyMem_Malloc((m + 1) * 16 * sizeof(double))
-                    work = <double*>PyMem_Malloc(m * 6 * sizeof(double))
+                    work = <double*>PyMem_Malloc(m * 12 * sizeof(double))
                     rows = <pos_joint*>PyMem_Malloc(m * sizeof(pos_joint))
                     path = <Py_ssize_t*>PyMem_Malloc(m * sizeof(Py_ssize_t))
                 if nq > _SMALL_JOINTS:
@@ -1509,6 +1516,15 @@ cdef class Registry:
             if Q == NULL:
                 Q = q0
                 B = 1
+            # Checked before anything is written: a rejected call leaves
+            # ``out`` as it was.
+            if B * nk > _NOGIL_MIN:
+                with nogil:
+                    bad = _jac_refused(Q, B, nq, nk, rows)
+            else:
+                bad = _jac_refused(Q, B, nq, nk, rows)
+            if bad >= 0:
+                self._refuse_path_row(&rows[bad % nk], f"jacobian: configuration {bad // nk}: ")
             b = 0
             while b < B:
                 b1 = min(B, b + _CHUNK)
@@ -1533,9 +1549,16 @@ cdef class Registry:
                 PyMem_Free(q0)
         return 0
 
+    cdef int _refuse_path_row(self, const pos_joint* r, str where) except -1:
+        """``_refuse_row`` for ``r``, a copy of a joint row (found again by
+        its slot; a plain ``ValueError`` if the registry changed since)."""
+        if 0 <= r.slot < self.nslots and self.slots[r.slot].jrow >= 0:
+            self._refuse_row(self.slots[r.slot].jrow, where)
+        raise ValueError(f"{where}joint values give no motion (q[{r.qi}:{r.qi + r.nqv}])")
+
     def _reg_jacobian(self, name, cnp.ndarray Q, int frame, cnp.ndarray out):
         """``model.jacobian``: the Jacobians of ``name`` into ``out`` (float64
-        C-contiguous ``(B, 6, nq)``), for the rows of ``Q`` (float64
+        C-contiguous ``(B, 6, nv)``), for the rows of ``Q`` (float64
         C-contiguous ``(B, nq)``, finite; None: the present q, ``B`` 1), all
         checked by the caller."""
         cdef Py_ssize_t B = 1 if Q is None else Q.shape[0]
@@ -1545,7 +1568,7 @@ cdef class Registry:
     def _reg_jacobian_fast(self, name, object q, object frame):
         """Fast path of ``model.jacobian(name, q, frame=frame)``: for ``q``
         None or a C-contiguous float64 ndarray of ``nq`` finite values and a
-        known ``frame``, a new ``(6, nq)`` Jacobian; None (nothing done) for
+        known ``frame``, a new ``(6, nv)`` Jacobian; None (nothing done) for
         anything else, which the caller checks."""
         cdef object code = JACOBIAN_FRAMES.get(frame) if type(frame) is str else None
         if code is None:
@@ -1566,7 +1589,7 @@ cdef class Registry:
                     return None
         cdef cnp.npy_intp dims[2]
         dims[0] = 6
-        dims[1] = self.nq
+        dims[1] = self.nv
         cdef cnp.ndarray out = cnp.PyArray_EMPTY(2, dims, cnp.NPY_FLOAT64, 0)
         self.jacobian_c(name, -1, src, 1, <int>code, _f64(out))
         return out
@@ -1689,32 +1712,50 @@ def wrap(Node node):
 
 # -- motion: Jacobians -------------------------------------------------------------------
 
+cdef Py_ssize_t _jac_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ssize_t nk,
+                             const pos_joint* rows) noexcept nogil:
+    """-1, or ``b * nk + i`` for the first configuration ``b`` of ``Q``
+    whose values of joint ``i`` on the path give no motion (where
+    ``_joint_local`` would return False: a zero quaternion, or a mimic's
+    ``mult * q + offset`` not finite; ``Q`` itself is finite)."""
+    cdef Py_ssize_t b, i
+    cdef const pos_joint* r
+    cdef const double* v
+    cdef double u[4]
+    for b in range(B):
+        for i in range(nk):
+            r = &rows[i]
+            v = Q + nq * b + r.qi
+            if r.type == POS_JOINT_REVOLUTE or r.type == POS_JOINT_PRISMATIC:
+                if not isfinite(r.mult * v[0] + r.offset):
+                    return b * nk + i
+            elif r.type == POS_JOINT_FREE or r.type == POS_JOINT_BALL:
+                if not _unit_quat(u, v + 3 if r.type == POS_JOINT_FREE else v):
+                    return b * nk + i
+    return -1
+
+
 cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                      Py_ssize_t nq, Py_ssize_t nv, Py_ssize_t nk, const double* F,
                      const pos_joint* rows, int frame, double* ap) noexcept nogil:
     """Jacobians for configurations ``b0 .. b1`` (see Registry.jacobian_c).
 
     The frame's world pose is ``F[0] J_0 F[1] J_1 ... J_{nk-1} F[nk]``, with
-    ``J_i`` joint i's local transform ``origin @ motion(value)``.  The world
-    pose of joint i's link gives its axis ``a = R_i axis`` and a point on it
-    ``p_i`` (rotation about or translation along the axis moves neither), so
-    its column is ``[a x (p_ref - p_i); a]`` (revolute) or ``[a; 0]``
-    (prismatic): the velocity of the point at ``p_ref`` moving with the
-    frame and the angular velocity, per unit of joint value.  ``p_ref`` is
-    the world origin for JAC_WORLD (Pinocchio's WORLD: the spatial
-    velocity) and the frame's origin otherwise; JAC_LOCAL then rotates
-    both rows into the frame.  A mimic adds ``mult`` times its column to
-    its driver's.  ``ap``: room for 6 doubles per joint (its a and p)."""
+    ``J_i`` joint i's local transform ``origin @ motion(values)``.  The world
+    pose ``[R_i | p_i]`` of joint i's link (after its motion) gives its
+    columns, one per velocity coordinate, each a unit motion along or about
+    a world axis ``a`` through ``p_i``: for a revolute or prismatic joint
+    ``a = R_i axis`` (a rotation about or a translation along the axis moves
+    neither, so ``p_i`` is on it); free, planar and ball joints move with
+    Pinocchio's velocity in the joint's own frame after the motion: free
+    ``[v; w]`` along and about ``R_i``'s columns, planar ``vx, vy`` along
+    its first two and ``wz`` about its third, ball ``w`` about its three.
+    ``ap``: room for 12 doubles per joint (``[R_i | p_i]``)."""
     cdef double cur[16]
     cdef double loc[16]
     cdef double pr[3]
-    cdef double lin[3]
-    cdef double ang[3]
-    cdef double c[6]
     cdef double* J
-    cdef const pos_joint* r
-    cdef const double* x
-    cdef Py_ssize_t b, i, e
+    cdef Py_ssize_t b, i
     cdef double* w
     pos_zeroupper()
     for b in range(b0, b1):
@@ -1722,17 +1763,10 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
         memset(J, 0, 6 * nv * sizeof(double))
         tf_copy(cur, F)
         for i in range(nk):
-            r = &rows[i]
-            _joint_local(loc, r, Q + nq * b)      # (revolute or prismatic: checked)
+            _joint_local(loc, &rows[i], Q + nq * b)   # (checked: _jac_refused)
             tf_compose(cur, cur, loc)
-            w = ap + 6 * i
-            x = &r.axis[0]
-            w[0] = cur[0] * x[0] + cur[1] * x[1] + cur[2] * x[2]
-            w[1] = cur[4] * x[0] + cur[5] * x[1] + cur[6] * x[2]
-            w[2] = cur[8] * x[0] + cur[9] * x[1] + cur[10] * x[2]
-            w[3] = cur[3]
-            w[4] = cur[7]
-            w[5] = cur[11]
+            w = ap + 12 * i
+            memcpy(w, cur, 12 * sizeof(double))     # [R_i | p_i], row-major 3x4
             tf_compose(cur, cur, F + 16 * (i + 1))
         if frame == JAC_WORLD:
             pr[0] = 0.0
@@ -1743,35 +1777,76 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
             pr[1] = cur[7]
             pr[2] = cur[11]
         for i in range(nk):
-            r = &rows[i]
-            w = ap + 6 * i
-            if r.type == POS_JOINT_REVOLUTE:
-                _cross_from(lin, w, pr)
-                ang[0] = w[0]
-                ang[1] = w[1]
-                ang[2] = w[2]
-            else:
-                lin[0] = w[0]
-                lin[1] = w[1]
-                lin[2] = w[2]
-                ang[0] = 0.0
-                ang[1] = 0.0
-                ang[2] = 0.0
-            if frame == JAC_LOCAL:         # R^T: the frame's axes are cur's columns
-                for e in range(3):
-                    c[e] = cur[e] * lin[0] + cur[4 + e] * lin[1] + cur[8 + e] * lin[2]
-                    c[3 + e] = cur[e] * ang[0] + cur[4 + e] * ang[1] + cur[8 + e] * ang[2]
-            else:
-                for e in range(3):
-                    c[e] = lin[e]
-                    c[3 + e] = ang[e]
-            for e in range(6):
-                J[nv * e + r.qi] += r.mult * c[e]
+            _jac_joint(J, nv, &rows[i], ap + 12 * i, pr, cur, frame)
 
 
-cdef inline void _cross_from(double* out, const double* a_p, const double* pr) noexcept nogil:
-    """``out = a x (pr - p)`` for ``a_p`` = (a, p)."""
-    cdef double d0 = pr[0] - a_p[3], d1 = pr[1] - a_p[4], d2 = pr[2] - a_p[5]
-    out[0] = a_p[1] * d2 - a_p[2] * d1
-    out[1] = a_p[2] * d0 - a_p[0] * d2
-    out[2] = a_p[0] * d1 - a_p[1] * d0
+cdef inline void _jac_joint(double* J, Py_ssize_t nv, const pos_joint* r, const double* w,
+                            const double* pr, const double* cur, int frame) noexcept nogil:
+    """The columns of joint row ``r``, whose link's world pose is ``w``
+    (``[R | p]``, row-major 3x4), added into ``J`` (see _jacobians)."""
+    cdef double a[3]
+    cdef const double* x
+    cdef int k
+    if r.type == POS_JOINT_REVOLUTE or r.type == POS_JOINT_PRISMATIC:
+        x = &r.axis[0]
+        a[0] = w[0] * x[0] + w[1] * x[1] + w[2] * x[2]
+        a[1] = w[4] * x[0] + w[5] * x[1] + w[6] * x[2]
+        a[2] = w[8] * x[0] + w[9] * x[1] + w[10] * x[2]
+        _jac_column(J, nv, r.vi, a, w, r.type == POS_JOINT_REVOLUTE, pr, cur, frame, r.mult)
+        return
+    for k in range(3):              # the link's axes: the columns of R
+        a[0] = w[k]
+        a[1] = w[4 + k]
+        a[2] = w[8 + k]
+        if r.type == POS_JOINT_FREE:
+            _jac_column(J, nv, r.vi + k, a, w, False, pr, cur, frame, 1.0)
+            _jac_column(J, nv, r.vi + 3 + k, a, w, True, pr, cur, frame, 1.0)
+        elif r.type == POS_JOINT_PLANAR:
+            _jac_column(J, nv, r.vi + k, a, w, k == 2, pr, cur, frame, 1.0)
+        else:                       # ball
+            _jac_column(J, nv, r.vi + k, a, w, True, pr, cur, frame, 1.0)
+
+
+cdef inline void _jac_column(double* J, Py_ssize_t nv, Py_ssize_t col, const double* a,
+                             const double* w, bint about, const double* pr,
+                             const double* cur, int frame, double mult) noexcept nogil:
+    """``J[:, col] += mult *`` the velocity per unit motion about (``about``)
+    or along the world axis ``a`` through ``p = (w[3], w[7], w[11])``:
+    ``[a x (p_ref - p); a]`` or ``[a; 0]``, the linear part that of the
+    point at ``p_ref`` moving with the frame (``pr``: the world origin for
+    JAC_WORLD, Pinocchio's WORLD, the spatial velocity; the frame's origin
+    otherwise); JAC_LOCAL then rotates both into the frame's axes (the
+    columns of ``cur``).  A mimic adds ``mult`` times its column to its
+    driver's."""
+    cdef double lin[3]
+    cdef double ang[3]
+    cdef double c[6]
+    cdef double d0, d1, d2
+    cdef int e
+    if about:
+        d0 = pr[0] - w[3]
+        d1 = pr[1] - w[7]
+        d2 = pr[2] - w[11]
+        lin[0] = a[1] * d2 - a[2] * d1
+        lin[1] = a[2] * d0 - a[0] * d2
+        lin[2] = a[0] * d1 - a[1] * d0
+        ang[0] = a[0]
+        ang[1] = a[1]
+        ang[2] = a[2]
+    else:
+        lin[0] = a[0]
+        lin[1] = a[1]
+        lin[2] = a[2]
+        ang[0] = 0.0
+        ang[1] = 0.0
+        ang[2] = 0.0
+    if frame == JAC_LOCAL:         # R^T: the frame's axes are cur's columns
+        for e in range(3):
+            c[e] = cur[e] * lin[0] + cur[4 + e] * lin[1] + cur[8 + e] * lin[2]
+            c[3 + e] = cur[e] * ang[0] + cur[4 + e] * ang[1] + cur[8 + e] * ang[2]
+    else:
+        for e in range(3):
+            c[e] = lin[e]
+            c[3 + e] = ang[e]
+    for e in range(6):
+        J[nv * e + col] += mult * c[e]

@@ -179,13 +179,16 @@ cdef int pos_model_set_q(pos_frames_t* fr, const double* q, Py_ssize_t nq) noexc
 
 # The geometric Jacobian of frame ``k`` (its position in ``iter(model)``: the
 # row of pos_frames_poses) for ``nq`` joint values ``q`` (NULL: the present
-# q; ``nq`` is the model's either way), into ``out`` (6 * nq doubles,
-# row-major (6, nq), linear rows first), in ``frame`` (POS_JACOBIAN_WORLD,
-# _LOCAL or _ALIGNED): ``model.jacobian(model.names[k], q, frame=...)``.
-# POS_ERR_ARG for NULL ``fr`` or ``out``, a Frames that is no Model, a wrong
-# ``nq``, ``k`` outside [0, n), a bad ``frame`` or a joint type on the path
-# without a Jacobian yet; POS_ERR_NONFINITE for NaN or inf in ``q``.  ``out``
-# is untouched after an error.  Takes the GIL to copy the frame's path and
+# q; ``nq`` is the model's either way), into ``out`` (6 * nv doubles,
+# row-major (6, nv), linear rows first: one column per velocity coordinate,
+# ``model.nv <= nq``, so 6 * nq doubles are always room enough), in
+# ``frame`` (POS_JACOBIAN_WORLD, _LOCAL or _ALIGNED):
+# ``model.jacobian(model.names[k], q, frame=...)``.  POS_ERR_ARG for NULL
+# ``fr`` or ``out``, a Frames that is no Model, a wrong ``nq``, ``k``
+# outside [0, n) or a bad ``frame``; POS_ERR_NONFINITE for NaN or inf in
+# ``q``, a zero quaternion of a free or ball joint on the frame's path or a
+# joint transform that would not be finite.  ``out`` is untouched after an
+# error.  Takes the GIL to copy the frame's path and
 # computes with it (a single configuration costs less than releasing it).
 cdef int pos_model_jacobian(pos_frames_t* fr, Py_ssize_t k, const double* q, Py_ssize_t nq,
                             int frame, double* out) noexcept nogil

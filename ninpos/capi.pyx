@@ -352,7 +352,9 @@ cdef int pos_model_jacobian(pos_frames_t* fr, Py_ssize_t k, const double* q, Py_
             _frames(fr).jacobian_c(None, k, q, 1, frame, out)
         except MemoryError:
             return POS_ERR_NOMEM
-        except Exception:       # k out of range, a joint type without a Jacobian
+        except ValueError:      # a zero quaternion, a joint transform not finite
+            return POS_ERR_NONFINITE
+        except Exception:       # k out of range
             return POS_ERR_ARG
     return POS_OK
 

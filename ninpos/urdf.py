@@ -231,7 +231,8 @@ class Model(Frames):
         #: joint name -> (index in joint_names, its slice of q)
         self._q_of = {j.name: (i, slice(starts[i], starts[i + 1]))
                       for i, j in enumerate(actuated)}
-        self._nv = sum(_NV[j.type] for j in actuated)
+        vstarts = [0, *itertools.accumulate(_NV[j.type] for j in actuated)]
+        self._nv = vstarts[-1]
         moving = [j for j in joints if j.type in _MOVING]
         reads = [self._q_of[j.mimic[0] if j.mimic else j.name][0] for j in moving]
         self._reg_set_joints(
@@ -240,10 +241,11 @@ class Model(Frames):
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
             [starts[i] for i in reads],
+            [vstarts[i] for i in reads],
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
             [j.mimic is None for j in moving],
-            nq)
+            nq, self._nv)
         self._nrows = len(moving)
         self._row_links = [j.child for j in moving]
         # The rows each actuated joint moves: its own and its mimics'.
@@ -479,13 +481,24 @@ class Model(Frames):
 
     def jacobian(self, name: str, q: Any = None, *, frame: str = "world",
                  out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
-        """The geometric Jacobian of the frame ``name``: ``(6, nq)``, linear
+        """The geometric Jacobian of the frame ``name``: ``(6, nv)``, linear
         rows first, then angular (Pinocchio's ``computeFrameJacobian``).
 
-        Column ``i`` is the velocity of the frame per unit of ``q[i]``: for a
-        revolute (or continuous) joint of world axis ``a`` through ``p``,
+        Column ``k`` is the velocity of the frame per unit of velocity
+        coordinate ``k`` (``model.nv`` of them: one per revolute, continuous
+        or prismatic joint, at its place in ``q`` when every joint has one
+        value).  For a revolute joint of world axis ``a`` through ``p``,
         ``[a x (p_ref - p); a]``, for a prismatic one ``[a; 0]``; a mimic
         joint adds ``multiplier`` times its own column to its driver's.
+        Free, planar and ball joints have Pinocchio's velocity, in the
+        joint's own frame after its motion (the child link's frame, axes
+        ``x_j, y_j, z_j``, origin ``p``): a free joint 6 columns ``[v; w]``
+        (``[x_j; 0]``, ``[y_j; 0]``, ``[z_j; 0]``, then one per rotation about
+        ``x_j, y_j, z_j`` through ``p``), a planar joint 3 (``vx, vy`` along
+        ``x_j, y_j``, ``wz`` about ``z_j``), a ball joint 3 (rotations about
+        ``x_j, y_j, z_j``).  So ``J @ v`` is the frame's velocity for the
+        joint velocities ``v`` (``(nv,)``), not for ``dq/dt``: a free joint's
+        ``v`` is not the derivative of its quaternion.
         Frames not below any moving joint have a zero Jacobian.
 
         Parameters
@@ -500,7 +513,8 @@ class Model(Frames):
             None: the present ``q``.  Either way the Jacobian is computed
             as ``poses(q)`` computes poses: locks ignored, the links moved
             by ``q`` from their joints (a link ``tf`` set by hand is not
-            used), the other frames with their present local transforms.
+            used), the other frames with their present local transforms;
+            quaternions are normalised.
         frame : {"world", "local", "aligned"}
             The velocity ``"world"`` (Pinocchio's ``WORLD``: the spatial
             velocity, i.e. ``p_ref`` is the world origin, world axes),
@@ -514,7 +528,7 @@ class Model(Frames):
         Returns
         -------
         ndarray
-            ``(6, nq)``, or ``(B, 6, nq)`` for ``(B, nq)`` values (``out``
+            ``(6, nv)``, or ``(B, 6, nv)`` for ``(B, nq)`` values (``out``
             when given).
 
         Raises
@@ -524,23 +538,23 @@ class Model(Frames):
         TypeError
             ``q`` is not real numbers, or ``out`` is not an ndarray.
         ValueError
-            A bad ``frame``, a ``q`` of the wrong shape or not finite, an
-            unsuitable ``out``, or a joint type on the path that has no
-            Jacobian yet.
+            A bad ``frame``, a ``q`` of the wrong shape or not finite, a
+            zero quaternion (of a joint on the frame's path) or values whose
+            joint transform would not be finite, or an unsuitable ``out``;
+            ``out`` is then unchanged.
         """
         if out is None:                         # the control-rate call, short
             res = self._reg_jacobian_fast(name, q, frame)
             if res is not None:
                 return res
-        # The columns: model.nv once joints have several values; nq now.
         code = _JACOBIAN_FRAMES.get(frame) if isinstance(frame, str) else None
         if code is None:
             raise ValueError(f"jacobian: frame must be one of {', '.join(_JACOBIAN_FRAMES)}, "
                              f"got {frame!r}")
         a = None if q is None else self._as_q(q, (1, 2))
-        shape: tuple[int, ...] = (6, self.nq)
+        shape: tuple[int, ...] = (6, self._nv)
         if a is not None and a.ndim == 2:
-            shape = (a.shape[0], 6, self.nq)
+            shape = (a.shape[0], 6, self._nv)
         if out is None:
             res = np.empty(shape)
         else:

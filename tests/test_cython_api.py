@@ -347,6 +347,29 @@ def test_model_jacobian_through_capi(consumer):
     assert (status == ARG).all()
 
 
+def test_model_jacobian_of_a_floating_base_through_capi(consumer):
+    """With free joints (nv < nq) ``out`` receives a row-major (6, nv); a
+    zero quaternion is POS_ERR_NONFINITE, ``out`` untouched."""
+    model = ninpos.load_urdf(Path(ninpos.__file__).parent / "data" / "arm.urdf",
+                             floating_base=True)
+    nq, nv = model.nq, model.nv
+    assert nv == nq - 1
+    Q = np.stack([model.random_q(s) for s in range(3)])
+    k = model.names.index("tool")
+    for code, frame in enumerate(("world", "local", "aligned")):
+        status, out = consumer.model_jacobians(model, k, Q, code)
+        assert not status.any()
+        flat = out.reshape(3, 6 * nq)
+        np.testing.assert_array_equal(flat[:, :6 * nv].reshape(3, 6, nv),
+                                      model.jacobian("tool", Q, frame=frame))
+        np.testing.assert_array_equal(flat[:, 6 * nv:], -7.0)
+    bad = Q[:1].copy()
+    bad[0, 3:7] = 0.0
+    status, out = consumer.model_jacobians(model, k, bad, 0)
+    assert (status == 3).all()                  # POS_ERR_NONFINITE
+    np.testing.assert_array_equal(out, -7.0)
+
+
 # -- stamped walks (docs/design.md, "Named frames and robot models") ---------------------
 
 def _stamped_chain(rng, depth=4, kind=None):

@@ -20,7 +20,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from test_urdf_crosscheck import MOVING, ROBOTS, ROBOTS_DIR, TOL, needs_robots
+from test_urdf_crosscheck import (
+    FLOATING,
+    PLANAR_AND_FLOATING,
+    ROBOTS,
+    ROBOTS_DIR,
+    TOL,
+    needs_robots,
+    pinocchio_q,
+)
 
 import ninpos
 from ninpos import Frames, load_urdf, transforms
@@ -32,26 +40,46 @@ FRAMES = ("world", "local", "aligned")
 
 # -- Jacobians against Pinocchio ---------------------------------------------------------
 
-class PinocchioRef:
-    """Pinocchio's model of a URDF, and the maps from ninpos's ``q`` to
-    Pinocchio's ``q`` and from Pinocchio's ``v`` columns to ninpos's."""
+#: Velocity coordinates of a joint by type (Pinocchio's nv).
+NV = {"floating": 6, "planar": 3, "ball": 3}
 
-    def __init__(self, model, path):
+
+def velocity_starts(model):
+    """The first velocity coordinate (Jacobian column) of each actuated
+    joint: their velocities concatenated in ``joint_names`` order."""
+    types = {j.name: j.type for j in model.joints} | {"root_joint": "floating"}
+    starts = np.cumsum([0] + [NV.get(types[n], 1) for n in model.joint_names])
+    return dict(zip(model.joint_names, starts[:-1].tolist(), strict=True))
+
+
+class PinocchioRef:
+    """Pinocchio's model of a URDF (or ``pm``), and the maps from ninpos's
+    ``q`` to Pinocchio's ``q`` and from Pinocchio's ``v`` columns to
+    ninpos's."""
+
+    def __init__(self, model, path=None, *, floating_base=False, pm=None):
         self.pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is "
                                        "the reference")
         self.model = model
-        self.pm = self.pin.buildModelFromUrdf(str(path))
+        if pm is None:
+            pm = (self.pin.buildModelFromUrdf(str(path), self.pin.JointModelFreeFlyer())
+                  if floating_base else self.pin.buildModelFromUrdf(str(path)))
+        self.pm = pm
         self.pd = self.pm.createData()
         self.refs = {"world": self.pin.WORLD, "local": self.pin.LOCAL,
                      "aligned": self.pin.LOCAL_WORLD_ALIGNED}
-        qi = {n: i for i, n in enumerate(model.joint_names)}
+        vi = velocity_starts(model)
+        mimic = {j.name: j.mimic for j in model.joints}
         # fold: ninpos column i = sum of multiplier x Pinocchio's column of
-        # every joint that i drives (itself with 1, its mimics).
-        self.fold = np.zeros((self.pm.nv, model.nq))
-        for j in model.joints:
-            if j.type in MOVING:
-                drv, mult = (j.mimic[0], j.mimic[1]) if j.mimic else (j.name, 1.0)
-                self.fold[self.pm.joints[self.pm.getJointId(j.name)].idx_v, qi[drv]] += mult
+        # every joint that i drives (itself with 1, its mimics); a joint of
+        # several velocities maps them in order.
+        self.fold = np.zeros((self.pm.nv, model.nv))
+        for jid in range(1, self.pm.njoints):
+            jm, name = self.pm.joints[jid], self.pm.names[jid]
+            m = mimic.get(name)
+            drv, mult = (m[0], m[1]) if m else (name, 1.0)
+            for k in range(jm.nv):
+                self.fold[jm.idx_v + k, vi[drv] + k] += mult
 
     def frame_id(self, name):
         fid = self.pm.getFrameId(name)
@@ -59,17 +87,7 @@ class PinocchioRef:
         return fid
 
     def update(self, q):
-        vals = dict(zip(self.model.joint_names, q, strict=True))
-        qp = self.pin.neutral(self.pm)
-        for j in self.model.joints:
-            if j.type not in MOVING:
-                continue
-            v = j.mimic[1] * vals[j.mimic[0]] + j.mimic[2] if j.mimic else vals[j.name]
-            jm = self.pm.joints[self.pm.getJointId(j.name)]
-            if jm.nq == 2:                      # continuous: (cos, sin)
-                qp[jm.idx_q:jm.idx_q + 2] = [np.cos(v), np.sin(v)]
-            else:
-                qp[jm.idx_q] = v
+        qp = pinocchio_q(self.model, self.pm, q)
         self.pin.forwardKinematics(self.pm, self.pd, qp)
         self.pin.computeJointJacobians(self.pm, self.pd, qp)
         self.pin.updateFramePlacements(self.pm, self.pd)
@@ -77,6 +95,21 @@ class PinocchioRef:
     def jacobian(self, name, frame):
         J = self.pin.getFrameJacobian(self.pm, self.pd, self.frame_id(name), self.refs[frame])
         return J @ self.fold
+
+
+def assert_jacobians_match(model, ref, Q, names):
+    """Every frame of ``names`` in every reference frame, for each row of
+    ``Q`` alone and for ``Q`` in one batch, against Pinocchio within TOL."""
+    for frame in FRAMES:
+        batch = {name: model.jacobian(name, Q, frame=frame) for name in names}
+        for b, q in enumerate(Q):
+            ref.update(q)
+            for name in names:
+                want = ref.jacobian(name, frame)
+                got = model.jacobian(name, q, frame=frame)
+                assert got.shape == (6, model.nv)
+                np.testing.assert_allclose(got, want, atol=TOL, rtol=0, err_msg=name)
+                np.testing.assert_array_equal(batch[name][b], got)
 
 
 @needs_robots
@@ -90,16 +123,8 @@ def test_jacobians_against_pinocchio(robot):
     rng = np.random.default_rng(21)
     Q = np.stack([model.random_q(rng) for _ in range(3)])
     names = model.names if len(model) <= 20 else model.names[::3] + [model.names[-1]]
-    for frame in FRAMES:
-        batch = {name: model.jacobian(name, Q, frame=frame) for name in names}
-        for b, q in enumerate(Q):
-            ref.update(q)
-            for name in names:
-                want = ref.jacobian(name, frame)
-                got = model.jacobian(name, q, frame=frame)
-                assert got.shape == (6, model.nq)
-                np.testing.assert_allclose(got, want, atol=TOL, rtol=0, err_msg=name)
-                np.testing.assert_array_equal(batch[name][b], got)
+    assert model.nv == model.nq
+    assert_jacobians_match(model, ref, Q, names)
     # the moving links have nonzero Jacobians: the comparison is not of zeros
     assert np.abs(model.jacobian(model.names[-1], Q[0])).max() > 0.1
 
@@ -123,20 +148,227 @@ def test_jacobian_of_a_frame_added_under_a_link_against_pinocchio():
                                    ref.jacobian("tcp", frame), atol=TOL, rtol=0)
 
 
+# -- Jacobians of free, planar and ball joints --------------------------------------------
+
+def pin_random_q(model, ref, seed):
+    """A configuration from ``pin.randomConfiguration`` (base translation
+    within [-2, 2] m, unbounded angles within [-pi, pi]), read back into
+    ninpos's ``q`` by joint name."""
+    pin, pm = ref.pin, ref.pm
+    lo, hi = pm.lowerPositionLimit.copy(), pm.upperPositionLimit.copy()
+    lo[~np.isfinite(lo)] = -np.pi
+    hi[~np.isfinite(hi)] = np.pi
+    lo[:3], hi[:3] = -2.0, 2.0                   # the free flyer's translation
+    pin.seed(seed)
+    qp = pin.randomConfiguration(pm, lo, hi)
+    q = model.q
+    for name in model.joint_names:
+        jm, sl = pm.joints[pm.getJointId(name)], model.q_slice(name)
+        v = qp[jm.idx_q:jm.idx_q + jm.nq]
+        q[sl] = np.arctan2(v[1], v[0]) if jm.nq == 2 else v
+    return q
+
+
+@needs_robots
+@pytest.mark.parametrize("robot", ["solo", "anymal", "talos"])
+def test_floating_base_jacobians_against_pinocchio(robot):
+    """``floating_base=True``: Pinocchio's JointModelFreeFlyer, its six
+    columns first (``[v; w]`` in the base link's frame), for ninpos's and
+    Pinocchio's random configurations, and a quaternion that is not unit."""
+    path = ROBOTS_DIR / FLOATING[robot]
+    model = load_urdf(path, floating_base=True)
+    ref = PinocchioRef(model, path, floating_base=True)
+    assert model.nv == model.nq - 1
+    rng = np.random.default_rng(sum(map(ord, robot)))
+    Q = np.stack([model.random_q(rng) for _ in range(2)]
+                 + [pin_random_q(model, ref, s) for s in (1, 2)])
+    assert np.abs(Q[:, :3]).max() > 0.5          # the base far from the origin
+    names = model.names if len(model) <= 30 else model.names[::4] + [model.names[-1]]
+    assert_jacobians_match(model, ref, Q, names)
+    q = Q[0].copy()
+    q[3:7] *= -3.5                              # the same rotation
+    for frame in FRAMES:
+        np.testing.assert_allclose(model.jacobian(names[-1], q, frame=frame),
+                                   model.jacobian(names[-1], Q[0], frame=frame),
+                                   atol=1e-14, rtol=0)
+    # the base's own Jacobian is its free flyer's: identity in LOCAL
+    np.testing.assert_allclose(model.jacobian(model.root, Q[0], frame="local"),
+                               np.eye(6, model.nv), atol=1e-15, rtol=0)
+
+
+@pytest.mark.parametrize("floating_base", [False, True])
+def test_planar_and_floating_joint_jacobians_against_pinocchio(tmp_path, floating_base):
+    """URDF ``planar`` (Pinocchio's JointModelPlanar: ``vx, vy, wz`` in the
+    joint's frame) and ``floating`` joints inside a chain."""
+    path = tmp_path / "pf.urdf"
+    path.write_text(PLANAR_AND_FLOATING)
+    model = load_urdf(path, floating_base=floating_base)
+    ref = PinocchioRef(model, path, floating_base=floating_base)
+    rng = np.random.default_rng(6)
+    Q = np.stack([model.random_q(rng) for _ in range(4)])
+    assert_jacobians_match(model, ref, Q, model.names)
+    # every column moves the tip: the comparison is not of zeros
+    assert (np.abs(model.jacobian("tip", Q[0])).max(axis=0) > 1e-3).all()
+
+
+def _pose(xyz, rotvec):
+    m = np.eye(4)
+    m[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    m[:3, 3] = xyz
+    return m
+
+
+#: A chain of every joint type, for formats other than URDF (ball joints):
+#: (name, type, axis, origin) from link i to link i + 1.
+ALL_JOINTS = [
+    ("fly", "floating", [1.0, 0.0, 0.0], _pose([0.1, -0.2, 0.3], [0.2, -0.1, 0.4])),
+    ("ball", "ball", [1.0, 0.0, 0.0], _pose([0.0, 0.1, 0.5], [0.0, 0.3, 0.0])),
+    ("hinge", "revolute", [0.6, 0.0, 0.8], _pose([0.2, 0.0, 0.1], [0.1, 0.0, -0.2])),
+    ("slide", "planar", [0.0, 0.0, 1.0], _pose([0.0, 0.3, 0.0], [-0.3, 0.2, 0.1])),
+    ("push", "prismatic", [0.0, 0.8, -0.6], _pose([0.1, 0.1, 0.1], [0.0, 0.0, 0.5])),
+    ("ball2", "ball", [1.0, 0.0, 0.0], _pose([0.0, 0.0, 0.2], [0.4, 0.0, 0.0])),
+]
+TCP = _pose([0.05, -0.1, 0.15], [0.3, 0.2, -0.1])
+
+
+def all_joints_model():
+    """ALL_JOINTS as a Model over links l0 .. l6, with a frame ``tcp``
+    under the last link."""
+    from ninpos.urdf import Joint, Model
+    joints = tuple(Joint(name, jtype, f"l{i}", f"l{i + 1}", origin, np.array(axis),
+                         -1.0 if jtype in ("revolute", "prismatic") else -np.inf,
+                         1.0 if jtype in ("revolute", "prismatic") else np.inf, None)
+                   for i, (name, jtype, axis, origin) in enumerate(ALL_JOINTS))
+    m = Model.__new__(Model)
+    m._build("all", "l0", [f"l{i}" for i in range(len(joints) + 1)], joints, ninpos.WCS)
+    m.add("tcp", f"l{len(joints)}", TCP)
+    return m
+
+
+def all_joints_pinocchio():
+    """ALL_JOINTS built in Pinocchio joint by joint."""
+    pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is the "
+                              "reference")
+    pm = pin.Model()
+    make = {"floating": lambda a: pin.JointModelFreeFlyer(),
+            "ball": lambda a: pin.JointModelSpherical(),
+            "planar": lambda a: pin.JointModelPlanar(),
+            "revolute": lambda a: pin.JointModelRevoluteUnaligned(*a),
+            "prismatic": lambda a: pin.JointModelPrismaticUnaligned(*a)}
+    fid = pm.addBodyFrame("l0", 0, pin.SE3.Identity(), 0)
+    jid = 0
+    for i, (name, jtype, axis, origin) in enumerate(ALL_JOINTS):
+        jid = pm.addJoint(jid, make[jtype](axis), pin.SE3(origin), name)
+        fid = pm.addBodyFrame(f"l{i + 1}", jid, pin.SE3.Identity(), fid)
+    pm.addFrame(pin.Frame("tcp", jid, fid, pin.SE3(TCP), pin.FrameType.OP_FRAME))
+    return pm
+
+
+def test_ball_free_planar_jacobians_against_pinocchio():
+    """Every joint type in one chain (ball joints as from formats other
+    than URDF), against the same chain built in Pinocchio."""
+    model = all_joints_model()
+    assert (model.nq, model.nv) == (7 + 4 + 1 + 3 + 1 + 4, 6 + 3 + 1 + 3 + 1 + 3)
+    ref = PinocchioRef(model, pm=all_joints_pinocchio())
+    assert ref.pm.nv == model.nv
+    rng = np.random.default_rng(11)
+    Q = np.stack([model.random_q(rng) for _ in range(4)])
+    assert_jacobians_match(model, ref, Q, model.names)
+    assert (np.abs(model.jacobian("tcp", Q[0])).max(axis=0) > 1e-3).all()
+
+
+def integrate(model, q, v):
+    """``q`` moved by the velocities ``v`` (``(nv,)``) for a unit time, as
+    ``pin.integrate`` to first order: velocities in each joint's frame after
+    its motion (free: ``x y z += R v``, ``R <- R exp(w)``; ball:
+    ``R <- R exp(w)``; planar: ``x y += Rz(theta) (vx, vy)``,
+    ``theta += wz``), ``q + v`` for one-value joints."""
+    out = q.copy()
+    types = {j.name: j.type for j in model.joints} | {"root_joint": "floating"}
+    for name, k in velocity_starts(model).items():
+        s = model.q_slice(name).start
+        if types[name] == "floating":
+            R = Rotation.from_quat(q[s + 3:s + 7])
+            out[s:s + 3] += R.apply(v[k:k + 3])
+            out[s + 3:s + 7] = (R * Rotation.from_rotvec(v[k + 3:k + 6])).as_quat()
+        elif types[name] == "ball":
+            out[s:s + 4] = (Rotation.from_quat(q[s:s + 4])
+                            * Rotation.from_rotvec(v[k:k + 3])).as_quat()
+        elif types[name] == "planar":
+            c, sn = np.cos(q[s + 2]), np.sin(q[s + 2])
+            out[s] += c * v[k] - sn * v[k + 1]
+            out[s + 1] += sn * v[k] + c * v[k + 1]
+            out[s + 2] += v[k + 2]
+        else:
+            out[s] += v[k]
+    return out
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_free_planar_ball_jacobians_against_finite_differences(frame):
+    """Central differences of ``poses`` along each velocity coordinate,
+    moved by ``integrate`` (the second-order terms of the first-order
+    update cancel in a central difference)."""
+    model = all_joints_model()
+    rng = np.random.default_rng(12)
+    for _ in range(2):
+        q = model.random_q(rng)
+        for name in model.names[1:]:
+            np.testing.assert_allclose(
+                model.jacobian(name, q, frame=frame),
+                _fd_jacobian(model, name, q, frame, step=lambda q, v: integrate(model, q, v)),
+                atol=1e-7, err_msg=name)
+
+
+def test_free_joint_jacobian_refuses_bad_input_and_changes_nothing(tmp_path):
+    path = tmp_path / "pf.urdf"
+    path.write_text(PLANAR_AND_FLOATING)
+    model = load_urdf(path, floating_base=True)
+    model.set_q(model.random_q(3))
+    q, poses = model.q, model.poses()
+    Q = np.stack([model.random_q(s) for s in range(5)])
+    zero = q.copy()
+    zero[3:7] = 0.0
+    Qzero = Q.copy()
+    Qzero[3, model.q_slice("fly")][3:] = 0.0
+    out = np.full((6, model.nv), 7.0)
+    outs = np.full((5, 6, model.nv), 7.0)
+    cases = [
+        (ValueError, "quaternion q\\[3:7\\]", dict(q=zero)),
+        (ValueError, "configuration 3: the quaternion", dict(q=Qzero, out=outs)),
+        (ValueError, "shape", dict(q=np.zeros(model.nv))),
+        (ValueError, None, dict(out=np.zeros((6, model.nq)))),
+        (ValueError, None, dict(q=Q, out=np.zeros((5, 6, model.nq)))),
+    ]
+    for error, match, kw in cases:
+        args = dict(name="tip", q=None, frame="world", out=out) | kw
+        with pytest.raises(error, match=match):
+            model.jacobian(args.pop("name"), **args)
+        np.testing.assert_array_equal(out, 7.0)
+        np.testing.assert_array_equal(outs, 7.0)
+        np.testing.assert_array_equal(model.q, q)
+        np.testing.assert_array_equal(model.poses(), poses)
+    # a zero quaternion below the frame is not on its path: no error
+    zero_fly = q.copy()
+    zero_fly[model.q_slice("fly")][3:] = 0.0
+    assert model.jacobian("arm", zero_fly).shape == (6, model.nv)
+
+
 # -- Jacobians: finite differences, the present, zeros ----------------------------------
 
-def _fd_jacobian(model, name, q, frame, h=1e-6):
+def _fd_jacobian(model, name, q, frame, h=1e-6, step=np.add):
     """Central differences of ``poses(q)``: the frame's origin velocity and
-    the angular velocity ``log(R+ R-^T) / 2h`` (SciPy), per joint value;
+    the angular velocity ``log(R+ R-^T) / 2h`` (SciPy), per velocity
+    coordinate (``q`` moved by ``step(q, v)``: ``q + v`` by default);
     ``"local"`` rotated into the frame; ``"world"`` the velocity of the point
     at the world origin, ``v_o - w x p``."""
     k = model.names.index(name)
     T = model.poses(q)[k]
-    J = np.zeros((6, model.nq))
-    for i in range(model.nq):
-        dq = np.zeros(model.nq)
-        dq[i] = h
-        Tp, Tm = model.poses(q + dq)[k], model.poses(q - dq)[k]
+    J = np.zeros((6, model.nv))
+    for i in range(model.nv):
+        dv = np.zeros(model.nv)
+        dv[i] = h
+        Tp, Tm = model.poses(step(q, dv))[k], model.poses(step(q, -dv))[k]
         v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
         w = Rotation.from_matrix(Tp[:3, :3] @ Tm[:3, :3].T).as_rotvec() / (2 * h)
         if frame == "world":

@@ -72,6 +72,13 @@ typedef struct pos_joint {
     Py_ssize_t nqv;            /* how many entries it reads from qi: 1, or 7
                                   (free), 3 (planar), 4 (ball); quaternions
                                   are normalised when read */
+    Py_ssize_t vi;             /* its first velocity coordinate: the first
+                                  Jacobian column it fills (a mimic: its
+                                  driver's) */
+    Py_ssize_t nvv;            /* velocity coordinates from vi: 1, or 6
+                                  (free: v, w in the joint's own frame), 3
+                                  (planar: vx, vy, wz; ball: w), as
+                                  Pinocchio's */
     Py_ssize_t slot;           /* registry slot of the child link it moves */
     int type;                  /* POS_JOINT_* */
     int actuated;              /* 1: q[qi .. qi + nqv] are this joint's own
