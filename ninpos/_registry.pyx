@@ -72,6 +72,7 @@ from ninpos._node cimport (
     pos_history_clear,
     pos_history_insert,
     pos_hop,
+    pos_simd_level,
 )
 from ninpos._status cimport POS_NO_HOP_LIMIT, as_stamp, raise_status
 from ninpos.traits cimport Traits, traits_of_kind
@@ -81,10 +82,15 @@ import numpy as np
 cnp.import_array()
 
 cdef extern from "ninpos/src/pos_rotations.h":
-    void pos_about_axis(double* out16, const double* unit_axis3, double angle) noexcept nogil
-    void pos_translation(double* out16, const double* t3) noexcept nogil
+    void pos_about_axis_sc(double* out16, const double* unit_axis3, double s,
+                           double c) noexcept nogil
     void pos_quat_to_tf(double* out16, const double* q) noexcept nogil
     int pos_quat_normalize(double* out4, const double* q, int scalar_first) noexcept nogil
+
+cdef extern from "ninpos/src/pos_sincos.h" nogil:
+    double POS_SINCOS_MAX
+    void pos_sincos(double x, double* s, double* c)
+    void pos_sincos_n_simd(const double* x, double* s, double* c, long n, int simd)
 
 cdef extern from "ninpos/src/pos_registry.h":
     void POS_PREFETCH_NODE(const void* p) noexcept nogil
@@ -95,6 +101,7 @@ cdef enum:
     _NOGIL_MIN = 256    # joint columns above which jacobian() releases the GIL
     _CHUNK = 4096       # configurations of poses(Q) between two looks at Ctrl-C
     _JAC_SMALL = 32     # positions on a Jacobian's path kept on the stack
+    _SC_BLOCK = 64      # configurations of jacobian(Q) whose sines are computed together
 
 # What a fill returns: done, the registry changed size since the caller
 # allocated, or a node was re-parented behind the registry's back since it
@@ -112,6 +119,18 @@ JACOBIAN_FRAMES = {"world": JAC_WORLD, "local": JAC_LOCAL, "aligned": JAC_ALIGNE
 
 cdef inline double* _f64(cnp.ndarray a) noexcept:
     return <double*>cnp.PyArray_DATA(a)
+
+
+cdef inline int _jac_frame_code(str frame) noexcept:
+    """The code of the Jacobian frame named ``frame`` (JACOBIAN_FRAMES), -1
+    for another name."""
+    if frame == "world":
+        return JAC_WORLD
+    if frame == "local":
+        return JAC_LOCAL
+    if frame == "aligned":
+        return JAC_ALIGNED
+    return -1
 
 
 cdef inline bint _unit_quat(double* out4, const double* q) noexcept nogil:
@@ -132,51 +151,121 @@ cdef inline bint _unit_quat(double* out4, const double* q) noexcept nogil:
     return pos_quat_normalize(out4, s, 0) == POS_OK
 
 
-cdef inline bint _joint_local(double* out, const pos_joint* j, const double* q) noexcept nogil:
-    """``out`` = origin @ motion of joint row ``j`` for the configuration
-    ``q`` (the row reads ``q[j.qi .. j.qi + j.nqv]``): the one rule from
-    joint values to a local transform.  False when the values give no
-    motion: a non-finite joint value (a mimic's ``mult * q + offset``
-    overflowing) or a zero quaternion."""
-    cdef double m[16]
-    cdef double t[3]
+cdef inline void _rmul_rot(double* m, const double* r) noexcept nogil:
+    """``m[:3, :3] = m[:3, :3] @ r[:3, :3]`` (``r`` a 4x4, row-major; the
+    translation of ``m`` unchanged)."""
+    cdef double a0, a1, a2
+    cdef int i
+    for i in range(0, 12, 4):
+        a0 = m[i]
+        a1 = m[i + 1]
+        a2 = m[i + 2]
+        m[i] = a0 * r[0] + a1 * r[4] + a2 * r[8]
+        m[i + 1] = a0 * r[1] + a1 * r[5] + a2 * r[9]
+        m[i + 2] = a0 * r[2] + a1 * r[6] + a2 * r[10]
+
+
+cdef inline void _rmul_turn(double* m, int i, int j, double s, double c) noexcept nogil:
+    """``m[:3, :3] = m[:3, :3] @`` the rotation by ``atan2(s, c)`` about
+    ``e_k`` for ``(i, j, k)`` a cyclic order of ``(0, 1, 2)``: only columns
+    ``i`` and ``j`` change (``e_i -> c e_i + s e_j``)."""
+    cdef double a, b
+    cdef int r
+    for r in range(0, 12, 4):
+        a = m[r + i]
+        b = m[r + j]
+        m[r + i] = c * a + s * b
+        m[r + j] = c * b - s * a
+
+
+cdef inline void _rmul_move(double* m, double x, double y, double z) noexcept nogil:
+    """``m = m @ [I | (x, y, z)]``."""
+    m[3] += m[0] * x + m[1] * y + m[2] * z
+    m[7] += m[4] * x + m[5] * y + m[6] * z
+    m[11] += m[8] * x + m[9] * y + m[10] * z
+
+
+cdef inline void _rmul_about(double* m, const double* axis, double s, double c) noexcept nogil:
+    """``m[:3, :3] = m[:3, :3] @`` the rotation about the unit ``axis`` by
+    the angle of sine ``s`` and cosine ``c``: two columns for an axis along
+    ``+-x``, ``+-y`` or ``+-z`` (the rotation's other entries are exact
+    zeros and ones), the whole product otherwise."""
+    cdef double r[16]
+    if axis[1] == 0.0 and axis[2] == 0.0:
+        _rmul_turn(m, 1, 2, s * axis[0], c)
+    elif axis[2] == 0.0 and axis[0] == 0.0:
+        _rmul_turn(m, 2, 0, s * axis[1], c)
+    elif axis[0] == 0.0 and axis[1] == 0.0:
+        _rmul_turn(m, 0, 1, s * axis[2], c)
+    else:
+        pos_about_axis_sc(r, axis, s, c)
+        _rmul_rot(m, r)
+
+
+cdef inline bint _joint_angle(const pos_joint* j, const double* q, double* x) noexcept nogil:
+    """The angle of joint row ``j`` for the configuration ``q`` into ``x``
+    (revolute: ``mult * q[qi] + offset``; planar: ``theta``): True; False
+    for the rows without one."""
+    if j.type == POS_JOINT_REVOLUTE:
+        x[0] = j.mult * q[j.qi] + j.offset
+        return True
+    if j.type == POS_JOINT_PLANAR:
+        x[0] = q[j.qi + 2]
+        return True
+    return False
+
+
+cdef inline bint _joint_motion_sc(double* m, const pos_joint* j, const double* q, double s,
+                                  double c) noexcept nogil:
+    """``m = m @ motion`` of joint row ``j`` for the configuration ``q``
+    (the row reads ``q[j.qi .. j.qi + j.nqv]``), ``s`` and ``c`` the sine
+    and cosine of its angle (``_joint_angle``; unused without one): the one
+    rule from joint values to a motion in the joint frame.  False when the
+    values give no motion (``m`` then unchanged or not finite): a
+    non-finite joint value (a mimic's ``mult * q + offset`` overflowing:
+    its sine is NaN) or a zero quaternion."""
+    cdef double r[16]
     cdef double u[4]
     cdef const double* v = q + j.qi
     cdef double x
-    if j.type == POS_JOINT_REVOLUTE or j.type == POS_JOINT_PRISMATIC:
+    if j.type == POS_JOINT_REVOLUTE:
+        _rmul_about(m, j.axis, s, c)
+        return isfinite(s)
+    if j.type == POS_JOINT_PRISMATIC:
         x = j.mult * v[0] + j.offset
-        if j.type == POS_JOINT_REVOLUTE:
-            pos_about_axis(m, j.axis, x)
-            pos_zeroupper()
-        else:
-            t[0] = x * j.axis[0]
-            t[1] = x * j.axis[1]
-            t[2] = x * j.axis[2]
-            pos_translation(m, t)
-        tf_compose(out, j.origin, m)
+        _rmul_move(m, x * j.axis[0], x * j.axis[1], x * j.axis[2])
         return isfinite(x)
     if j.type == POS_JOINT_PLANAR:
-        # Pinocchio's JointModelPlanar: a turn about z, then x y in the plane.
-        t[0] = 0.0
-        t[1] = 0.0
-        t[2] = 1.0
-        pos_about_axis(m, t, v[2])
-        pos_zeroupper()
-        m[3] = v[0]
-        m[7] = v[1]
-        tf_compose(out, j.origin, m)
+        # Pinocchio's JointModelPlanar: [Rz(theta) | (x, y, 0)], x y first.
+        _rmul_move(m, v[0], v[1], 0.0)
+        _rmul_turn(m, 0, 1, s, c)
         return True
-    # free (x y z, then the quaternion) and ball (the quaternion alone)
+    # free ([R(quat) | (x, y, z)]) and ball ([R(quat) | 0])
     if not _unit_quat(u, v + 3 if j.type == POS_JOINT_FREE else v):
-        tf_copy(out, j.origin)
         return False
-    pos_quat_to_tf(m, u)
     if j.type == POS_JOINT_FREE:
-        m[3] = v[0]
-        m[7] = v[1]
-        m[11] = v[2]
-    tf_compose(out, j.origin, m)
+        _rmul_move(m, v[0], v[1], v[2])
+    pos_quat_to_tf(r, u)
+    _rmul_rot(m, r)
     return True
+
+
+cdef inline bint _joint_motion(double* m, const pos_joint* j, const double* q) noexcept nogil:
+    """``_joint_motion_sc`` with the sine and cosine of the row's angle."""
+    cdef double x = 0.0, s = 0.0, c = 1.0
+    if _joint_angle(j, q, &x):
+        pos_sincos(x, &s, &c)
+        if not fabs(x) <= POS_SINCOS_MAX:
+            pos_zeroupper()     # libm's sin and cos took that path: see pos_registry.h
+    return _joint_motion_sc(m, j, q, s, c)
+
+
+cdef inline bint _joint_local(double* out, const pos_joint* j, const double* q) noexcept nogil:
+    """``out`` = origin @ motion of joint row ``j`` for the configuration
+    ``q`` (``_joint_motion``); False when the values give no motion (``out``
+    is then the origin, or not finite)."""
+    tf_copy(out, j.origin)
+    return _joint_motion(out, j, q)
 
 
 cdef inline Py_ssize_t _joint_nqv(int jtype) noexcept nogil:
@@ -1423,12 +1512,13 @@ cdef class Registry:
         """Under the lock: what the Jacobian of position ``k`` reads, copied.
         The path from the root of the pass down to ``k`` (``m`` positions,
         ``_jac_depth``; ``path`` room for them) is folded into its moving
-        joints: ``rows[i]`` the i-th joint row on the path (root first) and
-        ``F[i]`` (16 doubles each) the product of the fixed local transforms
-        before it (``F[0]`` starting from the world, as poses(Q): locks
-        ignored), ``F[nk]`` those after the last.  Returns ``nk``, the
-        joints on the path; ``F`` holds ``m + 1`` and ``rows`` ``m``
-        entries."""
+        joints: ``rows[i]`` the i-th joint row on the path (root first),
+        whose origin then holds ``F[i] @ origin``, with ``F[i]`` (16 doubles
+        each) the product of the fixed local transforms before the joint
+        (``F[0]`` starting from the world, as poses(Q): locks ignored);
+        ``F[nk]`` is the product of those after the last joint (of all of
+        them when ``nk`` is 0).  Returns ``nk``, the joints on the path;
+        ``F`` holds ``m + 1`` and ``rows`` ``m`` entries."""
         cdef Py_ssize_t nk = 0, i, kk = k, j
         cdef const pos_node* a
         cdef pos_node* nd
@@ -1452,6 +1542,8 @@ cdef class Registry:
                 tf_identity(F + 16 * nk)
             elif nd != NULL:
                 tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
+        for i in range(nk):
+            tf_compose(rows[i].origin, F + 16 * i, rows[i].origin)
         return nk
 
     cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept:
@@ -1473,10 +1565,13 @@ cdef class Registry:
         chunks of them."""
         cdef Py_ssize_t nq = self.nq, nv = self.nv
         cdef Py_ssize_t m, nk = 0, b, b1, bad
+        # Configurations computed together (_jacobians).
+        cdef Py_ssize_t bs = max(1, min(B, _SC_BLOCK))
         # A path of up to _JAC_SMALL positions and q of up to _SMALL_JOINTS
         # values live on the stack (a control loop's call allocates nothing).
         cdef double F_s[16 * (_JAC_SMALL + 1)]
-        cdef double work_s[12 * _JAC_SMALL]
+        cdef double work_s[16 * _JAC_SMALL]
+        cdef double sc_s[3 * _JAC_SMALL]
         cdef pos_joint rows_s[_JAC_SMALL]
         cdef Py_ssize_t path_s[_JAC_SMALL]
         cdef double q_s[_SMALL_JOINTS]
@@ -1485,6 +1580,8 @@ cdef class Registry:
         cdef pos_joint* rows = rows_s
         cdef Py_ssize_t* path = path_s
         cdef double* q0 = q_s
+        cdef double* sc = sc_s
+        cdef int simd = pos_simd_level()
         if frame != JAC_WORLD and frame != JAC_LOCAL and frame != JAC_ALIGNED:
             raise ValueError(f"jacobian: bad frame code {frame}")
         try:
@@ -1501,12 +1598,15 @@ cdef class Registry:
                 m = self._jac_depth(k)
                 if m > _JAC_SMALL:
                     F = <double*>PyMem_Malloc((m + 1) * 16 * sizeof(double))
-                    work = <double*>PyMem_Malloc(m * 12 * sizeof(double))
                     rows = <pos_joint*>PyMem_Malloc(m * sizeof(pos_joint))
                     path = <Py_ssize_t*>PyMem_Malloc(m * sizeof(Py_ssize_t))
+                if m > _JAC_SMALL or bs > 1:
+                    work = <double*>PyMem_Malloc(bs * m * 16 * sizeof(double))
+                    sc = <double*>PyMem_Malloc(bs * m * 3 * sizeof(double))
                 if nq > _SMALL_JOINTS:
                     q0 = <double*>PyMem_Malloc(nq * sizeof(double))
-                if F == NULL or work == NULL or rows == NULL or path == NULL or q0 == NULL:
+                if F == NULL or work == NULL or rows == NULL or path == NULL or q0 == NULL \
+                        or sc == NULL:
                     raise MemoryError()
                 if Q == NULL and nq:
                     memcpy(q0, self.q, nq * sizeof(double))
@@ -1530,9 +1630,9 @@ cdef class Registry:
                 b1 = min(B, b + _CHUNK)
                 if (b1 - b) * nk > _NOGIL_MIN:
                     with nogil:
-                        _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
+                        _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work, bs, sc, simd)
                 else:           # releasing the GIL costs more than so few joints
-                    _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work)
+                    _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work, bs, sc, simd)
                 b = b1
                 if b < B:
                     PyErr_CheckSignals()    # Ctrl-C between chunks
@@ -1547,6 +1647,8 @@ cdef class Registry:
                 PyMem_Free(path)
             if q0 != q_s:
                 PyMem_Free(q0)
+            if sc != sc_s:
+                PyMem_Free(sc)
         return 0
 
     cdef int _refuse_path_row(self, const pos_joint* r, str where) except -1:
@@ -1565,34 +1667,100 @@ cdef class Registry:
         self.jacobian_c(name, -1, NULL if Q is None else _f64(Q), B, frame, _f64(out))
         return out
 
-    def _reg_jacobian_fast(self, name, object q, object frame):
-        """Fast path of ``model.jacobian(name, q, frame=frame)``: for ``q``
-        None or a C-contiguous float64 ndarray of ``nq`` finite values and a
-        known ``frame``, a new ``(6, nv)`` Jacobian; None (nothing done) for
-        anything else, which the caller checks."""
-        cdef object code = JACOBIAN_FRAMES.get(frame) if type(frame) is str else None
-        if code is None:
-            return None
-        cdef cnp.ndarray a = None
+    def _model_jacobian(self, name, q=None, *, frame="world", out=None):
+        """The geometric Jacobian of the frame ``name``: ``(6, nv)``, linear
+        rows first, then angular (Pinocchio's ``computeFrameJacobian``).
+
+        Column ``k`` is the velocity of the frame per unit of velocity
+        coordinate ``k`` (``model.nv`` of them: one per revolute, continuous
+        or prismatic joint, at its place in ``q`` when every joint has one
+        value).  For a revolute joint of world axis ``a`` through ``p``,
+        ``[a x (p_ref - p); a]``, for a prismatic one ``[a; 0]``; a mimic
+        joint adds ``multiplier`` times its own column to its driver's.
+        Free, planar and ball joints have Pinocchio's velocity, in the
+        joint's own frame after its motion (the child link's frame, axes
+        ``x_j, y_j, z_j``, origin ``p``): a free joint 6 columns ``[v; w]``
+        (``[x_j; 0]``, ``[y_j; 0]``, ``[z_j; 0]``, then one per rotation about
+        ``x_j, y_j, z_j`` through ``p``), a planar joint 3 (``vx, vy`` along
+        ``x_j, y_j``, ``wz`` about ``z_j``), a ball joint 3 (rotations about
+        ``x_j, y_j, z_j``).  So ``J @ v`` is the frame's velocity for the
+        joint velocities ``v`` (``(nv,)``), not for ``dq/dt``: a free joint's
+        ``v`` is not the derivative of its quaternion.
+        Frames not below any moving joint have a zero Jacobian.
+
+        Parameters
+        ----------
+        name : str
+            A link, or any frame of the model (one added with ``add`` under
+            a link too).
+        q : array_like, optional
+            ``(nq,)`` joint values, or ``(B, nq)`` for ``B`` configurations
+            in one call (in C without the GIL, answering Ctrl-C between
+            chunks of configurations: ``out`` may then be partly written).
+            None: the present ``q``.  Either way the Jacobian is computed
+            as ``poses(q)`` computes poses: locks ignored, the links moved
+            by ``q`` from their joints (a link ``tf`` set by hand is not
+            used), the other frames with their present local transforms;
+            quaternions are normalised.
+        frame : {"world", "local", "aligned"}
+            The velocity ``"world"`` (Pinocchio's ``WORLD``: the spatial
+            velocity, i.e. ``p_ref`` is the world origin, world axes),
+            ``"local"`` (``LOCAL``: ``p_ref`` the frame's origin, rows in the
+            frame's axes) or ``"aligned"`` (``LOCAL_WORLD_ALIGNED``: the
+            frame's origin, world axes).  The world is the model's world
+            (the root link's parent walked to the world).
+        out : ndarray, optional
+            C-contiguous writeable float64 array of the result's shape.
+
+        Returns
+        -------
+        ndarray
+            ``(6, nv)``, or ``(B, 6, nv)`` for ``(B, nq)`` values (``out``
+            when given).
+
+        Raises
+        ------
+        KeyError
+            An unknown frame.
+        TypeError
+            ``q`` is not real numbers, or ``out`` is not an ndarray.
+        ValueError
+            A bad ``frame``, a ``q`` of the wrong shape or not finite, a
+            zero quaternion (of a joint on the frame's path) or values whose
+            joint transform would not be finite, or an unsuitable ``out``;
+            ``out`` is then unchanged.
+        """
+        # The control-rate call, one call into C: q None or a C-contiguous
+        # float64 (nq,) array of finite values, a known frame, no out.
+        # Everything else goes through Model._jacobian_checked.
+        cdef int code = -1
+        cdef cnp.ndarray a
         cdef Py_ssize_t i
         cdef double* src = NULL
-        if q is not None:
-            if type(q) is not cnp.ndarray:
-                return None
-            a = <cnp.ndarray>q
-            if (cnp.PyArray_TYPE(a) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(a) != 1
-                    or cnp.PyArray_DIMS(a)[0] != self.nq or not cnp.PyArray_ISCARRAY_RO(a)):
-                return None
-            src = _f64(a)
-            for i in range(self.nq):
-                if not isfinite(src[i]):
-                    return None
         cdef cnp.npy_intp dims[2]
+        if out is None and type(frame) is str:
+            code = _jac_frame_code(frame)
+        if code >= 0 and q is not None:
+            if type(q) is not cnp.ndarray:
+                code = -1
+            else:
+                a = <cnp.ndarray>q
+                if (cnp.PyArray_TYPE(a) != cnp.NPY_FLOAT64 or cnp.PyArray_NDIM(a) != 1
+                        or cnp.PyArray_DIMS(a)[0] != self.nq or not cnp.PyArray_ISCARRAY_RO(a)):
+                    code = -1
+                else:
+                    src = _f64(a)
+                    for i in range(self.nq):
+                        if not isfinite(src[i]):
+                            code = -1
+                            break
+        if code < 0:
+            return self._jacobian_checked(name, q, frame, out)
         dims[0] = 6
         dims[1] = self.nv
-        cdef cnp.ndarray out = cnp.PyArray_EMPTY(2, dims, cnp.NPY_FLOAT64, 0)
-        self.jacobian_c(name, -1, src, 1, <int>code, _f64(out))
-        return out
+        res = cnp.PyArray_EMPTY(2, dims, cnp.NPY_FLOAT64, 0)
+        self.jacobian_c(name, -1, src, 1, code, _f64(res))
+        return res
 
     # -- the C API (ninpos.capi) ---------------------------------------------------------------
 
@@ -1737,47 +1905,89 @@ cdef Py_ssize_t _jac_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ss
 
 cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                      Py_ssize_t nq, Py_ssize_t nv, Py_ssize_t nk, const double* F,
-                     const pos_joint* rows, int frame, double* ap) noexcept nogil:
+                     const pos_joint* rows, int frame, double* ap, Py_ssize_t bs,
+                     double* sc, int simd) noexcept nogil:
     """Jacobians for configurations ``b0 .. b1`` (see Registry.jacobian_c).
 
-    The frame's world pose is ``F[0] J_0 F[1] J_1 ... J_{nk-1} F[nk]``, with
-    ``J_i`` joint i's local transform ``origin @ motion(values)``.  The world
-    pose ``[R_i | p_i]`` of joint i's link (after its motion) gives its
-    columns, one per velocity coordinate, each a unit motion along or about
-    a world axis ``a`` through ``p_i``: for a revolute or prismatic joint
-    ``a = R_i axis`` (a rotation about or a translation along the axis moves
+    The frame's world pose is ``J_0 J_1 ... J_{nk-1} F[nk]``, with ``J_i``
+    joint i's ``origin @ motion(values)`` (its origin holding the fixed
+    transforms before it: ``_jac_copy``).  The world pose ``[R_i | p_i]``
+    of joint i's link (after its motion) gives its columns, one per
+    velocity coordinate, each a unit motion along or about a world axis
+    ``a`` through ``p_i``: for a revolute or prismatic joint ``a = R_i
+    axis`` (a rotation about or a translation along the axis moves
     neither, so ``p_i`` is on it); free, planar and ball joints move with
     Pinocchio's velocity in the joint's own frame after the motion: free
     ``[v; w]`` along and about ``R_i``'s columns, planar ``vx, vy`` along
     its first two and ``wz`` about its third, ball ``w`` about its three.
-    ``ap``: room for 12 doubles per joint (``[R_i | p_i]``)."""
+
+    Blocks of ``bs`` configurations at a time: the sines and cosines of
+    their angles together (``pos_sincos_n_simd`` at SIMD level ``simd``:
+    the same bits as one at a time; ``sc`` room for ``3 * bs * nk``
+    doubles), then joint by joint across the block (``ap``: room for
+    ``16 * bs * nk`` doubles, the ``[R_i | p_i]``), so that a joint's
+    motion reads its product with the origin long after it was stored
+    (read at once, the 16-byte loads of half-overwritten lines stall)."""
     cdef double cur[16]
-    cdef double loc[16]
     cdef double pr[3]
     cdef double* J
-    cdef Py_ssize_t b, i
-    cdef double* w
+    cdef double* W
+    cdef double* ss = sc + bs * nk
+    cdef double* cs = sc + 2 * bs * nk
+    cdef Py_ssize_t b, i, e, n, na, k, m
+    cdef double x
     pos_zeroupper()
-    for b in range(b0, b1):
-        J = out + 6 * nv * b
-        memset(J, 0, 6 * nv * sizeof(double))
-        tf_copy(cur, F)
+    e = b0
+    while e < b1:
+        b = e
+        e = min(b1, b + bs)
+        m = e - b
+        # the angles, joint by joint: sc[a * m + k] for the a-th joint with one
+        na = 0
         for i in range(nk):
-            _joint_local(loc, &rows[i], Q + nq * b)   # (checked: _jac_refused)
-            tf_compose(cur, cur, loc)
-            w = ap + 12 * i
-            memcpy(w, cur, 12 * sizeof(double))     # [R_i | p_i], row-major 3x4
-            tf_compose(cur, cur, F + 16 * (i + 1))
-        if frame == JAC_WORLD:
-            pr[0] = 0.0
-            pr[1] = 0.0
-            pr[2] = 0.0
-        else:
-            pr[0] = cur[3]
-            pr[1] = cur[7]
-            pr[2] = cur[11]
+            if _joint_angle(&rows[i], Q + nq * b, &x):
+                for k in range(m):
+                    _joint_angle(&rows[i], Q + nq * (b + k), sc + na * m + k)
+                na += 1
+        pos_sincos_n_simd(sc, ss, cs, <long>(na * m), simd)
+        pos_zeroupper()
+        na = 0
         for i in range(nk):
-            _jac_joint(J, nv, &rows[i], ap + 12 * i, pr, cur, frame)
+            for k in range(m):
+                W = ap + 16 * (nk * k + i)
+                if i == 0:
+                    tf_copy(W, rows[0].origin)
+                else:
+                    tf_compose(W, W - 16, rows[i].origin)
+            n = na * m if _joint_angle(&rows[i], Q + nq * b, &x) else -1
+            for k in range(m):
+                # (the values are checked: _jac_refused)
+                if n >= 0:
+                    _joint_motion_sc(ap + 16 * (nk * k + i), &rows[i], Q + nq * (b + k),
+                                     ss[n + k], cs[n + k])
+                else:
+                    _joint_motion_sc(ap + 16 * (nk * k + i), &rows[i], Q + nq * (b + k),
+                                     0.0, 1.0)
+            if n >= 0:
+                na += 1
+        for k in range(m):
+            J = out + 6 * nv * (b + k)
+            W = ap + 16 * nk * k
+            memset(J, 0, 6 * nv * sizeof(double))
+            if nk == 0:
+                tf_copy(cur, F)
+            else:
+                tf_compose(cur, W + 16 * (nk - 1), F + 16 * nk)
+            if frame == JAC_WORLD:
+                pr[0] = 0.0
+                pr[1] = 0.0
+                pr[2] = 0.0
+            else:
+                pr[0] = cur[3]
+                pr[1] = cur[7]
+                pr[2] = cur[11]
+            for i in range(nk):
+                _jac_joint(J, nv, &rows[i], W + 16 * i, pr, cur, frame)
 
 
 cdef inline void _jac_joint(double* J, Py_ssize_t nv, const pos_joint* r, const double* w,

@@ -479,74 +479,15 @@ class Model(Frames):
 
     # -- motion -------------------------------------------------------------------------
 
-    def jacobian(self, name: str, q: Any = None, *, frame: str = "world",
-                 out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
-        """The geometric Jacobian of the frame ``name``: ``(6, nv)``, linear
-        rows first, then angular (Pinocchio's ``computeFrameJacobian``).
+    #: The geometric Jacobian (``_registry.Registry._model_jacobian``: the
+    #: control-rate call is one call into C; anything else comes back to
+    #: ``_jacobian_checked``).
+    jacobian = _registry.Registry._model_jacobian
 
-        Column ``k`` is the velocity of the frame per unit of velocity
-        coordinate ``k`` (``model.nv`` of them: one per revolute, continuous
-        or prismatic joint, at its place in ``q`` when every joint has one
-        value).  For a revolute joint of world axis ``a`` through ``p``,
-        ``[a x (p_ref - p); a]``, for a prismatic one ``[a; 0]``; a mimic
-        joint adds ``multiplier`` times its own column to its driver's.
-        Free, planar and ball joints have Pinocchio's velocity, in the
-        joint's own frame after its motion (the child link's frame, axes
-        ``x_j, y_j, z_j``, origin ``p``): a free joint 6 columns ``[v; w]``
-        (``[x_j; 0]``, ``[y_j; 0]``, ``[z_j; 0]``, then one per rotation about
-        ``x_j, y_j, z_j`` through ``p``), a planar joint 3 (``vx, vy`` along
-        ``x_j, y_j``, ``wz`` about ``z_j``), a ball joint 3 (rotations about
-        ``x_j, y_j, z_j``).  So ``J @ v`` is the frame's velocity for the
-        joint velocities ``v`` (``(nv,)``), not for ``dq/dt``: a free joint's
-        ``v`` is not the derivative of its quaternion.
-        Frames not below any moving joint have a zero Jacobian.
-
-        Parameters
-        ----------
-        name : str
-            A link, or any frame of the model (one added with ``add`` under
-            a link too).
-        q : array_like, optional
-            ``(nq,)`` joint values, or ``(B, nq)`` for ``B`` configurations
-            in one call (in C without the GIL, answering Ctrl-C between
-            chunks of configurations: ``out`` may then be partly written).
-            None: the present ``q``.  Either way the Jacobian is computed
-            as ``poses(q)`` computes poses: locks ignored, the links moved
-            by ``q`` from their joints (a link ``tf`` set by hand is not
-            used), the other frames with their present local transforms;
-            quaternions are normalised.
-        frame : {"world", "local", "aligned"}
-            The velocity ``"world"`` (Pinocchio's ``WORLD``: the spatial
-            velocity, i.e. ``p_ref`` is the world origin, world axes),
-            ``"local"`` (``LOCAL``: ``p_ref`` the frame's origin, rows in the
-            frame's axes) or ``"aligned"`` (``LOCAL_WORLD_ALIGNED``: the
-            frame's origin, world axes).  The world is the model's world
-            (the root link's parent walked to the world).
-        out : ndarray, optional
-            C-contiguous writeable float64 array of the result's shape.
-
-        Returns
-        -------
-        ndarray
-            ``(6, nv)``, or ``(B, 6, nv)`` for ``(B, nq)`` values (``out``
-            when given).
-
-        Raises
-        ------
-        KeyError
-            An unknown frame.
-        TypeError
-            ``q`` is not real numbers, or ``out`` is not an ndarray.
-        ValueError
-            A bad ``frame``, a ``q`` of the wrong shape or not finite, a
-            zero quaternion (of a joint on the frame's path) or values whose
-            joint transform would not be finite, or an unsuitable ``out``;
-            ``out`` is then unchanged.
-        """
-        if out is None:                         # the control-rate call, short
-            res = self._reg_jacobian_fast(name, q, frame)
-            if res is not None:
-                return res
+    def _jacobian_checked(self, name: str, q: Any, frame: str,
+                          out: npt.NDArray[np.float64] | None) -> npt.NDArray[np.float64]:
+        """``jacobian`` for what its short path does not take: every check,
+        then the Jacobians into ``out`` or a new array."""
         code = _JACOBIAN_FRAMES.get(frame) if isinstance(frame, str) else None
         if code is None:
             raise ValueError(f"jacobian: frame must be one of {', '.join(_JACOBIAN_FRAMES)}, "
