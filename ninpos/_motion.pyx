@@ -141,14 +141,29 @@ cdef bint _data_range(Coordsys src, Coordsys dst, cnp.ndarray ts, double dt, dou
             PyMem_RawFree(hops)
 
 
+cdef inline double _asin_ratio(double z) noexcept nogil:
+    """``asin(s) / s`` for ``z = s^2 <= 1/64``: its Maclaurin series
+    ``sum C(2n, n) / (4^n (2n + 1)) z^n`` to ``n = 8`` (the next term is
+    below 6e-19 there), in Estrin's order (short dependency chains): what
+    a rotation's angle over the sine of it is for small angles, without
+    atan2's cost."""
+    cdef double z2 = z * z
+    cdef double z4 = z2 * z2
+    return ((1.0 + z * (1.0 / 6.0)) + z2 * ((3.0 / 40.0) + z * (5.0 / 112.0))
+            + z4 * (((35.0 / 1152.0) + z * (63.0 / 2816.0))
+                    + z2 * ((231.0 / 13312.0) + z * (143.0 / 10240.0)))
+            + z4 * z4 * (6435.0 / 557056.0))
+
+
 cdef inline void _rotation_log(double* w, const double* r, double* q) noexcept nogil:
     """``w`` = the rotation vector of the rotation block of ``r`` (4x4).
 
     Below 2 pi / 3 from its skew part: with ``c = (tr R - 1) / 2 = cos t``
     and ``s = vee(R - R^T) / 2`` (``|s| = sin t``, along the axis),
-    ``w = t / sin t * s``, ``t = atan2(|s|, c)`` (a Taylor series of
-    ``t / sin t`` near 0), which stays accurate there since ``sin t`` is
-    away from 0 but for t -> 0, where ``s`` itself is exact.  Nearer pi,
+    ``w = t / sin t * s``, ``t = atan2(|s|, c)`` (below 0.126 rad the
+    series of ``asin(|s|) / |s|``, ``_asin_ratio``), which stays accurate
+    there since ``sin t`` is away from 0 but for t -> 0, where ``s`` itself
+    is exact.  Nearer pi,
     ``s`` vanishes while the axis does not: Shepperd's quaternion
     (``pos_tf_to_quat``) and its rotation vector, as transforms.as_rotvec."""
     cdef double c = 0.5 * (r[0] + r[5] + r[10] - 1.0)
@@ -158,9 +173,8 @@ cdef inline void _rotation_log(double* w, const double* r, double* q) noexcept n
         s1 = 0.5 * (r[2] - r[8])
         s2 = 0.5 * (r[4] - r[1])
         sn = sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-        if sn < 1e-4:           # t / sin t = 1 + t^2 / 6 + 7 t^4 / 360, t ~ sn
-            k = sn * sn
-            k = 1.0 + k / 6.0 + 7.0 * k * k / 360.0
+        if sn < 0.125:          # t < 0.126: t / sin t = asin(sn) / sn, a series
+            k = _asin_ratio(sn * sn)
         else:
             t = atan2(sn, c)
             k = t / sn

@@ -637,8 +637,10 @@ def test_jacobians_under_threads_see_one_state():
     assert not errors, errors[0]
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 1e-4, 0.3, 2.0, 2 * np.pi / 3 - 1e-9,
-                                   2 * np.pi / 3 + 1e-9, 3.0, np.pi - 1e-7, np.pi])
+# 0.1253 and 0.1254 rad: either side of asin(0.125), where the log's series ends
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 1e-4, 0.05, 0.1253, 0.1254, 0.3, 2.0,
+                                   2 * np.pi / 3 - 1e-9, 2 * np.pi / 3 + 1e-9, 3.0,
+                                   np.pi - 1e-7, np.pi])
 def test_twist_rotation_log_over_the_whole_range(angle):
     """Samples at the window's ends: ``w * dt`` is the rotation log of the
     relative rotation, against SciPy's ``as_rotvec``."""
