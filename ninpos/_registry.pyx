@@ -1522,6 +1522,9 @@ cdef class Registry:
         cdef Py_ssize_t nk = 0, i, kk = k, j
         cdef const pos_node* a
         cdef pos_node* nd
+        # F[nk] is still the identity (nothing composed into it): the first
+        # transform is copied, and a joint right after a joint keeps its origin.
+        cdef bint unit = True
         for i in range(m - 1, -1, -1):
             path[i] = kk
             kk = self.plan[kk].ppos
@@ -1530,7 +1533,11 @@ cdef class Registry:
         if nd != NULL:                  # the root of the pass: its ancestors
             a = nd.parent
             while a != NULL:
-                tf_compose(F, a.local, F)
+                if unit:
+                    tf_copy(F, a.local)
+                    unit = False
+                else:
+                    tf_compose(F, a.local, F)
                 a = a.parent
         for i in range(m):
             kk = path[i]
@@ -1538,12 +1545,17 @@ cdef class Registry:
             j = self.slots[self.plan[kk].slot].jrow
             if j >= 0:
                 rows[nk] = self.joints[j]
+                if not unit:
+                    tf_compose(rows[nk].origin, F + 16 * nk, rows[nk].origin)
                 nk += 1
                 tf_identity(F + 16 * nk)
+                unit = True
             elif nd != NULL:
-                tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
-        for i in range(nk):
-            tf_compose(rows[i].origin, F + 16 * i, rows[i].origin)
+                if unit:
+                    tf_copy(F + 16 * nk, nd.local)
+                    unit = False
+                else:
+                    tf_compose(F + 16 * nk, F + 16 * nk, nd.local)
         return nk
 
     cdef Py_ssize_t _jac_depth(self, Py_ssize_t k) noexcept:
