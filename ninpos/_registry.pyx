@@ -1679,6 +1679,7 @@ cdef class Registry:
         self.jacobian_c(name, -1, NULL if Q is None else _f64(Q), B, frame, _f64(out))
         return out
 
+    @cython.embedsignature(False)       # it is Model.jacobian: no private name in its doc
     def _model_jacobian(self, name, q=None, *, frame="world", out=None):
         """The geometric Jacobian of the frame ``name``: ``(6, nv)``, linear
         rows first, then angular (Pinocchio's ``computeFrameJacobian``).
