@@ -24,11 +24,13 @@ poses for joint values, ``poses(Q)``, copy what they need under the lock
 and compute without the GIL, in chunks that answer Ctrl-C.
 
 A model's joints are ``pos_joint`` rows (revolute, prismatic, free, planar,
-ball: each reads its values of ``q`` from ``qi``): ``set_q`` writes each
-moving link's local transform ``origin @ motion(values)`` from C, and
-``poses(Q)`` computes world poses for many configurations without touching
-the nodes; ``_joint_local`` is the one rule from a row and ``q`` to that
-transform, for both.
+ball: each reads its values of ``q`` from ``qi``, and fills the Jacobian
+columns from ``vi``): ``set_q`` writes each moving link's local transform
+``origin @ motion(values)`` from C, ``poses(Q)`` computes world poses for
+many configurations without touching the nodes, and ``jacobian`` the
+columns of a frame's path; ``_joint_motion_sc`` is the one rule from a row
+and ``q`` to that motion, for all three (``_joint_local`` for the first
+two).
 """
 
 cimport cython
@@ -1897,7 +1899,7 @@ cdef Py_ssize_t _jac_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ss
                              const pos_joint* rows) noexcept nogil:
     """-1, or ``b * nk + i`` for the first configuration ``b`` of ``Q``
     whose values of joint ``i`` on the path give no motion (where
-    ``_joint_local`` would return False: a zero quaternion, or a mimic's
+    ``_joint_motion_sc`` would return False: a zero quaternion, or a mimic's
     ``mult * q + offset`` not finite; ``Q`` itself is finite)."""
     cdef Py_ssize_t b, i
     cdef const pos_joint* r

@@ -449,6 +449,22 @@ def test_jacobian_refuses_bad_input_and_changes_nothing():
         np.testing.assert_array_equal(arm.poses(), poses)
 
 
+def test_jacobian_of_a_non_finite_mimic_transform_changes_nothing():
+    src = ARM.read_text().replace('multiplier="-1"', 'multiplier="1e300"')
+    assert "1e300" in src
+    arm = load_urdf(src)
+    link = next(j.child for j in arm.joints if j.mimic)
+    Q = np.zeros((4, arm.nq))
+    Q[2, arm.joint_names.index("grip")] = 1e10          # 1e300 * 1e10 overflows
+    out = np.full((4, 6, arm.nv), 7.0)
+    with pytest.raises(ValueError, match="configuration 2: .*not finite"):
+        arm.jacobian(link, Q, out=out)
+    with pytest.raises(ValueError, match="not finite"):
+        arm.jacobian(link, Q[2])
+    np.testing.assert_array_equal(out, 7.0)
+    assert np.isfinite(arm.jacobian(link, Q[[0, 1, 3]])).all()
+
+
 @pytest.mark.slow
 def test_jacobians_of_many_configurations_answer_ctrl_c(sigint):
     """jacobian(Q) looks at Ctrl-C between chunks of configurations."""
