@@ -97,6 +97,12 @@ cdef extern from "ninpos/src/pos_sincos.h" nogil:
 cdef extern from "ninpos/src/pos_registry.h":
     void POS_PREFETCH_NODE(const void* p) noexcept nogil
 
+cdef extern from "ninpos/src/pos_jacobian.h" nogil:
+    int POS_JAC4        # 1: pos_jac4 is AVX code (call it at SIMD level >= 1), 0: a stub
+    void pos_jac4(double* out, Py_ssize_t nv, Py_ssize_t nk, const pos_joint* rows,
+                  const double* tail, const double* q, Py_ssize_t nq, const double* ss,
+                  const double* cs, Py_ssize_t sstride, int world, int local, double* work)
+
 cdef enum:
     _AHEAD = 8          # nodes prefetched ahead of a pass
     _SMALL_JOINTS = 64  # joint rows whose transforms set_q keeps on the stack
@@ -1595,6 +1601,7 @@ cdef class Registry:
         cdef Py_ssize_t* path = path_s
         cdef double* q0 = q_s
         cdef double* sc = sc_s
+        cdef double* w4 = NULL
         cdef int simd = pos_simd_level()
         if frame != JAC_WORLD and frame != JAC_LOCAL and frame != JAC_ALIGNED:
             raise ValueError(f"jacobian: bad frame code {frame}")
@@ -1639,14 +1646,20 @@ cdef class Registry:
                 bad = _jac_refused(Q, B, nq, nk, rows)
             if bad >= 0:
                 self._refuse_path_row(&rows[bad % nk], f"jacobian: configuration {bad // nk}: ")
+            if POS_JAC4 and simd >= 1 and B >= 4 and _revolute_prismatic(rows, nk):
+                w4 = <double*>PyMem_Malloc((48 * (nk + 1) + 24 * nv) * sizeof(double))
+                if w4 == NULL:
+                    raise MemoryError()
             b = 0
             while b < B:
                 b1 = min(B, b + _CHUNK)
                 if (b1 - b) * nk > _NOGIL_MIN:
                     with nogil:
-                        _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work, bs, sc, simd)
+                        _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work, bs, sc,
+                                   simd, w4)
                 else:           # releasing the GIL costs more than so few joints
-                    _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work, bs, sc, simd)
+                    _jacobians(out, Q, b, b1, nq, nv, nk, F, rows, frame, work, bs, sc,
+                               simd, w4)
                 b = b1
                 if b < B:
                     PyErr_CheckSignals()    # Ctrl-C between chunks
@@ -1663,6 +1676,7 @@ cdef class Registry:
                 PyMem_Free(q0)
             if sc != sc_s:
                 PyMem_Free(sc)
+            PyMem_Free(w4)
         return 0
 
     cdef int _refuse_path_row(self, const pos_joint* r, str where) except -1:
@@ -1895,6 +1909,16 @@ def wrap(Node node):
 
 # -- motion: Jacobians -------------------------------------------------------------------
 
+cdef inline bint _revolute_prismatic(const pos_joint* rows, Py_ssize_t nk) noexcept nogil:
+    """True for a path of ``nk >= 1`` joints, all revolute or prismatic
+    (what ``pos_jac4`` takes)."""
+    cdef Py_ssize_t i
+    for i in range(nk):
+        if rows[i].type != POS_JOINT_REVOLUTE and rows[i].type != POS_JOINT_PRISMATIC:
+            return False
+    return nk >= 1
+
+
 cdef Py_ssize_t _jac_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ssize_t nk,
                              const pos_joint* rows) noexcept nogil:
     """-1, or ``b * nk + i`` for the first configuration ``b`` of ``Q``
@@ -1921,7 +1945,7 @@ cdef Py_ssize_t _jac_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ss
 cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                      Py_ssize_t nq, Py_ssize_t nv, Py_ssize_t nk, const double* F,
                      const pos_joint* rows, int frame, double* ap, Py_ssize_t bs,
-                     double* sc, int simd) noexcept nogil:
+                     double* sc, int simd, double* w4) noexcept nogil:
     """Jacobians for configurations ``b0 .. b1`` (see Registry.jacobian_c).
 
     The frame's world pose is ``J_0 J_1 ... J_{nk-1} F[nk]``, with ``J_i``
@@ -1942,14 +1966,17 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
     doubles), then joint by joint across the block (``ap``: room for
     ``16 * bs * nk`` doubles, the ``[R_i | p_i]``), so that a joint's
     motion reads its product with the origin long after it was stored
-    (read at once, the 16-byte loads of half-overwritten lines stall)."""
+    (read at once, the 16-byte loads of half-overwritten lines stall).
+    ``w4``: NULL, or for a path of revolute and prismatic joints room for
+    ``pos_jac4`` (``48 * (nk + 1) + 24 * nv`` doubles), which then takes
+    four configurations of a block at a time."""
     cdef double cur[16]
     cdef double pr[3]
     cdef double* J
     cdef double* W
     cdef double* ss = sc + bs * nk
     cdef double* cs = sc + 2 * bs * nk
-    cdef Py_ssize_t b, i, e, n, na, k, m
+    cdef Py_ssize_t b, i, e, n, na, k, m, k4
     cdef double x
     pos_zeroupper()
     e = b0
@@ -1966,16 +1993,25 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                 na += 1
         pos_sincos_n_simd(sc, ss, cs, <long>(na * m), simd)
         pos_zeroupper()
+        # four configurations at a time in the lanes of AVX (pos_jac4: the
+        # same bits), the rest one by one
+        k4 = 0
+        if w4 != NULL:
+            while k4 + 4 <= m:
+                pos_jac4(out + 6 * nv * (b + k4), nv, nk, rows, F + 16 * nk, Q + nq * (b + k4),
+                         nq, ss + k4, cs + k4, m, frame == JAC_WORLD, frame == JAC_LOCAL, w4)
+                k4 += 4
+            pos_zeroupper()
         na = 0
         for i in range(nk):
-            for k in range(m):
+            for k in range(k4, m):
                 W = ap + 16 * (nk * k + i)
                 if i == 0:
                     tf_copy(W, rows[0].origin)
                 else:
                     tf_compose(W, W - 16, rows[i].origin)
             n = na * m if _joint_angle(&rows[i], Q + nq * b, &x) else -1
-            for k in range(m):
+            for k in range(k4, m):
                 # (the values are checked: _jac_refused)
                 if n >= 0:
                     _joint_motion_sc(ap + 16 * (nk * k + i), &rows[i], Q + nq * (b + k),
@@ -1985,7 +2021,7 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                                      0.0, 1.0)
             if n >= 0:
                 na += 1
-        for k in range(m):
+        for k in range(k4, m):
             J = out + 6 * nv * (b + k)
             W = ap + 16 * nk * k
             memset(J, 0, 6 * nv * sizeof(double))

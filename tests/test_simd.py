@@ -15,6 +15,7 @@ import sys
 import numpy as np
 import pytest
 
+import ninpos
 import ninpos._node as N
 from ninpos import WCS, Affine3, Coordsys, HopLimitExceededError, mapCS
 
@@ -305,3 +306,52 @@ def test_tf_series_equals_stamped_mapcs_on_every_path(level):
         assert got.tobytes() == ref.tobytes()
         for k in range(0, len(stamps), 7):
             assert mapCS(nodes[-1], other, stamp=stamps[k]).tf.tobytes() == got[k].tobytes()
+
+
+#: A chain of revolute and prismatic joints (the Jacobian's four-lane path):
+#: axes along x, y, z and oblique, a mimic with a multiplier, fixed frames
+#: between joints and after the last.
+JACOBIAN_CHAIN = """<robot name="chain">
+  <link name="l0"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/>
+  <link name="l5"/><link name="l6"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="l0"/><child link="l1"/>
+    <origin xyz="0.1 0.2 0.3" rpy="0.1 -0.2 0.3"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0.3 0" rpy="0.4 0 0"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="fixed_a" type="fixed"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0 0.2" rpy="0 0.3 0"/></joint>
+  <joint name="j3" type="prismatic"><parent link="l3"/><child link="l4"/>
+    <origin xyz="0.05 0 0" rpy="0 0 0.2"/><axis xyz="0 0.8 -0.6"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j4" type="continuous"><parent link="l4"/><child link="l5"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 -1 0"/></joint>
+  <joint name="j5" type="revolute"><parent link="l5"/><child link="l6"/>
+    <origin xyz="0.2 0 0" rpy="0.2 0.1 0"/><axis xyz="0 0 1"/>
+    <mimic joint="j1" multiplier="-1.7" offset="0.3"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="l6"/><child link="tip"/>
+    <origin xyz="0.01 0.02 0.03" rpy="0.3 0.2 0.1"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("frame", ["world", "local", "aligned"])
+def test_jacobians_bit_identical_across_paths(frame):
+    """Model.jacobian(name, Q): four configurations in the lanes of AVX,
+    the rest (and the portable path) one by one: the same bits, and those
+    of one configuration at a time."""
+    _needs_fast()
+    model = ninpos.load_urdf(JACOBIAN_CHAIN)
+    rng = np.random.default_rng(3)
+    Q = np.stack([model.random_q(rng) * 3.0 for _ in range(71)])    # 17 fours and 3 more
+    for name in ("l2", "tip"):
+        with simd("portable"):
+            want = model.jacobian(name, Q, frame=frame)
+        for level in FAST:
+            with simd(level):
+                np.testing.assert_array_equal(model.jacobian(name, Q, frame=frame), want)
+        one = np.stack([model.jacobian(name, q, frame=frame) for q in Q])
+        np.testing.assert_array_equal(one, want)
+        assert np.abs(want).max() > 0.1
