@@ -1591,7 +1591,7 @@ cdef class Registry:
         # values live on the stack (a control loop's call allocates nothing).
         cdef double F_s[16 * (_JAC_SMALL + 1)]
         cdef double work_s[16 * _JAC_SMALL]
-        cdef double sc_s[3 * _JAC_SMALL]
+        cdef double sc_s[3 * (_JAC_SMALL + 3)]
         cdef pos_joint rows_s[_JAC_SMALL]
         cdef Py_ssize_t path_s[_JAC_SMALL]
         cdef double q_s[_SMALL_JOINTS]
@@ -1623,7 +1623,7 @@ cdef class Registry:
                     path = <Py_ssize_t*>PyMem_Malloc(m * sizeof(Py_ssize_t))
                 if m > _JAC_SMALL or bs > 1:
                     work = <double*>PyMem_Malloc(bs * m * 16 * sizeof(double))
-                    sc = <double*>PyMem_Malloc(bs * m * 3 * sizeof(double))
+                    sc = <double*>PyMem_Malloc((bs * m + 3) * 3 * sizeof(double))
                 if nq > _SMALL_JOINTS:
                     q0 = <double*>PyMem_Malloc(nq * sizeof(double))
                 if F == NULL or work == NULL or rows == NULL or path == NULL or q0 == NULL \
@@ -1962,8 +1962,9 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
 
     Blocks of ``bs`` configurations at a time: the sines and cosines of
     their angles together (``pos_sincos_n_simd`` at SIMD level ``simd``:
-    the same bits as one at a time; ``sc`` room for ``3 * bs * nk``
-    doubles), then joint by joint across the block (``ap``: room for
+    the same bits as one at a time; ``sc`` room for ``3 * (bs * nk + 3)``
+    doubles: angles, sines, cosines, each padded to whole groups of four
+    lanes), then joint by joint across the block (``ap``: room for
     ``16 * bs * nk`` doubles, the ``[R_i | p_i]``), so that a joint's
     motion reads its product with the origin long after it was stored
     (read at once, the 16-byte loads of half-overwritten lines stall).
@@ -1974,8 +1975,8 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
     cdef double pr[3]
     cdef double* J
     cdef double* W
-    cdef double* ss = sc + bs * nk
-    cdef double* cs = sc + 2 * bs * nk
+    cdef double* ss = sc + (bs * nk + 3)
+    cdef double* cs = sc + 2 * (bs * nk + 3)
     cdef Py_ssize_t b, i, e, n, na, k, m, k4
     cdef double x
     pos_zeroupper()
@@ -1991,7 +1992,12 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                 for k in range(m):
                     _joint_angle(&rows[i], Q + nq * (b + k), sc + na * m + k)
                 na += 1
-        pos_sincos_n_simd(sc, ss, cs, <long>(na * m), simd)
+        n = na * m
+        if simd >= 1:           # whole groups of four lanes (the same bits)
+            while n % 4:
+                sc[n] = 0.0
+                n += 1
+        pos_sincos_n_simd(sc, ss, cs, <long>n, simd)
         pos_zeroupper()
         # four configurations at a time in the lanes of AVX (pos_jac4: the
         # same bits), the rest one by one
