@@ -219,7 +219,8 @@ class Model(Frames):
         #: joint name -> (index in joint_names, its slice of q)
         self._q_of = {j.name: (i, slice(starts[i], starts[i + 1]))
                       for i, j in enumerate(actuated)}
-        self._nv = sum(_NV[j.type] for j in actuated)
+        vstarts = [0, *itertools.accumulate(_NV[j.type] for j in actuated)]
+        self._nv = vstarts[-1]
         moving = [j for j in joints if j.type in _MOVING]
         reads = [self._q_of[j.mimic[0] if j.mimic else j.name][0] for j in moving]
         self._reg_set_joints(
@@ -228,10 +229,11 @@ class Model(Frames):
             np.array([j.origin for j in moving]).reshape(len(moving), 16),
             np.array([j.axis for j in moving]).reshape(len(moving), 3),
             [starts[i] for i in reads],
+            [vstarts[i] for i in reads],
             [j.mimic[1] if j.mimic else 1.0 for j in moving],
             [j.mimic[2] if j.mimic else 0.0 for j in moving],
             [j.mimic is None for j in moving],
-            nq)
+            nq, self._nv)
         self._nrows = len(moving)
         self._row_links = [j.child for j in moving]
         # The rows each actuated joint moves: its own and its mimics'.
@@ -584,70 +586,23 @@ class Model(Frames):
 
     # -- motion -------------------------------------------------------------------------
 
-    def jacobian(self, name: str, q: Any = None, *, frame: str = "world",
-                 out: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
-        """The geometric Jacobian of the frame ``name``: ``(6, nq)``, linear
-        rows first, then angular (Pinocchio's ``computeFrameJacobian``).
+    #: The geometric Jacobian (``_registry.Registry._model_jacobian``: the
+    #: control-rate call is one call into C; anything else comes back to
+    #: ``_jacobian_checked``).
+    jacobian = _registry.Registry._model_jacobian
 
-        Column ``i`` is the velocity of the frame per unit of ``q[i]``: for a
-        revolute (or continuous) joint of world axis ``a`` through ``p``,
-        ``[a x (p_ref - p); a]``, for a prismatic one ``[a; 0]``; a mimic
-        joint adds ``multiplier`` times its own column to its driver's.
-        Frames not below any moving joint have a zero Jacobian.
-
-        Parameters
-        ----------
-        name : str
-            A link, or any frame of the model (one added with ``add`` under
-            a link too).
-        q : array_like, optional
-            ``(nq,)`` joint values, or ``(B, nq)`` for ``B`` configurations
-            in one call (in C without the GIL, answering Ctrl-C between
-            chunks of configurations: ``out`` may then be partly written).
-            None: the present ``q``.  Either way the Jacobian is computed
-            as ``poses(q)`` computes poses: locks ignored, the links moved
-            by ``q`` from their joints (a link ``tf`` set by hand is not
-            used), the other frames with their present local transforms.
-        frame : {"world", "local", "aligned"}
-            The velocity ``"world"`` (Pinocchio's ``WORLD``: the spatial
-            velocity, i.e. ``p_ref`` is the world origin, world axes),
-            ``"local"`` (``LOCAL``: ``p_ref`` the frame's origin, rows in the
-            frame's axes) or ``"aligned"`` (``LOCAL_WORLD_ALIGNED``: the
-            frame's origin, world axes).  The world is the model's world
-            (the root link's parent walked to the world).
-        out : ndarray, optional
-            C-contiguous writeable float64 array of the result's shape.
-
-        Returns
-        -------
-        ndarray
-            ``(6, nq)``, or ``(B, 6, nq)`` for ``(B, nq)`` values (``out``
-            when given).
-
-        Raises
-        ------
-        KeyError
-            An unknown frame.
-        TypeError
-            ``q`` is not real numbers, or ``out`` is not an ndarray.
-        ValueError
-            A bad ``frame``, a ``q`` of the wrong shape or not finite, an
-            unsuitable ``out``, or a joint type on the path that has no
-            Jacobian yet.
-        """
-        if out is None:                         # the control-rate call, short
-            res = self._reg_jacobian_fast(name, q, frame)
-            if res is not None:
-                return res
-        # The columns: model.nv once joints have several values; nq now.
+    def _jacobian_checked(self, name: str, q: Any, frame: str,
+                          out: npt.NDArray[np.float64] | None) -> npt.NDArray[np.float64]:
+        """``jacobian`` for what its short path does not take: every check,
+        then the Jacobians into ``out`` or a new array."""
         code = _JACOBIAN_FRAMES.get(frame) if isinstance(frame, str) else None
         if code is None:
             raise ValueError(f"jacobian: frame must be one of {', '.join(_JACOBIAN_FRAMES)}, "
                              f"got {frame!r}")
         a = None if q is None else self._as_q(q, (1, 2))
-        shape: tuple[int, ...] = (6, self.nq)
+        shape: tuple[int, ...] = (6, self._nv)
         if a is not None and a.ndim == 2:
-            shape = (a.shape[0], 6, self.nq)
+            shape = (a.shape[0], 6, self._nv)
         if out is None:
             res = np.empty(shape)
         else:

@@ -21,7 +21,8 @@ from mjcf_check import assert_matches_mujoco, random_qpos
 
 from ninpos import load_mjcf
 
-mujoco = pytest.importorskip("mujoco", reason="MuJoCo is the reference: pip install 'ninpos[test-peers]'")
+mujoco = pytest.importorskip("mujoco", reason="MuJoCo is the reference "
+                             "(pip install 'ninpos[test-peers]')")
 _spec = importlib.util.find_spec("dm_control")
 if _spec is None or not _spec.submodule_search_locations:
     pytest.skip("dm_control's MJCF files are not installed (pip install dm-control; "
