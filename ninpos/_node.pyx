@@ -30,6 +30,7 @@ from libc.stdint cimport uint64_t
 from libc.string cimport memcpy
 
 from ninpos._kernels cimport (
+    POS_AFFINE3,
     POS_ERR_EXTRAPOLATION,
     POS_ERR_HOP_LIMIT,
     POS_ERR_NOMEM,
@@ -246,6 +247,12 @@ cdef int node_map(pos_node* src, pos_node* dst, int kind, long hop_limit,
     cdef double mb[16]
     cdef int rc
     cdef Py_ssize_t da = node_depth(src), db = node_depth(dst)
+    if kind != POS_AFFINE3:
+        # Rigid kinds: the walk inverts and composes too, straight into out
+        # (the same bits as the two steps below).
+        if _simd >= 1:
+            return pos_map_climb_avx(src, dst, da, db, hop_limit, out, NULL)
+        return pos_map_climb_base(src, dst, da, db, hop_limit, out, NULL)
     if _simd >= 1:
         rc = pos_map_climb_avx(src, dst, da, db, hop_limit, ma, mb)
     else:

@@ -21,7 +21,8 @@
  *   pos_map_climb_X(src, dst, da, db, hop_limit, ma, mb)
  *       both sides up to the lowest common ancestor (da, db: the depths of
  *       src and dst): ma = src -> ancestor, mb = dst -> ancestor, or both to
- *       the world when either side ended there.
+ *       the world when either side ended there; with mb NULL (rigid kinds
+ *       only), ma = src -> dst itself, inverse and product included.
  *
  * Each node whose local transform is multiplied in is one hop; a walk that
  * would need more than hop_limit hops returns POS_ERR_HOP_LIMIT.  Both walks
@@ -42,6 +43,25 @@ static inline void pos_walk_identity(double* m) {
     int i;
     for (i = 0; i < 16; i++) m[i] = 0.0;
     m[0] = m[5] = m[10] = m[15] = 1.0;
+}
+
+/* The top 3x4 of the identity: what a side that makes no hop holds. */
+static const double pos_walk_identity12[12] = {1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+                                               0.0, 0.0, 1.0, 0.0};
+
+/* out (top 3x4) = the inverse of [R | t] with R orthonormal, [R^T | -R^T t]:
+   the operations and order of tf_invert_rigid (ninpos/_kernels.pxd), so the
+   same bits.  out may alias m. */
+static inline void pos_walk_invert_rigid(double* out, const double* m) {
+    double r[12];
+    int i;
+    for (i = 0; i < 3; i++) {
+        r[4 * i] = m[i];
+        r[4 * i + 1] = m[4 + i];
+        r[4 * i + 2] = m[8 + i];
+        r[4 * i + 3] = 0.0 - (m[i] * m[3] + m[4 + i] * m[7] + m[8 + i] * m[11]);
+    }
+    for (i = 0; i < 12; i++) out[i] = r[i];
 }
 
 /* The lowest common ancestor of a and b (NULL: the world), da and db their
