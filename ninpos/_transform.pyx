@@ -53,7 +53,7 @@ from ninpos._status cimport (
     as_hop_limit,
     raise_status,
 )
-from ninpos.traits cimport Traits, real_dtype, traits_of_kind
+from ninpos.traits cimport Traits, new_f64, real_dtype, traits_of_kind
 
 from copy import deepcopy
 
@@ -462,7 +462,17 @@ cdef class Mapping:
     @property
     def tf(self):
         """The transform, as the traits' ``tf_data_type`` (a new array)."""
-        return traits_of_kind(self._kind).tf_from_c(self.current(), None)
+        cdef const double* m = self.current()
+        cdef Py_ssize_t dims[2]
+        if self._kind == POS_RIGID3 or self._kind == POS_AFFINE3:
+            # The 4x4 kinds (``Traits.tf_from_c``'s first case), without the
+            # look-up and dispatch: at depth 1 this read is half of
+            # ``mapCS(a, b).tf``.
+            dims[0] = dims[1] = 4
+            a = new_f64(2, dims)
+            memcpy(cnp.PyArray_DATA(<cnp.ndarray>a), m, 16 * sizeof(double))
+            return a
+        return traits_of_kind(self._kind).tf_from_c(m, None)
 
     @property
     def src(self):
