@@ -188,6 +188,44 @@ def test_cloud_float32_within_float32_rounding_on_every_path(vector):
             assert np.all(np.abs(got - expected) <= 8 * np.finfo(np.float32).eps * scale), level
 
 
+def _at_offset(nbytes, offset, dtype, n):
+    """An uninitialised C-contiguous (n, 3) array whose data starts ``offset``
+    bytes past a 64-byte boundary."""
+    buf = np.empty(nbytes + 128, np.uint8)
+    start = (-buf.ctypes.data) % 64 + offset
+    return buf[start:start + n * 3 * np.dtype(dtype).itemsize].view(dtype).reshape(n, 3)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_cloud_same_bits_whatever_the_alignment_of_out(dtype):
+    # The AVX kernels map a few points one by one until out is 32-byte
+    # aligned: every alignment of out and of the input, short clouds, in
+    # place, gives the portable path's bits.
+    _needs_fast()
+    from ninpos._cloud import map_array
+    rng = np.random.default_rng(14)
+    tf = affine(rng)
+    item = np.dtype(dtype).itemsize
+    for n in [1, 2, 5, 8, 9, 17, 40]:
+        p = _cloud(rng, n, dtype)
+        with simd("portable"):
+            ref = map_array(tf, p)
+        for off_out in range(0, 32, item):
+            for off_in in (0, item, 16):
+                src = _at_offset(p.nbytes, off_in, dtype, n)
+                src[...] = p
+                out = _at_offset(p.nbytes, off_out, dtype, n)
+                for level in FAST:
+                    with simd(level):
+                        assert map_array(tf, src, out=out) is out
+                    assert out.tobytes() == ref.tobytes(), (level, n, off_in, off_out)
+            q = _at_offset(p.nbytes, off_out, dtype, n)
+            q[...] = p
+            with simd(FAST[0]):
+                map_array(tf, q, out=q)            # in place
+            assert q.tobytes() == ref.tobytes(), (n, off_out)
+
+
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("level", ["portable", *FAST])
 def test_cloud_in_place_and_out_on_every_path(dtype, level):

@@ -3,12 +3,14 @@
  * Blocks of 4 float64 or 8 float32 points (three 256-bit loads) are
  * de-interleaved into x, y, z registers with blends, one lane swap and
  * in-lane shuffles, mapped with broadcast coefficients, re-interleaved and
- * stored.  Each output is ((r_i0 x + r_i1 y) + r_i2 z) + t_i, the portable
- * loop's operations in its order and in the cloud's dtype, with no FMA (AVX
- * does not enable it): the same bits as the portable path.  A block is read
- * whole before it is written, so in place (o == s) is fine; the tail runs the
- * scalar formula.  c holds the coefficients in the dtype, row-major 3x4
- * (t zero for vectors).  Called only when pos_cpu_simd() reported AVX.
+ * stored, from the first point whose output is 32-byte aligned (the points
+ * before it, and the tail, run the scalar formula).  Each output is
+ * ((r_i0 x + r_i1 y) + r_i2 z) + t_i, the portable loop's operations in its
+ * order and in the cloud's dtype, with no FMA (AVX does not enable it): the
+ * same bits as the portable path.  A block is read whole before it is
+ * written, so in place (o == s) is fine.  c holds the coefficients in the
+ * dtype, row-major 3x4 (t zero for vectors).  Called only when
+ * pos_cpu_simd() reported AVX.
  */
 #ifndef NINPOS_POS_CLOUD_H
 #define NINPOS_POS_CLOUD_H
@@ -16,6 +18,36 @@
 #include <Python.h>   /* Py_ssize_t (already included by every Cython module) */
 
 #include "pos_acc.h"  /* POS_HAVE_AVX_DISPATCH, POS_TARGET_AVX, <immintrin.h> */
+#include <stdint.h>
+
+/* Point i of s mapped into o by the formula of every path (in the cloud's
+   dtype, operations in this order): the AVX kernels' head and tail. */
+static inline void pos_cloud3_d_point(const double* s, double* o, Py_ssize_t i, const double* c) {
+    const double px = s[3 * i], py = s[3 * i + 1], pz = s[3 * i + 2];
+    o[3 * i] = c[0] * px + c[1] * py + c[2] * pz + c[3];
+    o[3 * i + 1] = c[4] * px + c[5] * py + c[6] * pz + c[7];
+    o[3 * i + 2] = c[8] * px + c[9] * py + c[10] * pz + c[11];
+}
+
+static inline void pos_cloud3_f_point(const float* s, float* o, Py_ssize_t i, const float* c) {
+    const float px = s[3 * i], py = s[3 * i + 1], pz = s[3 * i + 2];
+    o[3 * i] = c[0] * px + c[1] * py + c[2] * pz + c[3];
+    o[3 * i + 1] = c[4] * px + c[5] * py + c[6] * pz + c[7];
+    o[3 * i + 2] = c[8] * px + c[9] * py + c[10] * pz + c[11];
+}
+
+/* Points to map one by one first, so that the blocks' 256-bit stores are
+   32-byte aligned (a store that straddles two cache lines costs about twice
+   as much): a block of 4 doubles or 8 floats is 96 bytes, so once one block
+   is aligned every later one is.  0 when no head of fewer than 8 points
+   aligns o (item: the size of a coordinate) or the cloud is that short. */
+static inline Py_ssize_t pos_cloud3_head(const void* o, Py_ssize_t item, Py_ssize_t n) {
+    Py_ssize_t k;
+    for (k = 0; k < 8 && k < n; k++) {
+        if (((uintptr_t)o + (uintptr_t)(3 * item * k)) % 32 == 0) return k;
+    }
+    return 0;
+}
 
 #if POS_HAVE_AVX_DISPATCH
 static inline POS_TARGET_AVX void pos_cloud3_d_avx(const double* s, double* o, Py_ssize_t n,
@@ -26,7 +58,9 @@ static inline POS_TARGET_AVX void pos_cloud3_d_avx(const double* s, double* o, P
     const __m256d r12 = _mm256_set1_pd(c[6]), t1 = _mm256_set1_pd(c[7]);
     const __m256d r20 = _mm256_set1_pd(c[8]), r21 = _mm256_set1_pd(c[9]);
     const __m256d r22 = _mm256_set1_pd(c[10]), t2 = _mm256_set1_pd(c[11]);
+    const Py_ssize_t head = pos_cloud3_head(o, sizeof(double), n);
     Py_ssize_t i = 0;
+    for (; i < head; i++) pos_cloud3_d_point(s, o, i, c);
     for (; i + 4 <= n; i += 4) {
         const double* p = s + 3 * i;
         double* q = o + 3 * i;
@@ -53,12 +87,7 @@ static inline POS_TARGET_AVX void pos_cloud3_d_avx(const double* s, double* o, P
         _mm256_storeu_pd(q + 4, _mm256_blend_pd(u, w, 0x3));
         _mm256_storeu_pd(q + 8, _mm256_permute2f128_pd(v, w, 0x31));
     }
-    for (; i < n; i++) {
-        const double px = s[3 * i], py = s[3 * i + 1], pz = s[3 * i + 2];
-        o[3 * i] = c[0] * px + c[1] * py + c[2] * pz + c[3];
-        o[3 * i + 1] = c[4] * px + c[5] * py + c[6] * pz + c[7];
-        o[3 * i + 2] = c[8] * px + c[9] * py + c[10] * pz + c[11];
-    }
+    for (; i < n; i++) pos_cloud3_d_point(s, o, i, c);
 }
 
 static inline POS_TARGET_AVX void pos_cloud3_f_avx(const float* s, float* o, Py_ssize_t n,
@@ -69,7 +98,9 @@ static inline POS_TARGET_AVX void pos_cloud3_f_avx(const float* s, float* o, Py_
     const __m256 r12 = _mm256_set1_ps(c[6]), t1 = _mm256_set1_ps(c[7]);
     const __m256 r20 = _mm256_set1_ps(c[8]), r21 = _mm256_set1_ps(c[9]);
     const __m256 r22 = _mm256_set1_ps(c[10]), t2 = _mm256_set1_ps(c[11]);
+    const Py_ssize_t head = pos_cloud3_head(o, sizeof(float), n);
     Py_ssize_t i = 0;
+    for (; i < head; i++) pos_cloud3_f_point(s, o, i, c);
     for (; i + 8 <= n; i += 8) {
         const float* p = s + 3 * i;
         float* q = o + 3 * i;
@@ -101,12 +132,7 @@ static inline POS_TARGET_AVX void pos_cloud3_f_avx(const float* s, float* o, Py_
         _mm256_storeu_ps(q + 8, _mm256_blend_ps(w0, w2, 0x0F));
         _mm256_storeu_ps(q + 16, _mm256_permute2f128_ps(w1, w2, 0x31));
     }
-    for (; i < n; i++) {
-        const float px = s[3 * i], py = s[3 * i + 1], pz = s[3 * i + 2];
-        o[3 * i] = c[0] * px + c[1] * py + c[2] * pz + c[3];
-        o[3 * i + 1] = c[4] * px + c[5] * py + c[6] * pz + c[7];
-        o[3 * i + 2] = c[8] * px + c[9] * py + c[10] * pz + c[11];
-    }
+    for (; i < n; i++) pos_cloud3_f_point(s, o, i, c);
 }
 #else
 /* Never called: pos_simd_level() is 0 without the dispatch. */
