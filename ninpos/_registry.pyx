@@ -1128,13 +1128,16 @@ cdef class Registry:
         mimicked by none.  The present q starts at zero, with identity
         quaternions."""
         cdef Py_ssize_t nj = len(child_names), j, s, i, w
-        jt = np.ascontiguousarray(jtype, dtype=np.intc).reshape(nj)
-        org = np.ascontiguousarray(origin, dtype=np.float64).reshape(nj, 16)
-        ax = np.ascontiguousarray(axis, dtype=np.float64).reshape(nj, 3)
-        qix = np.ascontiguousarray(qi, dtype=np.intp).reshape(nj)
-        mu = np.ascontiguousarray(mult, dtype=np.float64).reshape(nj)
-        of = np.ascontiguousarray(offset, dtype=np.float64).reshape(nj)
-        act = np.ascontiguousarray(actuated, dtype=np.intc).reshape(nj)
+        # Typed views: element reads in C (indexing the arrays as objects
+        # cost more than the rest of a small model's load_urdf).
+        cdef const int[::1] jt = np.ascontiguousarray(jtype, dtype=np.intc).reshape(nj)
+        cdef const double[:, ::1] org = np.ascontiguousarray(origin,
+                                                             dtype=np.float64).reshape(nj, 16)
+        cdef const double[:, ::1] ax = np.ascontiguousarray(axis, dtype=np.float64).reshape(nj, 3)
+        cdef const Py_ssize_t[::1] qix = np.ascontiguousarray(qi, dtype=np.intp).reshape(nj)
+        cdef const double[::1] mu = np.ascontiguousarray(mult, dtype=np.float64).reshape(nj)
+        cdef const double[::1] of = np.ascontiguousarray(offset, dtype=np.float64).reshape(nj)
+        cdef const int[::1] act = np.ascontiguousarray(actuated, dtype=np.intc).reshape(nj)
         for j in range(nj):
             w = _joint_nqv(jt[j])
             if w < 0 or not 0 <= qix[j] <= nq - w or (w > 1 and not (act[j] and mu[j] == 1.0
