@@ -63,7 +63,7 @@ def _readonly(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     return a
 
 
-_EYE4 = _readonly(np.eye(4))                          # defaults, copied by Joint
+_EYE4 = _readonly(np.eye(4))                          # defaults, copied per joint
 _X_AXIS = _readonly(np.array([1.0, 0.0, 0.0]))
 
 
@@ -146,6 +146,19 @@ class Joint:
     def mimic(self) -> tuple[str, float, float] | None:
         """``(joint, multiplier, offset)`` or None."""
         return self._mimic
+
+    @classmethod
+    def _owning(cls, name: str, type: str, parent: str, child: str,
+                origin: npt.NDArray[np.float64], axis: npt.NDArray[np.float64],
+                lower: float, upper: float, mimic: tuple[str, float, float] | None) -> Joint:
+        """A joint that takes ``origin`` and ``axis`` as they are: read-only
+        float64 arrays that nothing else writes (the parser's, made for it or
+        shared defaults), with no copy."""
+        j = cls.__new__(cls)
+        j._name, j._type, j._parent, j._child = name, type, parent, child
+        j._origin, j._axis = origin, axis
+        j._lower, j._upper, j._mimic = lower, upper, mimic
+        return j
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (Joint, (self._name, self._type, self._parent, self._child, self._origin,
@@ -251,18 +264,21 @@ class Model(Frames):
         for row, i in enumerate(reads):
             rows_of[i].append(row)
         self._rows_of_q = rows_of
-        lower, upper = np.full(nq, -math.inf), np.full(nq, math.inf)
-        neutral = np.zeros(nq)
+        # Built as lists, made arrays once (item assignments into arrays,
+        # two a joint, cost more than the rest of this function).
+        lower, upper = [-math.inf] * nq, [math.inf] * nq
+        neutral = [0.0] * nq
         self._quats = []            # start of each quaternion in q
         for j in actuated:
             sl = self._q_of[j.name][1]
             if j.type in _ONE_DOF:
-                lower[sl], upper[sl] = j.lower, j.upper
+                lower[sl.start], upper[sl.start] = j.lower, j.upper
             elif j.type in ("floating", "ball"):
                 self._quats.append(sl.stop - 4)
                 neutral[sl.stop - 1] = 1.0          # the identity quaternion
-        self._lower, self._upper = _readonly(lower), _readonly(upper)
-        self._neutral = _readonly(neutral)
+        self._lower = _readonly(np.array(lower, dtype=np.float64))
+        self._upper = _readonly(np.array(upper, dtype=np.float64))
+        self._neutral = _readonly(np.array(neutral, dtype=np.float64))
 
     # -- description --------------------------------------------------------------------
 
@@ -631,9 +647,8 @@ def _joint_values(value: Any, name: str, n: int) -> npt.NDArray[np.float64]:
 
 # -- parsing ----------------------------------------------------------------------------
 
-_DOCTYPE = re.compile(r"<!DOCTYPE", re.IGNORECASE)
-_ENTITY = re.compile(r"<!ENTITY", re.IGNORECASE)
 _BOM = "\ufeff"
+_NONBLANK = re.compile(r"\S")
 
 
 def _decode(data: bytes) -> str:
@@ -660,10 +675,20 @@ def _refuse_dtd(text: str, where: str) -> None:
     parser, so that ``<!ATTLIST origin xyz CDATA "5 6 7">`` would move every
     bare ``<origin/>``.  URDFs have no DTD: none is needed to read one.
     """
-    if _ENTITY.search(text):
+    # Every "<!" in turn (comments and CDATA sections are the usual ones),
+    # its keyword compared without case, found by the cheapest scan there is
+    # (a one-character find): a regex search with re.IGNORECASE over a
+    # 100 kB URDF cost more than a third of parsing it.
+    words = set()
+    i = text.find("!")
+    while i >= 0:
+        if i > 0 and text[i - 1] == "<":
+            words.add(text[i + 1:i + 8].upper())
+        i = text.find("!", i + 1)
+    if any(w.startswith("ENTITY") for w in words):
         raise ValueError(f"{where}: entity declarations are refused (entity expansion is "
                          f"not allowed in a URDF)")
-    if _DOCTYPE.search(text):
+    if "DOCTYPE" in words:
         raise ValueError(f"{where}: a document type declaration (<!DOCTYPE ...>) is refused: "
                          f"its entities, external DTD or attribute defaults would change "
                          f"what the URDF says; remove it")
@@ -692,7 +717,8 @@ def _name(elem: ET.Element, what: str) -> str:
 
 
 def _unit_axis(xyz: tuple[float, ...], moving: bool, what: str) -> npt.NDArray[np.float64]:
-    """``xyz`` (finite, from ``_floats``) scaled to unit length.
+    """``xyz`` (finite, from ``_floats``) scaled to unit length, as a new
+    read-only array.
 
     Scaled by its largest magnitude first, so that the norm neither
     overflows (``1e200 0 0``, whose square is inf) nor underflows
@@ -704,10 +730,56 @@ def _unit_axis(xyz: tuple[float, ...], moving: bool, what: str) -> npt.NDArray[n
     if big == 0.0:
         if moving:
             raise ValueError(f"{what}: <axis xyz> is zero: a moving joint needs a direction")
-        return np.array(xyz, dtype=np.float64)
+        return _readonly(np.array(xyz, dtype=np.float64))
     x, y, z = (v / big for v in xyz)
     norm = math.sqrt(x * x + y * y + z * z)
-    return np.array((x / norm, y / norm, z / norm))
+    return _readonly(np.array((x / norm, y / norm, z / norm)))
+
+
+#: The children of a <joint> that are read; the first of each tag counts.
+_JOINT_PARTS = frozenset(("parent", "child", "origin", "axis", "limit", "mimic"))
+
+
+def _joint_parts(e: ET.Element) -> dict[str, ET.Element]:
+    """The first child of ``e`` of each tag that is read (what ``e.find``
+    gives for each, in one pass over the children)."""
+    parts: dict[str, ET.Element] = {}
+    for c in e:
+        tag = c.tag
+        if tag in _JOINT_PARTS and tag not in parts:
+            parts[tag] = c
+    return parts
+
+
+def _joint_origin(el: ET.Element | None, what: str) -> npt.NDArray[np.float64]:
+    if el is None:
+        return _readonly(_EYE4.copy())
+    xyz = _floats(el, "xyz", 3, (0.0, 0.0, 0.0), what)
+    rpy = _floats(el, "rpy", 3, (0.0, 0.0, 0.0), what)
+    # URDF rpy: fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll) = extrinsic "xyz".
+    return _readonly(transforms.from_euler("xyz", rpy, xyz))
+
+
+def _joint_limits(el: ET.Element | None, jtype: str, what: str) -> tuple[float, float]:
+    if el is None or jtype == "continuous":
+        return -math.inf, math.inf
+    (lower,) = _floats(el, "lower", 1, (-math.inf,), what)
+    (upper,) = _floats(el, "upper", 1, (math.inf,), what)
+    if lower > upper:
+        raise ValueError(f"{what}: <limit lower={el.get('lower')!r} "
+                         f"upper={el.get('upper')!r}> has lower > upper")
+    return lower, upper
+
+
+def _joint_mimic(el: ET.Element | None, what: str) -> tuple[str, float, float] | None:
+    if el is None:
+        return None
+    ref = el.get("joint")
+    if not ref:
+        raise ValueError(f"{what}: <mimic> has no joint")
+    (mult,) = _floats(el, "multiplier", 1, (1.0,), what)
+    (off,) = _floats(el, "offset", 1, (0.0,), what)
+    return (ref, mult, off)
 
 
 def _parse_joint(e: ET.Element) -> Joint:
@@ -716,43 +788,21 @@ def _parse_joint(e: ET.Element) -> Joint:
     jtype = e.get("type")
     if jtype not in JOINT_TYPES:
         raise ValueError(f"{what}: unknown type {jtype!r} (one of {', '.join(JOINT_TYPES)})")
+    parts = _joint_parts(e)
     ends: list[str] = []
     for tag in ("parent", "child"):
-        el = e.find(tag)
+        el = parts.get(tag)
         link = el.get("link") if el is not None else None
         if not link:
             raise ValueError(f"{what}: missing <{tag} link=...>")
         ends.append(link)
-    origin = _EYE4
-    el = e.find("origin")
-    if el is not None:
-        xyz = _floats(el, "xyz", 3, (0.0, 0.0, 0.0), what)
-        rpy = _floats(el, "rpy", 3, (0.0, 0.0, 0.0), what)
-        # URDF rpy: fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll) = extrinsic "xyz".
-        origin = transforms.from_euler("xyz", rpy, xyz)
-    axis = _X_AXIS
-    el = e.find("axis")
-    if el is not None:
-        axis = _unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _ONE_DOF,
-                          what)
-    lower, upper = -math.inf, math.inf
-    el = e.find("limit")
-    if el is not None and jtype != "continuous":
-        (lower,) = _floats(el, "lower", 1, (-math.inf,), what)
-        (upper,) = _floats(el, "upper", 1, (math.inf,), what)
-        if lower > upper:
-            raise ValueError(f"{what}: <limit lower={el.get('lower')!r} "
-                             f"upper={el.get('upper')!r}> has lower > upper")
-    mimic = None
-    el = e.find("mimic")
-    if el is not None:
-        ref = el.get("joint")
-        if not ref:
-            raise ValueError(f"{what}: <mimic> has no joint")
-        (mult,) = _floats(el, "multiplier", 1, (1.0,), what)
-        (off,) = _floats(el, "offset", 1, (0.0,), what)
-        mimic = (ref, mult, off)
-    return Joint(name, jtype, ends[0], ends[1], origin, axis, lower, upper, mimic)
+    origin = _joint_origin(parts.get("origin"), what)
+    el = parts.get("axis")
+    axis = (_unit_axis(_floats(el, "xyz", 3, (1.0, 0.0, 0.0), what), jtype in _ONE_DOF, what)
+            if el is not None else _readonly(_X_AXIS.copy()))
+    lower, upper = _joint_limits(parts.get("limit"), jtype, what)
+    mimic = _joint_mimic(parts.get("mimic"), what)
+    return Joint._owning(name, jtype, ends[0], ends[1], origin, axis, lower, upper, mimic)
 
 
 def _xml_text(source: str) -> str | None:
@@ -766,6 +816,19 @@ def _xml_text(source: str) -> str | None:
     if not text:
         raise ValueError("empty URDF: the source string is empty or only whitespace")
     return text if text.startswith("<") else None
+
+
+def _blank(text: str) -> bool:
+    """Whether ``text`` is empty or only whitespace, around at most one
+    byte-order mark after leading whitespace (the rule of ``_xml_text``).
+    Looks only as far as the first visible character: a real document is
+    not copied to be stripped."""
+    first = _NONBLANK.search(text)
+    if first is None:
+        return True
+    if text[first.start()] != _BOM:
+        return False
+    return not text.lstrip().removeprefix(_BOM).strip()
 
 
 def _read_source(source: Any,
@@ -783,7 +846,7 @@ def _read_source(source: Any,
         with open(path, "rb") as f:
             data = f.read()
         decoded = _decode(data)
-        if not decoded.lstrip().removeprefix(_BOM).strip():
+        if _blank(decoded):
             raise ValueError(f"{path}: empty URDF: the file is empty or only whitespace")
         _refuse_dtd(decoded, path)
         if path.endswith(".xacro") or xacro_args is not None:
@@ -930,31 +993,69 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
     >>> bool(np.allclose(arm.poses()[7], arm["tool"].tf_to_WCS()))
     True
     """
+    _check_parent(parent)
+    text, where = _read_source(source, xacro_args)
+    robot = _parse_robot(text, where)
+    links = _read_links(robot, where)
+    joints = _read_joints(robot, where)
+    parent_joint = _parent_joints(links, joints, where)
+    root = _root_link(links, joints, parent_joint, where)
+    joints = _resolve_mimics(joints, where)
+    if floating_base and any(j.name == ROOT_JOINT for j in joints):
+        raise ValueError(f"{where}: floating_base adds a joint {ROOT_JOINT!r}, and the URDF "
+                         f"has one of that name")
+    # Links in document order, parents before children: the registry order.
+    model = Model.__new__(Model)
+    model._build(robot.get("name", ""), root, _parents_first(links, root, parent_joint),
+                 tuple(joints), parent, bool(floating_base))
+    return model
+
+
+def _check_parent(parent: Any) -> None:
+    """``TypeError`` unless ``parent`` is the world or a Rigid3 frame."""
     if not isinstance(parent, (Coordsys, WCS_t)):
         raise TypeError(f"parent must be a Coordsys or WCS, got {type(parent).__name__}")
     if isinstance(parent, Coordsys) and parent.traits is not Rigid3:
         raise TypeError(f"a URDF model needs a Rigid3 parent, got {parent.traits.name}")
-    text, where = _read_source(source, xacro_args)
+
+
+def _parse_robot(text: str | bytes, where: str) -> ET.Element:
+    """The ``<robot>`` element of a document that passed ``_refuse_dtd``."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ValueError(f"{where}: malformed XML: {exc}") from None
     if root.tag != "robot":
         raise ValueError(f"{where}: the root element is <{root.tag}>, not <robot>")
-    robot_name = root.get("name", "")
-    links = [_name(e, "<link>") for e in root.iterfind("link")]
-    link_set = set(links)
-    if len(link_set) != len(links):
+    return root
+
+
+def _read_links(robot: ET.Element, where: str) -> list[str]:
+    """The link names, in document order (each named, none twice)."""
+    links = [_name(e, "<link>") for e in robot.iterfind("link")]
+    if len(set(links)) != len(links):
         dup = next(name for i, name in enumerate(links) if name in links[:i])
         raise ValueError(f"{where}: duplicate link name {dup!r}")
+    return links
+
+
+def _read_joints(robot: ET.Element, where: str) -> list[Joint]:
+    """The joints, in document order (each checked, none named twice)."""
     joints: list[Joint] = []
     seen: set[str] = set()
-    for e in root.findall("joint"):
+    for e in robot.iterfind("joint"):
         j = _parse_joint(e)
         if j.name in seen:
             raise ValueError(f"{where}: duplicate joint name {j.name!r}")
         seen.add(j.name)
         joints.append(j)
+    return joints
+
+
+def _parent_joints(links: list[str], joints: list[Joint], where: str) -> dict[str, Joint]:
+    """Child link -> its joint; every joint joins known links, and no link
+    has two parent joints."""
+    link_set = set(links)
     parent_joint: dict[str, Joint] = {}
     for j in joints:
         for end in (j.parent, j.child):
@@ -964,6 +1065,13 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
             raise ValueError(f"{where}: link {j.child!r} has two parent joints "
                              f"({parent_joint[j.child].name!r} and {j.name!r})")
         parent_joint[j.child] = j
+    return parent_joint
+
+
+def _root_link(links: list[str], joints: list[Joint], parent_joint: dict[str, Joint],
+               where: str) -> str:
+    """The one link without a parent joint, from which every link is reached
+    (a tree: no cycle of joints)."""
     if not links:
         raise ValueError(f"{where}: no <link>: no root link")
     roots = [name for name in links if name not in parent_joint]
@@ -980,17 +1088,10 @@ def load_urdf(source: str | os.PathLike[str], *, parent: Coordsys | WCS_t = WCS,
         order.extend(j.child for j in children.get(order[k], ()))
         k += 1
     if len(order) != len(links):
-        cyc = [name for name in links if name not in set(order)]
+        reached = set(order)
+        cyc = [name for name in links if name not in reached]
         raise ValueError(f"{where}: a cycle of joints through links {', '.join(map(repr, cyc))}")
-    joints = _resolve_mimics(joints, where)
-    # Links in document order, parents before children: the registry order.
-    doc_order = _parents_first(links, roots[0], parent_joint)
-    if floating_base and ROOT_JOINT in seen:
-        raise ValueError(f"{where}: floating_base adds a joint {ROOT_JOINT!r}, and the URDF "
-                         f"has one of that name")
-    model = Model.__new__(Model)
-    model._build(robot_name, roots[0], doc_order, tuple(joints), parent, bool(floating_base))
-    return model
+    return roots[0]
 
 
 def _resolve_mimics(joints: list[Joint], where: str) -> list[Joint]:
