@@ -72,7 +72,11 @@ cdef object _matmul_error(object other):
                      "values or clouds, or t.tf for the matrix (np.asarray(t) also gives it)")
 
 
-def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp=None,
+#: mapCS's default ``hop_limit`` object, recognised by identity (no conversion).
+cdef object _DEFAULT_HOP_LIMIT = POS_OFFSET_DEFAULT_HOP_LIMIT
+
+
+def mapCS(a, b, hop_limit=_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp=None,
           fixed=None):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
@@ -135,7 +139,8 @@ def mapCS(a, b, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp
     cdef Coordsys dst = as_end(b, a, "b")
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     if stamp is None and src_stamp is None and fixed is None:
-        coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
+        coordsys_map(src, dst, POS_OFFSET_DEFAULT_HOP_LIMIT if hop_limit is _DEFAULT_HOP_LIMIT
+                     else as_hop_limit(hop_limit), t.m)
     elif src_stamp is None and fixed is None:
         t._stamp = coordsys_map_at(src, dst, as_hop_limit(hop_limit), stamp, "mapCS", t.m)
         t._src_stamp = t._stamp
