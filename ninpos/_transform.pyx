@@ -135,8 +135,9 @@ def mapCS(a, b, hop_limit=_DEFAULT_HOP_LIMIT, *, stamp=None, src_stamp=None,
     """
     # No tuple and no Python method calls on this path: at small depths the
     # call overhead, not the walk, is the cost.
-    cdef Coordsys src = as_end(a, b, "a")
-    cdef Coordsys dst = as_end(b, a, "b")
+    # Plain handles without a call (as_end's own first case).
+    cdef Coordsys src = <Coordsys>a if type(a) is Coordsys else as_end(a, b, "a")
+    cdef Coordsys dst = <Coordsys>b if type(b) is Coordsys else as_end(b, a, "b")
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     if stamp is None and src_stamp is None and fixed is None:
         coordsys_map(src, dst, POS_OFFSET_DEFAULT_HOP_LIMIT if hop_limit is _DEFAULT_HOP_LIMIT
