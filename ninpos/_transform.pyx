@@ -53,7 +53,8 @@ from ninpos._status cimport (
     as_hop_limit,
     raise_status,
 )
-from ninpos.traits cimport Traits, as_real_f64, check_out_f64, check_same_traits, traits_of_kind
+from ninpos.traits cimport (Traits, as_real_f64, check_out_f64, check_same_traits, new_f64,
+                            traits_of_kind)
 
 from copy import deepcopy
 
@@ -72,7 +73,11 @@ cdef object _matmul_error(object other):
                      "values or clouds, or t.tf for the matrix (np.asarray(t) also gives it)")
 
 
-def mapCS(a, b, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, stamp=None, src_stamp=None,
+#: mapCS's default ``hop_limit`` object, recognised by identity (no conversion).
+cdef object _DEFAULT_HOP_LIMIT = POS_OFFSET_DEFAULT_HOP_LIMIT
+
+
+def mapCS(a, b, *, hop_limit=_DEFAULT_HOP_LIMIT, stamp=None, src_stamp=None,
           fixed=None):
     """The transform from ``a`` to ``b``, computed now (a snapshot).
 
@@ -132,11 +137,13 @@ def mapCS(a, b, *, hop_limit=POS_OFFSET_DEFAULT_HOP_LIMIT, stamp=None, src_stamp
     """
     # No tuple and no Python method calls on this path: at small depths the
     # call overhead, not the walk, is the cost.
-    cdef Coordsys src = as_end(a, b, "a")
-    cdef Coordsys dst = as_end(b, a, "b")
+    # Plain handles without a call (as_end's own first case).
+    cdef Coordsys src = <Coordsys>a if type(a) is Coordsys else as_end(a, b, "a")
+    cdef Coordsys dst = <Coordsys>b if type(b) is Coordsys else as_end(b, a, "b")
     cdef CoordTf t = CoordTf.__new__(CoordTf)
     if stamp is None and src_stamp is None and fixed is None:
-        coordsys_map(src, dst, as_hop_limit(hop_limit), t.m)
+        coordsys_map(src, dst, POS_OFFSET_DEFAULT_HOP_LIMIT if hop_limit is _DEFAULT_HOP_LIMIT
+                     else as_hop_limit(hop_limit), t.m)
     elif src_stamp is None and fixed is None:
         t._stamp = coordsys_map_at(src, dst, as_hop_limit(hop_limit), stamp, "mapCS", t.m)
         t._src_stamp = t._stamp
@@ -455,7 +462,17 @@ cdef class Mapping:
     @property
     def tf(self):
         """The transform, as the traits' ``tf_data_type`` (a new array)."""
-        return traits_of_kind(self._kind).tf_from_c(self.current(), None)
+        cdef const double* m = self.current()
+        cdef Py_ssize_t dims[2]
+        if self._kind == POS_RIGID3 or self._kind == POS_AFFINE3:
+            # The 4x4 kinds (``Traits.tf_from_c``'s first case), without the
+            # look-up and dispatch: at depth 1 this read is half of
+            # ``mapCS(a, b).tf``.
+            dims[0] = dims[1] = 4
+            a = new_f64(2, dims)
+            memcpy(cnp.PyArray_DATA(<cnp.ndarray>a), m, 16 * sizeof(double))
+            return a
+        return traits_of_kind(self._kind).tf_from_c(m, None)
 
     @property
     def src(self):
