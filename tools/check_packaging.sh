@@ -131,7 +131,7 @@ except HopLimitExceededError as e:
     assert "hop_limit=16" in str(e), e
 else:
     raise SystemExit("depth-17 walk did not raise with the default limit 16")
-assert deep.tf_to_WCS(17).shape == (4, 4)
+assert deep.tf_to_WCS(hop_limit=17).shape == (4, 4)
 print("POS_OFFSET_DEFAULT_HOP_LIMIT=16 build: default limit 16, depth 17 raises")
 PY
 echo "packaging check passed"
