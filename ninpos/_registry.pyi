@@ -60,6 +60,7 @@ class Registry:
 JACOBIAN_FRAMES: dict[str, int]
 JOINT_CODES: dict[str, int]
 JOINT_NQ: dict[str, int]
+JOINT_NV: dict[str, int]
 
 def all_finite(a: _F64) -> bool: ...
 def relink(nodes: list[Any], parents: list[Any]) -> None: ...

@@ -139,13 +139,7 @@ cdef inline double* _f64(cnp.ndarray a) noexcept:
 cdef inline int _jac_frame_code(str frame) noexcept:
     """The code of the Jacobian frame named ``frame`` (JACOBIAN_FRAMES), -1
     for another name."""
-    if frame == "world":
-        return JAC_WORLD
-    if frame == "local":
-        return JAC_LOCAL
-    if frame == "aligned":
-        return JAC_ALIGNED
-    return -1
+    return JACOBIAN_FRAMES.get(frame, -1)
 
 
 cdef inline bint _unit_quat(double* out4, const double* q) noexcept nogil:
@@ -308,6 +302,8 @@ cdef inline Py_ssize_t _joint_nvv(int jtype) noexcept nogil:
 
 #: Values of q each moving joint type reads (``_joint_nqv``).
 JOINT_NQ = {name: _joint_nqv(code) for name, code in JOINT_CODES.items()}
+#: Velocity coordinates of each moving joint type (``_joint_nvv``).
+JOINT_NV = {name: _joint_nvv(code) for name, code in JOINT_CODES.items()}
 
 
 cdef inline void _own_q(double* dst, const pos_joint* j, const double* q) noexcept nogil:

@@ -391,7 +391,7 @@ def _label_texts(f: _Forest, origins: npt.NDArray[np.float64], size: float,
             continue
         shown = [i for i in g if keep is None or i in keep]
         out.append((g[0], [f.labels[i] for i in shown]))
-    if labels == "leaves":
+    if isinstance(labels, str) and labels == "leaves":
         out = _merge_near(out, origins, near)
     return [(i, ", ".join(names)) for i, names in out]
 

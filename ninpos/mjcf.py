@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from ninpos import transforms
+from ninpos import _registry, transforms
 from ninpos._coordsys import WCS, Coordsys, WCS_t
 from ninpos.traits import Rigid3
 from ninpos.urdf import Joint, Model, _floats, _read_source, _readonly
@@ -42,9 +42,8 @@ WORLD = "world"                 # MuJoCo's body 0
 SITE, JOINT = "site:", "joint:"     # the prefixes of site and joint frames
 _ORIENT = ("quat", "axisangle", "euler", "xyaxes", "zaxis")
 _FROMTO_SITES = ("capsule", "cylinder", "box", "ellipsoid")
-#: MuJoCo joint type -> (ninpos joint type, dofs)
-_JOINT_TYPES = {"hinge": ("revolute", 1), "slide": ("prismatic", 1), "ball": ("ball", 3),
-                "free": ("floating", 6)}
+#: MuJoCo joint type -> ninpos joint type
+_JOINT_TYPES = {"hinge": "revolute", "slide": "prismatic", "ball": "ball", "free": "floating"}
 _UNSUPPORTED = {
     "replicate": "it repeats its children (not supported)",
     "attach": "it attaches another model (not supported)",
@@ -529,12 +528,12 @@ def _body(r: _Reader, t: _Tree, e: ET.Element, parent: str, frame: Pose, cls: st
         if jtype not in _JOINT_TYPES:
             raise ValueError(f"{jwhat}: unknown joint type={jtype!r} (one of "
                              f"{', '.join(_JOINT_TYPES)})")
-        kind, nd = _JOINT_TYPES[jtype]
+        kind = _JOINT_TYPES[jtype]
         if jtype in ("hinge", "ball") and ball:
             raise ValueError(f"{jwhat}: a ball joint before it in body {name!r}: MuJoCo "
                              f"refuses a rotation after a ball joint")
         ball = ball or jtype == "ball"
-        dofs += nd
+        dofs += _registry.JOINT_NV[kind]
         if dofs > 6:
             raise ValueError(f"{jwhat}: more than 6 degrees of freedom in body {name!r} "
                              f"(as MuJoCo refuses)")

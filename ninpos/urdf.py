@@ -50,7 +50,7 @@ JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "plan
 # one declaration, in ninpos/src/pos_registry.h, mapped by the registry.
 _MOVING = _registry.JOINT_CODES
 _NQ = _registry.JOINT_NQ
-_NV = {"revolute": 1, "continuous": 1, "prismatic": 1, "floating": 6, "planar": 3, "ball": 3}
+_NV = _registry.JOINT_NV
 _ONE_DOF = ("revolute", "continuous", "prismatic")      # one value, an axis; may mimic
 _NO_MIMIC_TARGET = ("fixed", "floating", "planar", "ball")
 ROOT_JOINT = "root_joint"       # the free joint of load_urdf(floating_base=True)

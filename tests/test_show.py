@@ -397,6 +397,7 @@ def test_plot_frames_groups_coinciding_frames_under_one_label(plt):
     assert _texts(plot_frames(fr, labels=["base_link", "world", "tool"])) == \
         ["world, base_link", "tool"]
     assert _texts(plot_frames(fr, labels=("arm",))) == ["arm"]
+    assert _texts(plot_frames(fr, labels=np.array(["arm", "cam"]))) == ["arm", "cam"]
     # Frames apart by a little more than the tolerance are not one text.
     fr2 = Frames()
     fr2.add("a", "world", T.translation([0.0, 0.0, 1e-6]))
