@@ -593,11 +593,16 @@ def _limits(r: _Reader, e: ET.Element, a: dict[str, str], jtype: str,
         raise ValueError(f"{what}: limited={limited!r} must be 'true', 'false' or 'auto'")
     if limited == "false" or (limited == "auto" and (rng is None or not r.autolimits)):
         return -math.inf, math.inf
-    lo, hi = rng or (0.0, 0.0)
+    if rng is None:
+        raise ValueError(f"{what}: limited='true' needs a range (as MuJoCo refuses)")
+    lo, hi = rng
+    if not lo < hi:
+        if limited == "auto":       # MuJoCo's autolimits: only an increasing range limits
+            return -math.inf, math.inf
+        raise ValueError(f"{what}: range={a['range']!r} must have its lower end below the "
+                         f"upper (as MuJoCo refuses)")
     if jtype == "hinge":
         lo, hi = r.angle(lo), r.angle(hi)
-    if lo > hi:
-        raise ValueError(f"{what}: range={a['range']!r} has its lower end above the upper")
     return lo, hi
 
 

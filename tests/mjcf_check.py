@@ -20,18 +20,21 @@ def frame_name(kind, name, index):
 
 
 def random_qpos(m, rng):
+    import mujoco
+
+    kind = mujoco.mjtJoint
     q = m.qpos0.copy()
     for j in range(m.njnt):
         a, t = m.jnt_qposadr[j], m.jnt_type[j]
-        if t == 0:                                   # free: x y z qw qx qy qz
+        if t == kind.mjJNT_FREE:                     # x y z qw qx qy qz
             q[a:a + 3] = rng.uniform(-1, 1, 3)
             u = rng.standard_normal(4)
             q[a + 3:a + 7] = u / np.linalg.norm(u)
-        elif t == 1:                                 # ball: qw qx qy qz
+        elif t == kind.mjJNT_BALL:                   # qw qx qy qz
             u = rng.standard_normal(4)
             q[a:a + 4] = u / np.linalg.norm(u)
         else:                                        # slide, hinge
-            q[a] = rng.uniform(-1, 1) if t == 2 else rng.uniform(-2, 2)
+            q[a] = rng.uniform(-1, 1) if t == kind.mjJNT_SLIDE else rng.uniform(-2, 2)
     return q
 
 

@@ -91,6 +91,18 @@ def test_compiler_angle(mujoco, rng, angle):
     assert np.isinf(model.lower[1:]).all()
 
 
+@pytest.mark.parametrize("rng_attr, limited", [("-1 1", True), ("1 -1", False),
+                                                ("0.5 0.5", False)])
+def test_autolimits_limit_only_an_increasing_range(mujoco, rng, rng_attr, limited):
+    model, m = check(mujoco, doc(f'<body>{G}<joint range="{rng_attr}"/></body>'), rng)
+    assert bool(m.jnt_limited[0]) is limited
+    if limited:
+        np.testing.assert_allclose([model.lower[0], model.upper[0]], m.jnt_range[0],
+                                   atol=1e-12)
+    else:
+        assert model.lower[0] == -np.inf and model.upper[0] == np.inf
+
+
 def test_default_angle_is_degree(mujoco, rng):
     model, m = check(mujoco, doc(f'<body euler="90 0 0">{G}<joint ref="90"/></body>'), rng)
     assert model.qpos0[0] == pytest.approx(np.pi / 2)
@@ -383,7 +395,11 @@ BAD = {
     "zero axis": (body('<joint name="j" axis="0 0 0"/>'), r"<joint name='j'>: axis='0 0 0'"),
     "tiny axis": (body('<joint axis="1e-20 0 0"/>'), r"<joint> of body 'b': axis="),
     "garbage ref": (body('<joint name="j" ref="abc"/>'), r"<joint name='j'>.*ref='abc'"),
-    "range reversed": (body('<joint name="j" range="1 -1"/>'), r"<joint name='j'>: range="),
+    "range reversed": (body('<joint name="j" limited="true" range="1 -1"/>'),
+                       r"<joint name='j'>: range="),
+    "range empty": (body('<joint name="j" limited="true" range="0.5 0.5"/>'),
+                    r"<joint name='j'>: range="),
+    "limited, no range": (body('<joint name="j" limited="true"/>'), "needs a range"),
     "limited garbage": (body('<joint limited="yes"/>'), "limited='yes'"),
     "unknown class": (body('<joint class="nope"/>'), "unknown default class 'nope'"),
     "unknown childclass": (body("", 'childclass="nope"'), "unknown childclass 'nope'"),
@@ -427,7 +443,7 @@ def test_bad_mjcf_is_refused_by_mujoco_too(mujoco):
               "frame two orientations", "default two orientations", "unknown joint type",
               "zero axis", "tiny axis", "unknown class", "repeated body", "nested free",
               "free and hinge", "ball then hinge", "site fromto sphere", "include missing",
-              "bad angle"]
+              "bad angle", "range reversed", "range empty", "limited, no range"]
     for key in shared:
         with pytest.raises(ValueError):
             mujoco.MjModel.from_xml_string(BAD[key][0])
