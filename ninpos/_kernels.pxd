@@ -75,6 +75,7 @@ cdef extern from "ninpos/src/pos_acc.h":
     void pos_acc_store(double* out, const pos_acc* s) noexcept nogil
     void pos_acc_lmul(pos_acc* s, const double* a) noexcept nogil
     void pos_compose(double* out, const double* a, const double* b) noexcept nogil
+    void pos_invert_rigid(double* out, const double* m) noexcept nogil
     int pos_cpu_simd() noexcept nogil
 
 
@@ -99,14 +100,7 @@ cdef inline void tf_compose(double* out, const double* a, const double* b) noexc
 
 cdef inline void tf_invert_rigid(double* out, const double* m) noexcept nogil:
     """Inverse of ``[R | t]`` with R orthonormal: ``[R^T | -R^T t]``; may alias."""
-    cdef double r[12]
-    cdef int i
-    for i in range(3):
-        r[4 * i] = m[i]
-        r[4 * i + 1] = m[4 + i]
-        r[4 * i + 2] = m[8 + i]
-        r[4 * i + 3] = 0.0 - (m[i] * m[3] + m[4 + i] * m[7] + m[8 + i] * m[11])
-    memcpy(out, r, 12 * sizeof(double))
+    pos_invert_rigid(out, m)
     out[12] = 0.0
     out[13] = 0.0
     out[14] = 0.0

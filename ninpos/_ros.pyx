@@ -116,17 +116,9 @@ cdef inline object _try_k(object obj, str key, int kind):
     return getattr(obj, key, _MISSING)
 
 
-cdef inline object _try(object obj, str key):
-    return _try_k(obj, key, _kind(obj))
-
-
-cdef object _get(object obj, str key, str prefix):
-    """``_try``, or ``ValueError`` naming the field ``prefix + key``."""
-    return _get_k(obj, key, prefix, _kind(obj))
-
-
 cdef inline object _get_k(object obj, str key, str prefix, int kind):
-    """``_get`` with the ``kind`` of ``obj`` known."""
+    """``obj.key`` (read by ``kind``), or ``ValueError`` naming the field
+    ``prefix + key``."""
     r = _try_k(obj, key, kind)
     if r is _MISSING:
         raise ValueError(f"the message has no field {prefix}{key}")

@@ -101,6 +101,21 @@ static inline void pos_acc_lmul(pos_acc* s, const double* a) {
     *s = r;
 }
 
+/* out (top 3x4) = the inverse of [R | t] with R orthonormal, [R^T | -R^T t]
+   (the last row of out is not written); out may alias m.  The one rigid
+   inverse: tf_invert_rigid (ninpos/_kernels.pxd) and the map walk call it. */
+static inline void pos_invert_rigid(double* out, const double* m) {
+    double r[12];
+    int i;
+    for (i = 0; i < 3; i++) {
+        r[4 * i] = m[i];
+        r[4 * i + 1] = m[4 + i];
+        r[4 * i + 2] = m[8 + i];
+        r[4 * i + 3] = 0.0 - (m[i] * m[3] + m[4 + i] * m[7] + m[8 + i] * m[11]);
+    }
+    for (i = 0; i < 12; i++) out[i] = r[i];
+}
+
 /* out = a @ b; out may alias a or b (b is read whole, a row by row before
    the row of out it produces is written). */
 static inline void pos_compose(double* out, const double* a, const double* b) {

@@ -27,7 +27,9 @@
  * Each node whose local transform is multiplied in is one hop; a walk that
  * would need more than hop_limit hops returns POS_ERR_HOP_LIMIT.  Both walks
  * take their hops through pos_walk_hop, the one statement of that rule and
- * of what a lock does.  Outputs
+ * of what a lock does, except the map walk's first climb: while neither side
+ * meets a lock it only counts hops against the limit (a lock sends it to the
+ * general climb, through pos_walk_hop).  Outputs
  * are unchanged after an error.  Declared for Cython in ninpos/_node.pyx.
  */
 #ifndef NINPOS_POS_WALK_H
@@ -48,21 +50,6 @@ static inline void pos_walk_identity(double* m) {
 /* The top 3x4 of the identity: what a side that makes no hop holds. */
 static const double pos_walk_identity12[12] = {1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
                                                0.0, 0.0, 1.0, 0.0};
-
-/* out (top 3x4) = the inverse of [R | t] with R orthonormal, [R^T | -R^T t]:
-   the operations and order of tf_invert_rigid (ninpos/_kernels.pxd), so the
-   same bits.  out may alias m. */
-static inline void pos_walk_invert_rigid(double* out, const double* m) {
-    double r[12];
-    int i;
-    for (i = 0; i < 3; i++) {
-        r[4 * i] = m[i];
-        r[4 * i + 1] = m[4 + i];
-        r[4 * i + 2] = m[8 + i];
-        r[4 * i + 3] = 0.0 - (m[i] * m[3] + m[4 + i] * m[7] + m[8 + i] * m[11]);
-    }
-    for (i = 0; i < 12; i++) out[i] = r[i];
-}
 
 /* The lowest common ancestor of a and b (NULL: the world), da and db their
    depths: the deeper side climbs to the other's depth, then both climb until

@@ -136,7 +136,7 @@ joined:
         return POS_OK;
     }
     POS_WALK_STORE(up, &b);
-    pos_walk_invert_rigid(up, up);
+    pos_invert_rigid(up, up);
     POS_WALK_LMUL(&a, up);
     POS_WALK_STORE(ma, &a);
     return POS_OK;
