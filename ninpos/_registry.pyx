@@ -599,15 +599,17 @@ cdef class Registry:
             raise MemoryError()
         cdef Py_ssize_t* order = par + n
         for s in range(self.nslots):
-            self.pos_of[s] = -1
             par[s] = self.slots[s].parent if self.slots[s].flags & POS_SLOT_LIVE else -2
         cdef Py_ssize_t placed = _parents_first(self.nslots, par, order)
-        for k in range(max(placed, 0)):
+        if placed < 0:                  # out of memory: the plan is left as it was
+            PyMem_Free(par)
+            raise MemoryError()
+        for s in range(self.nslots):
+            self.pos_of[s] = -1
+        for k in range(placed):
             self.pos_of[order[k]] = k
             self.plan[k].slot = order[k]
         PyMem_Free(par)
-        if placed < 0:
-            raise MemoryError()
         return 0
 
     # -- queries (Python layer) ------------------------------------------------------------
