@@ -103,6 +103,12 @@ cdef extern from "ninpos/src/pos_jacobian.h" nogil:
                   const double* tail, const double* q, Py_ssize_t nq, const double* ss,
                   const double* cs, Py_ssize_t sstride, int world, int local, double* work)
 
+cdef extern from "ninpos/src/pos_poses.h" nogil:
+    int POS_POSES4      # 1: pos_poses4 is AVX code (call it at SIMD level >= 1), 0: a stub
+    void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_t* ppos, const Py_ssize_t* jrow,
+                    const pos_joint* rows, const double* fix, const double* q, Py_ssize_t nq,
+                    const double* ss, const double* cs, const double* ql, double* work)
+
 cdef enum:
     _AHEAD = 8          # nodes prefetched ahead of a pass
     _SMALL_JOINTS = 64  # joint rows whose transforms set_q keeps on the stack
@@ -1465,6 +1471,10 @@ cdef class Registry:
         cdef unsigned char* need = NULL
         cdef double* po
         cdef const double* pq
+        cdef double* fix = NULL
+        cdef double* lanes = NULL
+        cdef int simd = pos_simd_level()
+        cdef bint four = POS_POSES4 and simd >= 1 and B >= 4
         while True:
             n = self.nlive
             if into is not None and into.shape[0] == B and into.shape[1] == n:
@@ -1477,8 +1487,13 @@ cdef class Registry:
             jrow = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
             rows = <pos_joint*>PyMem_Malloc(max(nj, 1) * sizeof(pos_joint))
             need = <unsigned char*>PyMem_Malloc(max(n, 1))
+            if four:
+                fix = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
+                lanes = <double*>PyMem_Malloc((60 * max(nj, 1) + 48 * (n + 2)) * sizeof(double))
             try:
                 if not (base and pre and ppos and jrow and rows and need):
+                    raise MemoryError()
+                if four and not (fix and lanes):
                     raise MemoryError()
                 # Copied under the lock: each position's local transform (rows
                 # of moving joints are recomputed per configuration), and for
@@ -1510,13 +1525,19 @@ cdef class Registry:
                                 a = a.parent
                 finally:
                     self._unlock()
+                if four:
+                    _poses_fix(fix, n, base, pre, ppos, jrow)
                 b = 0
                 po = _f64(out)
                 pq = _f64(Q)
                 while b < B:
                     b1 = min(B, b + _CHUNK)
                     with nogil:
-                        bad = _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows)
+                        if four:
+                            bad = _poses_q4(po, pq, b, b1, n, nq, nj, base, pre, ppos, jrow,
+                                            rows, fix, lanes, simd)
+                        else:
+                            bad = _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows)
                     if bad >= 0:
                         self._refuse_row(jrow[bad % n], f"poses: configuration {bad // n}: ")
                     b = b1
@@ -1530,6 +1551,10 @@ cdef class Registry:
                 PyMem_Free(jrow)
                 PyMem_Free(rows)
                 PyMem_Free(need)
+                PyMem_Free(fix)
+                PyMem_Free(lanes)
+                fix = NULL
+                lanes = NULL
 
     # -- motion: Jacobians ------------------------------------------------------------------
 
@@ -1848,6 +1873,85 @@ cdef Py_ssize_t _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b
             if p >= 0:
                 up = ob + 16 * p
             tf_compose(ob + 16 * k, up, lk)
+    return -1
+
+
+cdef void _poses_fix(double* fix, Py_ssize_t n, const double* base, const double* pre,
+                     const Py_ssize_t* ppos, const Py_ssize_t* jrow) noexcept nogil:
+    """``fix`` (16 doubles a position) as ``pos_poses4`` reads it: a fixed
+    position's local transform, or its whole world pose at a root of the
+    pass (the product ``_poses_q`` computes for every configuration); the
+    parent's pose at a root moved by a joint."""
+    cdef Py_ssize_t k
+    for k in range(n):
+        if jrow[k] >= 0:
+            tf_copy(fix + 16 * k, pre + 16 * k)
+        elif ppos[k] >= 0:
+            tf_copy(fix + 16 * k, base + 16 * k)
+        else:
+            tf_compose(fix + 16 * k, pre + 16 * k, base + 16 * k)
+
+
+cdef Py_ssize_t _poses_q4(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
+                          Py_ssize_t n, Py_ssize_t nq, Py_ssize_t nj, const double* base,
+                          const double* pre, const Py_ssize_t* ppos, const Py_ssize_t* jrow,
+                          const pos_joint* rows, const double* fix, double* lanes,
+                          int simd) noexcept nogil:
+    """``_poses_q`` (the same bits and return value) four configurations
+    at a time in the lanes of AVX (``pos_poses4``, SIMD level ``simd`` >=
+    1), the rest one by one.  Per four: the angles of the joints that have
+    one, their sines and cosines together (``pos_sincos_n_simd``: the bits
+    of ``pos_sincos``), the local transforms of free and ball joints one
+    lane at a time (``_joint_local``); a four with a joint that gives no
+    motion goes through ``_poses_q``, which finds it.  ``fix``:
+    ``_poses_fix``; ``lanes``: room for ``60 * nj + 48 * (n + 2)``
+    doubles."""
+    cdef double* sc = lanes
+    cdef double* ss = sc + 4 * nj
+    cdef double* cs = ss + 4 * nj
+    cdef double* ql = cs + 4 * nj
+    cdef double* work = ql + 48 * nj
+    cdef double loc[16]
+    cdef Py_ssize_t b = b0, k, na, nf, ln, e
+    cdef const pos_joint* r
+    cdef const double* v
+    cdef bint ok
+    pos_zeroupper()
+    while b + 4 <= b1:
+        na = 0
+        nf = 0
+        ok = True
+        for k in range(n):
+            if jrow[k] < 0:
+                continue
+            r = &rows[jrow[k]]
+            if r.type == POS_JOINT_REVOLUTE or r.type == POS_JOINT_PLANAR:
+                for ln in range(4):
+                    _joint_angle(r, Q + nq * (b + ln), sc + 4 * na + ln)
+                    ok = ok and isfinite(sc[4 * na + ln])
+                na += 1
+            elif r.type == POS_JOINT_PRISMATIC:
+                for ln in range(4):
+                    v = Q + nq * (b + ln) + r.qi
+                    ok = ok and isfinite(r.mult * v[0] + r.offset)
+            else:
+                for ln in range(4):
+                    ok = _joint_local(loc, r, Q + nq * (b + ln)) and ok
+                    for e in range(12):
+                        ql[48 * nf + 4 * e + ln] = loc[e]
+                nf += 1
+        if not ok:
+            k = _poses_q(o, Q, b, b + 4, n, nq, base, pre, ppos, jrow, rows)
+            if k >= 0:
+                return k
+            b += 4
+            continue
+        pos_sincos_n_simd(sc, ss, cs, <long>(4 * na), simd)
+        pos_poses4(o + 16 * n * b, n, ppos, jrow, rows, fix, Q + nq * b, nq, ss, cs, ql, work)
+        pos_zeroupper()
+        b += 4
+    if b < b1:
+        return _poses_q(o, Q, b, b1, n, nq, base, pre, ppos, jrow, rows)
     return -1
 
 

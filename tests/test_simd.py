@@ -393,3 +393,86 @@ def test_jacobians_bit_identical_across_paths(frame):
         one = np.stack([model.jacobian(name, q, frame=frame) for q in Q])
         np.testing.assert_array_equal(one, want)
         assert np.abs(want).max() > 0.1
+
+
+#: Every joint type of poses(Q)'s four-lane path: a free root, a ball, hinges
+#: about an axis and about an oblique one, a slide, fixed bodies and sites.
+LANES_MJCF = """<mujoco><worldbody>
+  <body name="torso" pos="0.1 0.2 1.0" euler="10 20 30"><freejoint name="root"/>
+    <site name="s0" pos="0.1 0 0"/>
+    <body name="b1" pos="0 0.1 0.2"><joint name="ball" type="ball"/>
+      <body name="b2" pos="0.2 0 0" euler="0 15 0"><joint name="h1" axis="0 1 0"/>
+        <body name="b3" pos="0 0 0.3"><joint name="h2" axis="0.6 0 0.8"/>
+          <body name="b4" pos="0.1 0.1 0"><joint name="sl" type="slide" axis="0 0.8 -0.6"/>
+            <site name="s1" pos="0 0 0.05" euler="5 0 0"/></body></body></body></body>
+    <body name="fixed" pos="0 -0.2 0"><site name="s2"/></body></body>
+</worldbody></mujoco>"""
+
+
+def _lane_models():
+    return [ninpos.load_urdf(JACOBIAN_CHAIN), ninpos.load_urdf(JACOBIAN_CHAIN, floating_base=True),
+            ninpos.load_mjcf(LANES_MJCF)]
+
+
+@pytest.mark.parametrize("B", [1, 4, 7, 70])
+def test_poses_q_bit_identical_across_paths(B):
+    """Model.poses(Q): four configurations in the lanes of AVX (free, ball,
+    revolute, prismatic and mimic joints, a floating base), the rest and the
+    portable path one by one: the same bits as one configuration at a time
+    and as set_q then poses()."""
+    _needs_fast()
+    rng = np.random.default_rng(B)
+    for model in _lane_models():
+        Q = np.stack([model.random_q(rng) * 3.0 for _ in range(B)])
+        with simd("portable"):
+            want = model.poses(Q)
+        for level in FAST:
+            with simd(level):
+                np.testing.assert_array_equal(model.poses(Q), want)
+                out = np.full_like(want, np.nan)
+                assert model.poses(Q, out=out) is out
+                np.testing.assert_array_equal(out, want)
+                names = list(model.names)[::2]
+                np.testing.assert_array_equal(model.poses(Q, names=names),
+                                              want[:, ::2])
+        one = np.stack([model.poses(q) for q in Q])
+        np.testing.assert_array_equal(one, want)
+        for q, w in zip(Q[:5], want[:5], strict=True):
+            model.set_q(q)
+            np.testing.assert_array_equal(model.poses(), w)
+        assert np.abs(want[:, :, :3, 3]).max() > 0.1
+
+
+@pytest.mark.parametrize("level", ["portable", *FAST])
+def test_poses_q_refused_in_lanes(level):
+    """A zero quaternion in configuration 6 (the second four of the lanes)
+    is refused, naming it, on every path, and ``out`` stays as it was."""
+    model = ninpos.load_mjcf(LANES_MJCF)
+    rng = np.random.default_rng(5)
+    Q = np.stack([model.random_q(rng) for _ in range(9)])
+    k = model.q_slice("ball").start
+    Q[6, k:k + 4] = 0.0
+    out = np.full((9, len(model), 4, 4), 7.0)
+    with simd(level):
+        with pytest.raises(ValueError, match="configuration 6"):
+            model.poses(Q, out=out)
+        with pytest.raises(ValueError, match="configuration 6"):
+            model.poses(Q)
+    assert (out == 7.0).all()
+
+
+@pytest.mark.parametrize("level", ["portable", *FAST])
+def test_poses_q_mimic_overflow_refused_in_lanes(level):
+    """A mimic value that overflows in configuration 5 is refused, naming
+    it, on every path, and ``out`` stays as it was."""
+    model = ninpos.load_urdf(JACOBIAN_CHAIN, floating_base=True)
+    rng = np.random.default_rng(6)
+    Q = np.stack([model.random_q(rng) for _ in range(11)])
+    Q[5, model.q_slice("j1")] = 1.5e308     # -1.7 * 1.5e308 + 0.3: -inf
+    out = np.full((11, len(model), 4, 4), 7.0)
+    with simd(level):
+        with pytest.raises(ValueError, match="configuration 5"):
+            model.poses(Q, out=out)
+        with pytest.raises(ValueError, match="configuration 5"):
+            model.poses(Q)
+    assert (out == 7.0).all()

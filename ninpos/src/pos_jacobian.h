@@ -63,6 +63,18 @@ static inline POS_TARGET_AVX void pos_j4_turn(double* w, int i, int j, __m256d s
     }
 }
 
+/* _rmul_move: w = w @ [I | (t0, t1, t2)]. */
+static inline POS_TARGET_AVX void pos_j4_move(double* w, __m256d t0, __m256d t1, __m256d t2) {
+    int r;
+    for (r = 0; r < 3; r++) {
+        double* m = w + 16 * r;
+        POS_J4_ST(m + 12, POS_J4_ADD(POS_J4_LD(m + 12),
+                                     POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(POS_J4_LD(m), t0),
+                                                           POS_J4_MUL(POS_J4_LD(m + 4), t1)),
+                                                POS_J4_MUL(POS_J4_LD(m + 8), t2))));
+    }
+}
+
 /* _rmul_about for an axis along none of x, y, z: pos_about_axis_sc's
    rotation, then _rmul_rot. */
 static inline POS_TARGET_AVX void pos_j4_about(double* w, const double* axis, __m256d s,
@@ -89,6 +101,20 @@ static inline POS_TARGET_AVX void pos_j4_about(double* w, const double* axis, __
                       POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(a0, m[k]), POS_J4_MUL(a1, m[3 + k])),
                                  POS_J4_MUL(a2, m[6 + k])));
     }
+}
+
+/* _rmul_about: w = w @ the rotation about the unit axis x by the angle
+   of sines s and cosines c (two columns for an axis along +-x, +-y, +-z). */
+static inline POS_TARGET_AVX void pos_j4_revolute(double* w, const double* x, __m256d s,
+                                                  __m256d c) {
+    if (x[1] == 0.0 && x[2] == 0.0)
+        pos_j4_turn(w, 1, 2, POS_J4_MUL(s, POS_J4_B(x[0])), c);
+    else if (x[2] == 0.0 && x[0] == 0.0)
+        pos_j4_turn(w, 2, 0, POS_J4_MUL(s, POS_J4_B(x[1])), c);
+    else if (x[0] == 0.0 && x[1] == 0.0)
+        pos_j4_turn(w, 0, 1, POS_J4_MUL(s, POS_J4_B(x[2])), c);
+    else
+        pos_j4_about(w, x, s, c);
 }
 
 /* _jac_column into the lane-interleaved J4: J[:, col] += mult * the
@@ -182,16 +208,8 @@ static POS_TARGET_AVX void pos_jac4(double* out, Py_ssize_t nv, Py_ssize_t nk,
         }
         if (j->type == POS_JOINT_REVOLUTE) {
             const __m256d s = POS_J4_LD(ss + na * sstride), c = POS_J4_LD(cs + na * sstride);
-            const double* x = j->axis;
             na++;
-            if (x[1] == 0.0 && x[2] == 0.0)
-                pos_j4_turn(w, 1, 2, POS_J4_MUL(s, POS_J4_B(x[0])), c);
-            else if (x[2] == 0.0 && x[0] == 0.0)
-                pos_j4_turn(w, 2, 0, POS_J4_MUL(s, POS_J4_B(x[1])), c);
-            else if (x[0] == 0.0 && x[1] == 0.0)
-                pos_j4_turn(w, 0, 1, POS_J4_MUL(s, POS_J4_B(x[2])), c);
-            else
-                pos_j4_about(w, x, s, c);
+            pos_j4_revolute(w, j->axis, s, c);
         } else {                /* prismatic: _rmul_move by x * axis */
             const Py_ssize_t o = j->qi;
             const __m256d v = _mm256_set_pd(q[3 * nq + o], q[2 * nq + o], q[nq + o], q[o]);
@@ -199,14 +217,7 @@ static POS_TARGET_AVX void pos_jac4(double* out, Py_ssize_t nv, Py_ssize_t nk,
             const __m256d t0 = POS_J4_MUL(x, POS_J4_B(j->axis[0]));
             const __m256d t1 = POS_J4_MUL(x, POS_J4_B(j->axis[1]));
             const __m256d t2 = POS_J4_MUL(x, POS_J4_B(j->axis[2]));
-            int r;
-            for (r = 0; r < 3; r++) {
-                double* m = w + 16 * r;
-                POS_J4_ST(m + 12, POS_J4_ADD(POS_J4_LD(m + 12),
-                                             POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(POS_J4_LD(m), t0),
-                                                                   POS_J4_MUL(POS_J4_LD(m + 4), t1)),
-                                                        POS_J4_MUL(POS_J4_LD(m + 8), t2))));
-            }
+            pos_j4_move(w, t0, t1, t2);
         }
     }
     pos_j4_compose(cur, work + 48 * (nk - 1), tail);
