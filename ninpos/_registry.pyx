@@ -107,7 +107,16 @@ cdef extern from "ninpos/src/pos_poses.h" nogil:
     int POS_POSES4      # 1: pos_poses4 is AVX code (call it at SIMD level >= 1), 0: a stub
     void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_t* ppos, const Py_ssize_t* jrow,
                     const pos_joint* rows, const double* fix, const double* q, Py_ssize_t nq,
-                    const double* ss, const double* cs, const double* ql, double* work)
+                    const double* ss, const double* cs, const double* ql, double* work,
+                    const Py_ssize_t* sel, Py_ssize_t nsel, const unsigned char* need)
+
+# The frames poses(Q, names=) writes: the others are computed only where
+# a selected one needs them (by the lanes) or into a scratch (one by one).
+cdef struct _pick:
+    const Py_ssize_t* sel      # output i is position sel[i]
+    Py_ssize_t nsel            # outputs a configuration
+    const unsigned char* need  # _need: nonzero for sel and their ancestors
+    double* tmp                # room for one configuration's n poses
 
 cdef enum:
     _AHEAD = 8          # nodes prefetched ahead of a pass
@@ -1444,10 +1453,11 @@ cdef class Registry:
             self._unlock()
 
     def _reg_poses_q(self, cnp.ndarray Q, names, cnp.ndarray into=None):
-        """``(poses, positions)``: world poses ``(B, n, 4, 4)`` of every
+        """``(poses, None)``: world poses ``(B, n, 4, 4)`` of every
         position for each row of ``Q`` (``(B, nq)`` float64 C-contiguous,
-        finite: checked by the caller), locks ignored and the nodes
-        untouched; ``positions`` as for ``_reg_poses``.  Frames not moved by
+        finite: checked by the caller), or with ``names`` ``(B, len(names),
+        4, 4)`` of those frames only, locks ignored and the nodes
+        untouched (None: no positions to select from).  Frames not moved by
         a joint contribute their present local transforms, and a root of the
         pass the product of its ancestors' local transforms.  ``into``: a
         writeable C-contiguous float64 array (checked by the caller) that
@@ -1475,25 +1485,34 @@ cdef class Registry:
         cdef double* lanes = NULL
         cdef int simd = pos_simd_level()
         cdef bint four = POS_POSES4 and simd >= 1 and B >= 4
+        cdef _pick pick
+        cdef _pick* pk = NULL
         while True:
             n = self.nlive
             if into is not None and into.shape[0] == B and into.shape[1] == n:
                 out = into
             else:
-                out = np.empty((B, n, 4, 4))
+                out = np.empty((B, n if sel is None else sel.shape[0], 4, 4))
             base = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
             pre = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
             ppos = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
             jrow = <Py_ssize_t*>PyMem_Malloc(max(n, 1) * sizeof(Py_ssize_t))
             rows = <pos_joint*>PyMem_Malloc(max(nj, 1) * sizeof(pos_joint))
             need = <unsigned char*>PyMem_Malloc(max(n, 1))
+            pick.tmp = NULL
+            if sel is not None:
+                pick.tmp = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
+                pick.sel = <Py_ssize_t*>cnp.PyArray_DATA(sel)
+                pick.nsel = sel.shape[0]
+                pick.need = need
+                pk = &pick
             if four:
                 fix = <double*>PyMem_Malloc(max(n, 1) * 16 * sizeof(double))
                 lanes = <double*>PyMem_Malloc((60 * max(nj, 1) + 48 * (n + 2)) * sizeof(double))
             try:
                 if not (base and pre and ppos and jrow and rows and need):
                     raise MemoryError()
-                if four and not (fix and lanes):
+                if (four and not (fix and lanes)) or (pk != NULL and pick.tmp == NULL):
                     raise MemoryError()
                 # Copied under the lock: each position's local transform (rows
                 # of moving joints are recomputed per configuration), and for
@@ -1535,15 +1554,16 @@ cdef class Registry:
                     with nogil:
                         if four:
                             bad = _poses_q4(po, pq, b, b1, n, nq, nj, base, pre, ppos, jrow,
-                                            rows, fix, lanes, simd)
+                                            rows, fix, lanes, simd, pk)
                         else:
-                            bad = _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows)
+                            bad = _poses_q(po, pq, b, b1, n, nq, base, pre, ppos, jrow, rows,
+                                           pk)
                     if bad >= 0:
                         self._refuse_row(jrow[bad % n], f"poses: configuration {bad // n}: ")
                     b = b1
                     if b < B:
                         PyErr_CheckSignals()    # Ctrl-C between chunks
-                return out, sel
+                return out, None
             finally:
                 PyMem_Free(base)
                 PyMem_Free(pre)
@@ -1553,8 +1573,10 @@ cdef class Registry:
                 PyMem_Free(need)
                 PyMem_Free(fix)
                 PyMem_Free(lanes)
+                PyMem_Free(pick.tmp)
                 fix = NULL
                 lanes = NULL
+                pick.tmp = NULL
 
     # -- motion: Jacobians ------------------------------------------------------------------
 
@@ -1847,11 +1869,13 @@ cdef class Registry:
 
 cdef Py_ssize_t _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                          Py_ssize_t n, Py_ssize_t nq, const double* base, const double* pre,
-                         const Py_ssize_t* ppos, const Py_ssize_t* jrow,
-                         const pos_joint* rows) noexcept nogil:
+                         const Py_ssize_t* ppos, const Py_ssize_t* jrow, const pos_joint* rows,
+                         const _pick* pk) noexcept nogil:
     """World poses for configurations ``b0 .. b1`` (see _reg_poses_q); -1,
     or ``b * n + k`` for the first configuration ``b`` whose joint at
-    position ``k`` gives no motion (``_joint_local``)."""
+    position ``k`` gives no motion (``_joint_local``).  ``pk``: NULL (every
+    position, ``n`` poses a configuration), or the ``pk.nsel`` poses to
+    write, each configuration computed in full into ``pk.tmp``."""
     cdef Py_ssize_t b, k, j, p
     cdef double* ob
     cdef double loc[16]
@@ -1859,7 +1883,7 @@ cdef Py_ssize_t _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b
     cdef const double* up
     pos_zeroupper()
     for b in range(b0, b1):
-        ob = o + 16 * n * b
+        ob = o + 16 * n * b if pk == NULL else pk.tmp
         for k in range(n):
             j = jrow[k]
             if j >= 0:
@@ -1873,6 +1897,9 @@ cdef Py_ssize_t _poses_q(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t b
             if p >= 0:
                 up = ob + 16 * p
             tf_compose(ob + 16 * k, up, lk)
+        if pk != NULL:
+            for k in range(pk.nsel):
+                tf_copy(o + 16 * (pk.nsel * b + k), ob + 16 * pk.sel[k])
     return -1
 
 
@@ -1896,14 +1923,16 @@ cdef Py_ssize_t _poses_q4(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t 
                           Py_ssize_t n, Py_ssize_t nq, Py_ssize_t nj, const double* base,
                           const double* pre, const Py_ssize_t* ppos, const Py_ssize_t* jrow,
                           const pos_joint* rows, const double* fix, double* lanes,
-                          int simd) noexcept nogil:
+                          int simd, const _pick* pk) noexcept nogil:
     """``_poses_q`` (the same bits and return value) four configurations
     at a time in the lanes of AVX (``pos_poses4``, SIMD level ``simd`` >=
     1), the rest one by one.  Per four: the angles of the joints that have
     one, their sines and cosines together (``pos_sincos_n_simd``: the bits
     of ``pos_sincos``), the local transforms of free and ball joints one
     lane at a time (``_joint_local``); a four with a joint that gives no
-    motion goes through ``_poses_q``, which finds it.  ``fix``:
+    motion goes through ``_poses_q``, which finds it.  ``pk``: as for
+    ``_poses_q`` (the lanes skip the positions no selected one needs, and
+    write the selected at the end of a four).  ``fix``:
     ``_poses_fix``; ``lanes``: room for ``60 * nj + 48 * (n + 2)``
     doubles."""
     cdef double* sc = lanes
@@ -1941,17 +1970,22 @@ cdef Py_ssize_t _poses_q4(double* o, const double* Q, Py_ssize_t b0, Py_ssize_t 
                         ql[48 * nf + 4 * e + ln] = loc[e]
                 nf += 1
         if not ok:
-            k = _poses_q(o, Q, b, b + 4, n, nq, base, pre, ppos, jrow, rows)
+            k = _poses_q(o, Q, b, b + 4, n, nq, base, pre, ppos, jrow, rows, pk)
             if k >= 0:
                 return k
             b += 4
             continue
         pos_sincos_n_simd(sc, ss, cs, <long>(4 * na), simd)
-        pos_poses4(o + 16 * n * b, n, ppos, jrow, rows, fix, Q + nq * b, nq, ss, cs, ql, work)
+        if pk == NULL:
+            pos_poses4(o + 16 * n * b, n, ppos, jrow, rows, fix, Q + nq * b, nq, ss, cs, ql,
+                       work, NULL, n, NULL)
+        else:
+            pos_poses4(o + 16 * pk.nsel * b, n, ppos, jrow, rows, fix, Q + nq * b, nq, ss, cs,
+                       ql, work, pk.sel, pk.nsel, pk.need)
         pos_zeroupper()
         b += 4
     if b < b1:
-        return _poses_q(o, Q, b, b1, n, nq, base, pre, ppos, jrow, rows)
+        return _poses_q(o, Q, b, b1, n, nq, base, pre, ppos, jrow, rows, pk)
     return -1
 
 

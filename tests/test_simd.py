@@ -432,9 +432,14 @@ def test_poses_q_bit_identical_across_paths(B):
                 out = np.full_like(want, np.nan)
                 assert model.poses(Q, out=out) is out
                 np.testing.assert_array_equal(out, want)
-                names = list(model.names)[::2]
-                np.testing.assert_array_equal(model.poses(Q, names=names),
-                                              want[:, ::2])
+                every = list(model.names)
+                names = [every[-1], every[2], every[-1], every[0]]    # any order, repeats
+                picked = want[:, [len(every) - 1, 2, len(every) - 1, 0]]
+                np.testing.assert_array_equal(model.poses(Q, names=names), picked)
+                few = np.full(picked.shape, np.nan)
+                assert model.poses(Q, names=names, out=few) is few
+                np.testing.assert_array_equal(few, picked)
+                np.testing.assert_array_equal(model.poses(Q[-1], names=names), picked[-1])
         one = np.stack([model.poses(q) for q in Q])
         np.testing.assert_array_equal(one, want)
         for q, w in zip(Q[:5], want[:5], strict=True):
@@ -458,6 +463,8 @@ def test_poses_q_refused_in_lanes(level):
             model.poses(Q, out=out)
         with pytest.raises(ValueError, match="configuration 6"):
             model.poses(Q)
+        with pytest.raises(ValueError, match="configuration 6"):  # a joint no name needs
+            model.poses(Q, names=["torso", "site:s0"])
     assert (out == 7.0).all()
 
 

@@ -82,12 +82,15 @@ static inline POS_TARGET_AVX void pos_j4_put(double* out, Py_ssize_t n, const do
    an angle (revolute, planar; in position order) for the four lanes at
    ss + 4 * a, cs + 4 * a; the local transforms of the f-th free or ball
    joint (four lanes, 48 doubles) at ql + 48 * f.  work: room for
-   48 * (n + 2) doubles. */
+   48 * (n + 2) doubles.  sel: NULL, or write only nsel poses a
+   configuration (out + 16 * nsel * l + 16 * i that of position sel[i],
+   written at the end), computing only the positions k with need[k]. */
 static POS_TARGET_AVX void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_t* ppos,
                                       const Py_ssize_t* jrow, const pos_joint* rows,
                                       const double* fix, const double* q, Py_ssize_t nq,
                                       const double* ss, const double* cs, const double* ql,
-                                      double* work) {
+                                      double* work, const Py_ssize_t* sel, Py_ssize_t nsel,
+                                      const unsigned char* need) {
     double* L = work + 48 * n;          /* a joint's local transform */
     double* U = L + 48;                 /* a root's fixed parent pose */
     Py_ssize_t k, na = 0, nf = 0;
@@ -95,12 +98,22 @@ static POS_TARGET_AVX void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_
         const Py_ssize_t j = jrow[k], p = ppos[k];
         double* w = work + 48 * k;
         const double* loc = L;
+        if (sel != NULL && !need[k]) {  /* the angle or local it would read */
+            if (j >= 0) {
+                const int t = rows[j].type;
+                if (t == POS_JOINT_REVOLUTE || t == POS_JOINT_PLANAR)
+                    na++;
+                else if (t != POS_JOINT_PRISMATIC)
+                    nf++;
+            }
+            continue;
+        }
         if (j < 0) {
             if (p >= 0)
                 pos_j4_compose(w, work + 48 * p, fix + 16 * k);
             else
                 pos_j4_splat(w, fix + 16 * k);
-            pos_j4_put(out + 16 * k, n, w);
+            if (sel == NULL) pos_j4_put(out + 16 * k, n, w);
             continue;
         }
         {
@@ -137,8 +150,10 @@ static POS_TARGET_AVX void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_
             pos_j4_splat(U, fix + 16 * k);
             pos_j4_mul(w, U, loc);
         }
-        pos_j4_put(out + 16 * k, n, w);
+        if (sel == NULL) pos_j4_put(out + 16 * k, n, w);
     }
+    if (sel != NULL)
+        for (k = 0; k < nsel; k++) pos_j4_put(out + 16 * k, nsel, work + 48 * sel[k]);
 }
 
 #else
@@ -146,9 +161,10 @@ static POS_TARGET_AVX void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_
 static inline void pos_poses4(double* out, Py_ssize_t n, const Py_ssize_t* ppos,
                               const Py_ssize_t* jrow, const pos_joint* rows, const double* fix,
                               const double* q, Py_ssize_t nq, const double* ss, const double* cs,
-                              const double* ql, double* work) {
+                              const double* ql, double* work, const Py_ssize_t* sel,
+                              Py_ssize_t nsel, const unsigned char* need) {
     (void)out; (void)n; (void)ppos; (void)jrow; (void)rows; (void)fix; (void)q; (void)nq;
-    (void)ss; (void)cs; (void)ql; (void)work;
+    (void)ss; (void)cs; (void)ql; (void)work; (void)sel; (void)nsel; (void)need;
 }
 #endif
 
