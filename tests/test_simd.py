@@ -409,15 +409,32 @@ LANES_MJCF = """<mujoco><worldbody>
 </worldbody></mujoco>"""
 
 
+#: A planar joint mid-chain, a floating one under it, and a mimic prismatic.
+LANES_PLANAR = """<robot name="planar">
+  <link name="a"/><link name="b"/><link name="c"/><link name="d"/><link name="e"/>
+  <joint name="hinge" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0 1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="slide" type="planar"><parent link="b"/><child link="c"/>
+    <origin xyz="0 1 0" rpy="0.5 0 0"/></joint>
+  <joint name="fly" type="floating"><parent link="c"/><child link="d"/>
+    <origin xyz="1 0 0" rpy="0 0 0.5"/></joint>
+  <joint name="push" type="prismatic"><parent link="d"/><child link="e"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0.6 0.8"/>
+    <mimic joint="hinge" multiplier="0.5" offset="-0.1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
 def _lane_models():
     return [ninpos.load_urdf(JACOBIAN_CHAIN), ninpos.load_urdf(JACOBIAN_CHAIN, floating_base=True),
-            ninpos.load_mjcf(LANES_MJCF)]
+            ninpos.load_mjcf(LANES_MJCF), ninpos.load_urdf(LANES_PLANAR)]
 
 
 @pytest.mark.parametrize("B", [1, 4, 7, 70])
 def test_poses_q_bit_identical_across_paths(B):
     """Model.poses(Q): four configurations in the lanes of AVX (free, ball,
-    revolute, prismatic and mimic joints, a floating base), the rest and the
+    planar, revolute, prismatic and mimic joints, a floating base), the rest and the
     portable path one by one: the same bits as one configuration at a time
     and as set_q then poses()."""
     _needs_fast()
