@@ -19,13 +19,15 @@ rosbags, ...) with ``pytest.importorskip`` and skip, naming the
 ``test-peers`` extra, where it is not installed.  With
 ``NINPOS_REQUIRE_PEERS=1`` (as CI runs) a missing peer is a failure instead:
 the run stops at once if any module of the ``test-peers`` extra does not
-import, and an ``importorskip`` that would skip fails its test (or module).
+import (or dm_control's MJCF files, ``pip install --no-deps dm-control``, are
+missing), and an ``importorskip`` that would skip fails its test (or module).
 Skips for other reasons (a SciPy without ``RigidTransform``, a URDF
 Pinocchio refuses) stay skips.
 """
 
 import importlib
 import importlib.metadata
+import importlib.util
 import os
 import re
 import zlib
@@ -79,6 +81,8 @@ def pytest_configure(config):
             importlib.import_module(mod)
         except ImportError as exc:
             missing.append(f"{mod} ({exc})")
+    if importlib.util.find_spec("dm_control") is None:   # files, not imported
+        missing.append("dm_control's MJCF files (pip install --no-deps dm-control)")
     if missing:
         raise pytest.UsageError("NINPOS_REQUIRE_PEERS=1, but these peers do not import: "
                                 + "; ".join(missing)
