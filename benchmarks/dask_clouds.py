@@ -132,6 +132,7 @@ def run_threads(n, chunk, repeat):
         "threads=2": threaded(2, _Sink()),
     }, number=1, repeat=repeat, warmup=0)
     target[:] = 0
+    res["threads=1, into array"] = _best(threaded(1, target), repeat)
     res["threads=2, into array"] = _best(threaded(2, target), repeat)
     # The runs computed the map (checked on a sample of rows: a full check
     # would hold two more copies of the cloud).
@@ -166,6 +167,9 @@ def main(argv=None):
     print(f"threads=2 vs threads=1 speed-up: {res['threads=1'] / res['threads=2']:.2f}x "
           f"(target >= 1.3)")
     print(f"threads=1 vs in-memory: {res['threads=1'] / base:.2f}x (target <= 1.3)")
+    into = res["in-memory, out= (no new pages)"]
+    print(f"threads=1 into an array vs in-memory out=: "
+          f"{res['threads=1, into array'] / into:.2f}x (target <= 1.3)")
     for size, (_sec, grow, peak) in cluster.items():
         print(f"client peak RSS during the cluster run, N={size:.0e}: {peak / 1e6:.0f} MB "
               f"(+{grow / 1e6:.0f} MB over its start)")
