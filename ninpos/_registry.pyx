@@ -1461,7 +1461,8 @@ cdef class Registry:
         writeable C-contiguous float64 array (checked by the caller) that
         the poses are written into when it has their shape (a fresh array
         otherwise: the registry changed size meanwhile), sparing a large
-        batch a new array's first touch and a copy."""
+        batch a new array's first touch and a copy; a batch that will be
+        refused (``_rows_refused``) leaves it unwritten."""
         cdef Py_ssize_t B = Q.shape[0], nq = self.nq, nj = self.nj
         cdef list sel_names = None if names is None else list(names)
         cdef cnp.ndarray sel = None
@@ -1542,6 +1543,10 @@ cdef class Registry:
                                 a = a.parent
                 finally:
                     self._unlock()
+                if out is into and _rows_refused(_f64(Q), B, nq, nj, rows) >= 0:
+                    # A configuration will be refused: computed in a fresh
+                    # array (which names it below), ``into`` left as it was.
+                    out = np.empty((B, n, 4, 4))
                 if four:
                     _poses_fix(fix, n, base, pre, ppos, jrow)
                 b = 0
@@ -1704,9 +1709,9 @@ cdef class Registry:
             # ``out`` as it was.
             if B * nk > _NOGIL_MIN:
                 with nogil:
-                    bad = _jac_refused(Q, B, nq, nk, rows)
+                    bad = _rows_refused(Q, B, nq, nk, rows)
             else:
-                bad = _jac_refused(Q, B, nq, nk, rows)
+                bad = _rows_refused(Q, B, nq, nk, rows)
             if bad >= 0:
                 self._refuse_path_row(&rows[bad % nk], f"jacobian: configuration {bad // nk}: ")
             if POS_JAC4 and simd >= 1 and B >= 4 and _revolute_prismatic(rows, nk):
@@ -2133,8 +2138,8 @@ cdef inline bint _revolute_prismatic(const pos_joint* rows, Py_ssize_t nk) noexc
     return nk >= 1
 
 
-cdef Py_ssize_t _jac_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ssize_t nk,
-                             const pos_joint* rows) noexcept nogil:
+cdef Py_ssize_t _rows_refused(const double* Q, Py_ssize_t B, Py_ssize_t nq, Py_ssize_t nk,
+                              const pos_joint* rows) noexcept nogil:
     """-1, or ``b * nk + i`` for the first configuration ``b`` of ``Q``
     whose values of joint ``i`` on the path give no motion (where
     ``_joint_motion_sc`` would return False: a zero quaternion, or a mimic's
@@ -2232,7 +2237,7 @@ cdef void _jacobians(double* out, const double* Q, Py_ssize_t b0, Py_ssize_t b1,
                     tf_compose(W, W - 16, rows[i].origin)
             n = na * m if _joint_angle(&rows[i], Q + nq * b, &x) else -1
             for k in range(k4, m):
-                # (the values are checked: _jac_refused)
+                # (the values are checked: _rows_refused)
                 if n >= 0:
                     _joint_motion_sc(ap + 16 * (nk * k + i), &rows[i], Q + nq * (b + k),
                                      ss[n + k], cs[n + k])

@@ -567,8 +567,8 @@ class Model(Frames):
             raise TypeError("names must be an iterable of frame names, not a str")
         a = self._as_q(q, (1, 2))
         into = None
-        if out is not None and names is None and self._every_motion(a):
-            # written in place, not copied: no configuration can be refused
+        if out is not None and names is None:
+            # written in place, not copied (unwritten if a configuration is refused)
             check_out_f64(out, (*a.shape[:-1], len(self), 4, 4), "out")
             into = out.reshape(-1, len(self), 4, 4)
         buf, sel = self._reg_poses_q(a[None, :] if a.ndim == 1 else a, names, into)
@@ -582,24 +582,6 @@ class Model(Frames):
         check_out_f64(out, res.shape)
         out[...] = res
         return out
-
-    def _every_motion(self, a: npt.NDArray[np.float64]) -> bool:
-        """Whether every configuration of ``a`` (finite) gives every joint a
-        motion, as ``_joint_local`` (ninpos/_registry.pyx) asks: no zero
-        quaternion, no mimic value that overflows.  Then ``poses(Q, out=)``
-        may write into ``out`` as it goes; otherwise the call will be refused
-        and ``out`` must stay as it was."""
-        Q = a.reshape(-1, self.nq)
-        for k in self._quats:
-            if not np.any(Q[:, k:k + 4], axis=1).all():
-                return False
-        with np.errstate(over="ignore", invalid="ignore"):
-            for j in self._joints:
-                if j.mimic is not None and j.type in _MOVING:
-                    start = self._q_of[j.mimic[0]][1].start
-                    if not np.isfinite(j.mimic[1] * Q[:, start] + j.mimic[2]).all():
-                        return False
-        return True
 
     # -- motion -------------------------------------------------------------------------
 
