@@ -81,7 +81,8 @@ def pytest_configure(config):
             importlib.import_module(mod)
         except ImportError as exc:
             missing.append(f"{mod} ({exc})")
-    if importlib.util.find_spec("dm_control") is None:   # files, not imported
+    if "mujoco" in mods and importlib.util.find_spec("dm_control") is None:
+        # the MuJoCo cross-check's files (dm_control is not imported)
         missing.append("dm_control's MJCF files (pip install --no-deps dm-control)")
     if missing:
         raise pytest.UsageError("NINPOS_REQUIRE_PEERS=1, but these peers do not import: "
