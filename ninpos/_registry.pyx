@@ -35,6 +35,8 @@ two).
 
 cimport cython
 cimport numpy as cnp
+from cpython.dict cimport PyDict_GetItem
+from cpython.ref cimport PyObject
 from cpython.exc cimport PyErr_CheckSignals
 from cpython.mem cimport PyMem_Free, PyMem_Malloc, PyMem_RawFree, PyMem_RawMalloc, PyMem_Realloc
 from cpython.pythread cimport (
@@ -137,7 +139,8 @@ cdef enum:
 
 
 #: ``Model.jacobian``'s ``frame``: its code (JAC_* of _registry.pxd).
-JACOBIAN_FRAMES = {"world": JAC_WORLD, "local": JAC_LOCAL, "aligned": JAC_ALIGNED}
+cdef dict _JAC_FRAMES = {"world": JAC_WORLD, "local": JAC_LOCAL, "aligned": JAC_ALIGNED}
+JACOBIAN_FRAMES = _JAC_FRAMES
 
 #: The joint types that move: their row type (POS_JOINT_* of
 #: ninpos/src/pos_registry.h, declared once there) for ``Registry.joints``.
@@ -154,7 +157,8 @@ cdef inline double* _f64(cnp.ndarray a) noexcept:
 cdef inline int _jac_frame_code(str frame) noexcept:
     """The code of the Jacobian frame named ``frame`` (JACOBIAN_FRAMES), -1
     for another name."""
-    return JACOBIAN_FRAMES.get(frame, -1)
+    cdef PyObject* code = PyDict_GetItem(_JAC_FRAMES, frame)     # borrowed, no error
+    return -1 if code == NULL else <int><long>(<object>code)
 
 
 cdef inline bint _unit_quat(double* out4, const double* q) noexcept nogil:
