@@ -61,6 +61,7 @@ def to_scipy(tf: Any) -> Any:
     >>> rt.apply([0.0, 0.0, 0.0])
     array([1., 2., 3.])
     """
+    arr = _rigid_stack(tf, "tf")        # bad input is named first, whatever SciPy is here
     try:
         import scipy  # type: ignore[import-untyped, unused-ignore]
         from scipy.spatial import transform as st  # type: ignore[import-untyped, unused-ignore]
@@ -72,5 +73,4 @@ def to_scipy(tf: Any) -> Any:
     if rigid is None:
         raise ImportError(f"to_scipy needs scipy.spatial.transform.RigidTransform "
                           f"(SciPy >= 1.16); this is SciPy {scipy.__version__}")
-    arr = _rigid_stack(tf, "tf")
     return rigid.from_matrix(arr[0] if np.ndim(tf) == 2 else arr)

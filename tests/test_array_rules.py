@@ -181,7 +181,13 @@ def test_every_array_argument_follows_one_rule(make, call, good, name, bad, exc,
         good = np.zeros(obj.nq)
     if bad is BAD_ARRAYS[1][1] and np.dtype(np.longdouble) == np.dtype(np.float64):
         pytest.skip("longdouble is float64 on this platform: nothing to refuse")
-    call(obj, good)          # the good value is accepted (a fresh object below)
+    try:
+        call(obj, good)      # the good value is accepted (a fresh object below)
+    except ImportError as e:
+        # to_scipy with a SciPy older than 1.16 (no RigidTransform): the
+        # input is still checked first, below.
+        if "RigidTransform" not in str(e):
+            raise
     obj = make()
     before = state(obj)
     with pytest.raises(exc, match="^" + name.replace("[", r"\[") + " " + match):
