@@ -21,6 +21,7 @@
 
 #include "pos_acc.h"
 #include "pos_registry.h"
+#include "pos_rotations.h"
 
 #if POS_HAVE_AVX_DISPATCH
 #define POS_JAC4 1
@@ -79,20 +80,10 @@ static inline POS_TARGET_AVX void pos_j4_move(double* w, __m256d t0, __m256d t1,
    rotation, then _rmul_rot. */
 static inline POS_TARGET_AVX void pos_j4_about(double* w, const double* axis, __m256d s,
                                                __m256d c) {
-    const __m256d x = POS_J4_B(axis[0]), y = POS_J4_B(axis[1]), z = POS_J4_B(axis[2]);
-    const __m256d v = POS_J4_SUB(POS_J4_B(1.0), c);
-    const __m256d xv = POS_J4_MUL(x, v), yv = POS_J4_MUL(y, v), zv = POS_J4_MUL(z, v);
     __m256d m[9];
     int r, k;
-    m[0] = POS_J4_ADD(c, POS_J4_MUL(x, xv));
-    m[1] = POS_J4_SUB(POS_J4_MUL(y, xv), POS_J4_MUL(z, s));
-    m[2] = POS_J4_ADD(POS_J4_MUL(z, xv), POS_J4_MUL(y, s));
-    m[3] = POS_J4_ADD(POS_J4_MUL(x, yv), POS_J4_MUL(z, s));
-    m[4] = POS_J4_ADD(c, POS_J4_MUL(y, yv));
-    m[5] = POS_J4_SUB(POS_J4_MUL(z, yv), POS_J4_MUL(x, s));
-    m[6] = POS_J4_SUB(POS_J4_MUL(x, zv), POS_J4_MUL(y, s));
-    m[7] = POS_J4_ADD(POS_J4_MUL(y, zv), POS_J4_MUL(x, s));
-    m[8] = POS_J4_ADD(c, POS_J4_MUL(z, zv));
+    pos_about_axis_rot4(POS_J4_B(axis[0]), POS_J4_B(axis[1]), POS_J4_B(axis[2]), s, c, m,
+                        m + 3, m + 6);
     for (r = 0; r < 3; r++) {
         const __m256d a0 = POS_J4_LD(w + 16 * r), a1 = POS_J4_LD(w + 16 * r + 4);
         const __m256d a2 = POS_J4_LD(w + 16 * r + 8);

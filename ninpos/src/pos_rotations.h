@@ -649,6 +649,27 @@ static inline void pos_about_axis_item(double* o, const double* unit_axis3, doub
 }
 
 #if POS_HAVE_AVX_DISPATCH
+/* pos_about_axis_sc's rotation in lanes: the rows r0, r1, r2 (three entries
+   each) of the rotations about the unit axis (x, y, z) (each broadcast)
+   whose angles have sines s and cosines c.  The one statement of it for
+   the stack builder below and the Jacobian's lanes (pos_jacobian.h). */
+static inline POS_TARGET_AVX void pos_about_axis_rot4(__m256d x, __m256d y, __m256d z,
+                                                      __m256d s, __m256d c, __m256d* r0,
+                                                      __m256d* r1, __m256d* r2) {
+    const __m256d v = _mm256_sub_pd(_mm256_set1_pd(1.0), c);
+    const __m256d xv = _mm256_mul_pd(x, v), yv = _mm256_mul_pd(y, v);
+    const __m256d zv = _mm256_mul_pd(z, v);
+    r0[0] = _mm256_add_pd(c, _mm256_mul_pd(x, xv));
+    r0[1] = _mm256_sub_pd(_mm256_mul_pd(y, xv), _mm256_mul_pd(z, s));
+    r0[2] = _mm256_add_pd(_mm256_mul_pd(z, xv), _mm256_mul_pd(y, s));
+    r1[0] = _mm256_add_pd(_mm256_mul_pd(x, yv), _mm256_mul_pd(z, s));
+    r1[1] = _mm256_add_pd(c, _mm256_mul_pd(y, yv));
+    r1[2] = _mm256_sub_pd(_mm256_mul_pd(z, yv), _mm256_mul_pd(x, s));
+    r2[0] = _mm256_sub_pd(_mm256_mul_pd(x, zv), _mm256_mul_pd(y, s));
+    r2[1] = _mm256_add_pd(_mm256_mul_pd(y, zv), _mm256_mul_pd(x, s));
+    r2[2] = _mm256_add_pd(c, _mm256_mul_pd(z, zv));
+}
+
 /* count rotations by angles[i * astep] about the unit axis (pos_about_axis_item
    for each, translation t + i * tstep or zero when t is NULL) at o, four at
    a time in AVX lanes, bit for bit what pos_about_axis_item writes (a group
@@ -660,13 +681,13 @@ static inline POS_TARGET_AVX void pos_about_axis_n_avx(double* o, const double* 
                                                        const double* t, ptrdiff_t tstep,
                                                        long count, int stream) {
     const __m256d lim = _mm256_set1_pd(POS_SINCOS_MAX), zero = _mm256_setzero_pd();
-    const __m256d sign = _mm256_set1_pd(-0.0), one = _mm256_set1_pd(1.0);
+    const __m256d sign = _mm256_set1_pd(-0.0);
     const __m256d x = _mm256_set1_pd(unit_axis3[0]), y = _mm256_set1_pd(unit_axis3[1]);
     const __m256d z = _mm256_set1_pd(unit_axis3[2]);
     long i = 0, k;
     for (; i + 4 <= count; i += 4) {
         const __m256d a = pos_gather4(angles + i * astep, astep, 0);
-        __m256d sn, c, v, xv, yv, zv, m[12];
+        __m256d sn, c, m[12];
         if (_mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, a), lim, _CMP_NLE_UQ))) {
             for (k = i; k < i + 4; k++)
                 pos_about_axis_item(o + 16 * k, unit_axis3, angles[k * astep],
@@ -674,20 +695,7 @@ static inline POS_TARGET_AVX void pos_about_axis_n_avx(double* o, const double* 
             continue;
         }
         pos_sincos4_avx(a, &sn, &c);
-        /* pos_about_axis_sc in lanes */
-        v = _mm256_sub_pd(one, c);
-        xv = _mm256_mul_pd(x, v);
-        yv = _mm256_mul_pd(y, v);
-        zv = _mm256_mul_pd(z, v);
-        m[0] = _mm256_add_pd(c, _mm256_mul_pd(x, xv));
-        m[1] = _mm256_sub_pd(_mm256_mul_pd(y, xv), _mm256_mul_pd(z, sn));
-        m[2] = _mm256_add_pd(_mm256_mul_pd(z, xv), _mm256_mul_pd(y, sn));
-        m[4] = _mm256_add_pd(_mm256_mul_pd(x, yv), _mm256_mul_pd(z, sn));
-        m[5] = _mm256_add_pd(c, _mm256_mul_pd(y, yv));
-        m[6] = _mm256_sub_pd(_mm256_mul_pd(z, yv), _mm256_mul_pd(x, sn));
-        m[8] = _mm256_sub_pd(_mm256_mul_pd(x, zv), _mm256_mul_pd(y, sn));
-        m[9] = _mm256_add_pd(_mm256_mul_pd(y, zv), _mm256_mul_pd(x, sn));
-        m[10] = _mm256_add_pd(c, _mm256_mul_pd(z, zv));
+        pos_about_axis_rot4(x, y, z, sn, c, m, m + 4, m + 8);
         if (t != NULL) {
             const double* tt = t + i * tstep;
             m[3] = pos_gather4(tt, tstep, 0);
