@@ -889,7 +889,7 @@ def load_mjcf(source: str | os.PathLike[str], *,
     if root.tag != "mujoco":
         raise ValueError(f"{where}: the root element is <{root.tag}>, not <mujoco>")
     r = _Reader(where)
-    r.expand(root, None if where == "MJCF string" else where)
+    r.expand(root, where if isinstance(text, bytes) else None)   # a file's bytes: its path
     r.compiler(root)
     r.defaults(root)
     tree = _read(r, root)
