@@ -33,28 +33,35 @@
 #define POS_J4_SUB _mm256_sub_pd
 #define POS_J4_MUL _mm256_mul_pd
 
-/* w = p @ o (o one 4x4 for every lane; w may not alias p): pos_compose's
-   order, (x b0 + y b1) + z b2 for the rotation and (x b0 + y b1) +
-   (z b2 + t) for the translation (its rotation columns add -0.0 to
-   z b2, which changes no value). */
-static inline POS_TARGET_AVX void pos_j4_compose(double* w, const double* p, const double* o) {
+/* w = p @ b, b the top 3x4 of the right-hand side in lanes (b[4 * k + c]:
+   row k, column c), p and w four lanes of 3x4 (16 doubles a row, w may not
+   alias p): pos_compose's order, (x b0 + y b1) + z b2 for the rotation and
+   (x b0 + y b1) + (z b2 + t) for the translation (its rotation columns add
+   -0.0 to z b2, which changes no value).  The one lane product of
+   pos_j4_compose and pos_j4_mul (pos_poses.h). */
+static inline POS_TARGET_AVX void pos_j4_rows(double* w, const double* p, const __m256d* b) {
     int r, c;
     for (r = 0; r < 3; r++) {
         const __m256d x = POS_J4_LD(p + 16 * r), y = POS_J4_LD(p + 16 * r + 4);
         const __m256d z = POS_J4_LD(p + 16 * r + 8), t = POS_J4_LD(p + 16 * r + 12);
         for (c = 0; c < 3; c++)
             POS_J4_ST(w + 16 * r + 4 * c,
-                      POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(x, POS_J4_B(o[c])),
-                                            POS_J4_MUL(y, POS_J4_B(o[4 + c]))),
-                                 POS_J4_MUL(z, POS_J4_B(o[8 + c]))));
+                      POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(x, b[c]), POS_J4_MUL(y, b[4 + c])),
+                                 POS_J4_MUL(z, b[8 + c])));
         POS_J4_ST(w + 16 * r + 12,
-                  POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(x, POS_J4_B(o[3])),
-                                        POS_J4_MUL(y, POS_J4_B(o[7]))),
-                             POS_J4_ADD(POS_J4_MUL(z, POS_J4_B(o[11])), t)));
+                  POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(x, b[3]), POS_J4_MUL(y, b[7])),
+                             POS_J4_ADD(POS_J4_MUL(z, b[11]), t)));
     }
 }
 
-/* _rmul_turn: columns i and j of the rotation, e_i -> c e_i + s e_j. */
+/* w = p @ o, o one 4x4 for every lane (w may not alias p). */
+static inline POS_TARGET_AVX void pos_j4_compose(double* w, const double* p, const double* o) {
+    __m256d b[12];
+    int k;
+    for (k = 0; k < 12; k++) b[k] = POS_J4_B(o[k]);
+    pos_j4_rows(w, p, b);
+}
+
 static inline POS_TARGET_AVX void pos_j4_turn(double* w, int i, int j, __m256d s, __m256d c) {
     int r;
     for (r = 0; r < 3; r++) {

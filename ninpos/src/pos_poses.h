@@ -24,24 +24,13 @@
 #if POS_HAVE_AVX_DISPATCH
 #define POS_POSES4 1
 
-/* w = p @ o, both four lanes (w may not alias p or o): pos_compose's order,
-   (x b0 + y b1) + z b2 for the rotation, (x b0 + y b1) + (z b2 + t) for the
-   translation. */
+/* w = p @ o, both four lanes (w may not alias p or o). */
 static inline POS_TARGET_AVX void pos_j4_mul(double* w, const double* p, const double* o) {
-    int r, c;
-    for (r = 0; r < 3; r++) {
-        const __m256d x = POS_J4_LD(p + 16 * r), y = POS_J4_LD(p + 16 * r + 4);
-        const __m256d z = POS_J4_LD(p + 16 * r + 8), t = POS_J4_LD(p + 16 * r + 12);
-        for (c = 0; c < 3; c++)
-            POS_J4_ST(w + 16 * r + 4 * c,
-                      POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(x, POS_J4_LD(o + 4 * c)),
-                                            POS_J4_MUL(y, POS_J4_LD(o + 16 + 4 * c))),
-                                 POS_J4_MUL(z, POS_J4_LD(o + 32 + 4 * c))));
-        POS_J4_ST(w + 16 * r + 12,
-                  POS_J4_ADD(POS_J4_ADD(POS_J4_MUL(x, POS_J4_LD(o + 12)),
-                                        POS_J4_MUL(y, POS_J4_LD(o + 28))),
-                             POS_J4_ADD(POS_J4_MUL(z, POS_J4_LD(o + 44)), t)));
-    }
+    __m256d b[12];
+    int k, c;
+    for (k = 0; k < 3; k++)
+        for (c = 0; c < 4; c++) b[4 * k + c] = POS_J4_LD(o + 16 * k + 4 * c);
+    pos_j4_rows(w, p, b);
 }
 
 /* w = the 3x4 of the 4x4 m in every lane. */
